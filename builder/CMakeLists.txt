@@ -1,0 +1,1 @@
+capgrasp_add_tool(capgrasp-build main.cc)

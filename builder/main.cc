@@ -1,0 +1,102 @@
+// capgrasp-build: builds (or resumes) a capgrasp release file from meshes. Flag parsing only;
+// the work is capgrasp::build::RunBuild.
+#include <cstdio>
+#include <cstring>
+#include <iostream>
+#include <string>
+
+#include "capgrasp/build/builder.h"
+#include "capgrasp/geometry/scales.h"
+#include "capgrasp/util/error.h"
+#include "capgrasp/util/strings.h"
+
+namespace {
+
+constexpr const char* kUsage = R"(usage: capgrasp-build --input PATH [--input PATH]... --out FILE [options]
+
+Builds a capgrasp release (one SQLite file) from 3D models, or resumes one: a rerun with the
+same --out skips every model already done and continues where the last run stopped.
+
+  --input PATH      a directory of meshes (searched recursively; OFF, OBJ, PLY, STL, DAE,
+                    glTF/GLB), a manifest .csv (columns name,mesh,units[,class][,mass_kg]
+                    [,size_m]; mesh paths relative to the CSV) or a PSB .cla file naming the
+                    classes of the meshes in its directory. Repeatable.
+  --out FILE        the release file to create or resume
+  --classes FILE    a PSB .cla file giving classes to the meshes of directory inputs
+  --units U         units of meshes in directories and .cla inputs: m, cm, mm, in or
+                    unitless (default unitless: rescaled to a toy size, bounding-sphere
+                    radius 0.085 m, a coffee mug's)
+  --stages LIST     comma-separated stages to run, or all (default): ingest,render
+  --jobs N          worker threads (default: all cores)
+  --scales LIST     planning scales (default 0.75,1,1.25,1.5)
+  --view-size N     depth view width and height in pixels (default 256)
+  --dump-views DIR  write each model's 60 views as PNG and a contact sheet of them
+  --quiet           no progress output
+  --help, --version
+
+Exit status: 0 when the release is complete (rejected inputs are listed, not fatal); 1 when
+nothing usable came out or the run failed; 2 for a usage error.
+)";
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  using capgrasp::build::BuildOptions;
+  BuildOptions options;
+  try {
+    for (int i = 1; i < argc; ++i) {
+      const std::string arg = argv[i];
+      auto value = [&]() -> std::string {
+        if (i + 1 >= argc) capgrasp::ThrowInvalid(arg + " needs a value");
+        return argv[++i];
+      };
+      if (arg == "--help" || arg == "-h") {
+        std::fputs(kUsage, stdout);
+        return 0;
+      } else if (arg == "--version") {
+        std::printf("capgrasp-build %s\n", CAPGRASP_VERSION);
+        return 0;
+      } else if (arg == "--input") {
+        options.inputs.emplace_back(value());
+      } else if (arg == "--out") {
+        options.out = value();
+      } else if (arg == "--classes") {
+        options.classes = value();
+      } else if (arg == "--units") {
+        options.directory_units = capgrasp::ParseLengthUnit(value());
+      } else if (arg == "--stages") {
+        options.stages = capgrasp::build::ParseStages(value());
+      } else if (arg == "--jobs") {
+        options.jobs = static_cast<int>(capgrasp::ParseInt(value(), "--jobs"));
+        if (options.jobs < 1) capgrasp::ThrowInvalid("--jobs must be at least 1");
+      } else if (arg == "--scales") {
+        options.scales = capgrasp::ParseScales(value());
+      } else if (arg == "--view-size") {
+        options.view_resolution = static_cast<int>(capgrasp::ParseInt(value(), "--view-size"));
+      } else if (arg == "--dump-views") {
+        options.dump_views = value();
+      } else if (arg == "--quiet") {
+        options.quiet = true;
+      } else {
+        capgrasp::ThrowInvalid("unknown option '" + arg + "' (see --help)");
+      }
+    }
+    if (options.out.empty()) capgrasp::ThrowInvalid("--out FILE is required (see --help)");
+  } catch (const capgrasp::Error& e) {
+    std::fprintf(stderr, "capgrasp-build: %s\n", e.what());
+    return 2;
+  }
+
+  try {
+    const auto report = capgrasp::build::RunBuild(options);
+    std::fputs(report.Text().c_str(), stdout);
+    if (report.models_in_release == 0) {
+      std::fprintf(stderr, "capgrasp-build: no usable model in %s\n", options.out.c_str());
+      return 1;
+    }
+    return report.complete ? 0 : 1;
+  } catch (const std::exception& e) {
+    std::fprintf(stderr, "capgrasp-build: %s\n", e.what());
+    return 1;
+  }
+}

@@ -1,0 +1,338 @@
+#include "capgrasp/build/builder.h"
+
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+#include <set>
+#include <nlohmann/json.hpp>
+#include <opencv2/imgcodecs.hpp>
+#include <sstream>
+
+#include "capgrasp/build/sources.h"
+#include "capgrasp/geometry/load.h"
+#include "capgrasp/geometry/scales.h"
+#include "capgrasp/geometry/stats.h"
+#include "capgrasp/util/error.h"
+#include "capgrasp/util/parallel.h"
+#include "capgrasp/util/progress.h"
+#include "capgrasp/util/strings.h"
+#include "capgrasp/views/contact_sheet.h"
+#include "capgrasp/views/embree_scene.h"
+#include "capgrasp/views/model_views.h"
+#include "capgrasp/views/viewpoints.h"
+
+namespace capgrasp::build {
+namespace fs = std::filesystem;
+namespace {
+
+double Seconds(std::chrono::steady_clock::time_point since) {
+  return std::chrono::duration<double>(std::chrono::steady_clock::now() - since).count();
+}
+
+// Runs work() on `jobs` threads over batches, calling commit() on this thread in index order,
+// so the release's rows come out in the same order whatever the thread timing.
+template <typename Out>
+void OrderedBatches(std::size_t n,
+                    int jobs,
+                    const std::function<Out(std::size_t)>& work,
+                    const std::function<void(std::size_t, Out&)>& commit) {
+  const std::size_t batch = static_cast<std::size_t>(std::max(4, 2 * jobs));
+  for (std::size_t begin = 0; begin < n; begin += batch) {
+    const std::size_t end = std::min(n, begin + batch);
+    std::vector<Out> results(end - begin);
+    ParallelFor(end - begin, jobs, [&](std::size_t k) { results[k] = work(begin + k); });
+    for (std::size_t k = 0; k < results.size(); ++k) commit(begin + k, results[k]);
+  }
+}
+
+struct IngestResult {
+  bool ok = false;
+  std::string reason;
+  store::ModelRecord model;
+  Mesh mesh;
+  double seconds = 0;
+};
+
+IngestResult Ingest(const SourceItem& item) {
+  const auto start = std::chrono::steady_clock::now();
+  IngestResult r;
+  try {
+    MeshLoadOptions load;
+    load.units = item.units;
+    // Unitless or catalog-sized meshes are rescaled after loading; only bound them loosely.
+    if (!IsMetric(item.units) || item.size_m) {
+      load.max_extent_m = 1e12;
+      load.min_extent_m = 1e-12;
+    }
+    r.mesh = LoadMesh(item.path, load);
+    double factor = MetresPerUnit(item.units);
+    MeshStats stats = ComputeMeshStats(r.mesh);
+    double rescale = 1.0;
+    if (item.size_m) {
+      rescale = *item.size_m / stats.aabb_size().maxCoeff();
+    } else if (!IsMetric(item.units)) {
+      rescale = kToyReferenceRadiusM / stats.sphere_radius_m;
+    }
+    if (rescale != 1.0) {
+      r.mesh.Scale(rescale);
+      factor *= rescale;
+      ValidateMesh(r.mesh, MeshLoadOptions{}, item.path.string());
+      stats = ComputeMeshStats(r.mesh);
+    }
+    r.model.name = item.name;
+    r.model.class_name = item.class_name;
+    r.model.source_path = item.path.string();
+    r.model.units = item.units;
+    r.model.metres_per_unit = factor;
+    r.model.mass_kg = item.mass_kg;
+    r.model.stats = stats;
+    r.ok = true;
+  } catch (const std::exception& e) {
+    // Any failure on one file (bad data, out of memory on an absurd file) rejects that file
+    // only; the build goes on with the others.
+    r.reason = e.what();
+    r.mesh = Mesh{};
+  }
+  r.seconds = Seconds(start);
+  return r;
+}
+
+struct RenderResult {
+  bool ok = false;
+  std::string reason;
+  std::vector<store::ViewRecord> views;
+  double seconds = 0;
+};
+
+std::vector<std::uint8_t> EncodePng(const cv::Mat& image, const std::string& what) {
+  std::vector<std::uint8_t> png;
+  if (!cv::imencode(".png", image, png)) ThrowInternal(__FILE__, __LINE__, "PNG encoding failed: " + what);
+  return png;
+}
+
+RenderResult Render(const EmbreeDevice& device,
+                    const Mesh& mesh,
+                    const store::ModelRecord& model,
+                    const BuildOptions& options) {
+  const auto start = std::chrono::steady_clock::now();
+  RenderResult r;
+  try {
+    EmbreeScene scene(device, mesh);
+    ModelViewOptions view_options;
+    view_options.resolution = options.view_resolution;
+    view_options.jobs = 1;  // models already run in parallel
+    const auto views =
+        RenderModelViews(scene, model.stats.sphere_center, model.stats.sphere_radius_m, view_options);
+    for (const auto& v : views) {
+      store::ViewRecord rec;
+      rec.model_id = model.model_id;
+      rec.view_index = v.index;
+      rec.direction = v.direction;
+      rec.width = v.image8.cols;
+      rec.height = v.image8.rows;
+      rec.camera_distance_m = v.frame.distance_m;
+      rec.fov_rad = 2 * std::atan(v.frame.intrinsics.width / (2 * v.frame.intrinsics.fx));
+      if (v.pixels > 0) {
+        rec.depth_min_m = v.depth_min_m;
+        rec.depth_max_m = v.depth_max_m;
+      }
+      rec.pixels = v.pixels;
+      rec.image_png = EncodePng(v.image8, model.name);
+      r.views.push_back(std::move(rec));
+    }
+    r.ok = true;
+  } catch (const std::exception& e) {
+    r.reason = e.what();
+  }
+  r.seconds = Seconds(start);
+  return r;
+}
+
+std::string SafeFileName(std::string s) {
+  for (char& c : s)
+    if (!std::isalnum(static_cast<unsigned char>(c)) && c != '-' && c != '_' && c != '.') c = '_';
+  return s;
+}
+
+void DumpViews(store::ReleaseStore& release, const fs::path& dir) {
+  for (const auto& model : release.Models()) {
+    const auto views = release.Views(model.model_id);
+    if (views.empty()) continue;
+    const fs::path sub = dir / (std::to_string(model.model_id) + "_" + SafeFileName(model.name));
+    fs::create_directories(sub);
+    std::vector<ModelView> images;
+    for (const auto& v : views) {
+      cv::Mat img = cv::imdecode(v.image_png, cv::IMREAD_UNCHANGED);
+      if (img.empty())
+        ThrowDatabase("view " + std::to_string(v.view_index) + " of model " +
+                      std::to_string(model.model_id) + " holds an undecodable PNG");
+      char name[32];
+      std::snprintf(name, sizeof name, "view_%02d.png", v.view_index);
+      WritePng8(sub / name, img);
+      ModelView mv;
+      mv.index = v.view_index;
+      mv.image8 = img;
+      images.push_back(std::move(mv));
+    }
+    WritePng8(sub / "contact_sheet.png", MakeContactSheet(images));
+  }
+}
+
+}  // namespace
+
+std::vector<std::string> ParseStages(const std::string& text) {
+  const auto items = SplitString(text, ',');
+  if (items.size() == 1 && items[0] == "all") return AllStages();
+  std::vector<std::string> out;
+  for (const auto& s : items) {
+    if (std::find(AllStages().begin(), AllStages().end(), s) == AllStages().end()) {
+      std::string known;
+      for (const auto& k : AllStages()) known += (known.empty() ? "" : ", ") + k;
+      ThrowInvalid("--stages: unknown stage '" + s + "' (known: " + known + ", all)");
+    }
+    if (std::find(out.begin(), out.end(), s) == out.end()) out.push_back(s);
+  }
+  if (out.empty()) ThrowInvalid("--stages: empty list");
+  // Pipeline order, whatever order they were given in.
+  std::vector<std::string> ordered;
+  for (const auto& s : AllStages())
+    if (std::find(out.begin(), out.end(), s) != out.end()) ordered.push_back(s);
+  return ordered;
+}
+
+std::string ParametersJson(const BuildOptions& options) {
+  nlohmann::ordered_json j;
+  j["scales"] = options.scales;
+  j["view_resolution"] = options.view_resolution;
+  j["views"] = kNumViews;
+  j["toy_reference_radius_m"] = kToyReferenceRadiusM;
+  j["model_view_distance_factor"] = ModelViewOptions{}.distance_factor;
+  return j.dump();
+}
+
+std::string BuildReport::Text() const {
+  std::ostringstream s;
+  s << "release: " << models_in_release << " models (" << models_added << " added this run), "
+    << rejects.size() << " rejected";
+  if (ignored_files) s << ", " << ignored_files << " non-mesh files ignored";
+  s << "\n";
+  for (const auto& t : timings) {
+    char line[160];
+    std::snprintf(line, sizeof line, "  stage %-8s %6zu models  %8.1f s\n", t.stage.c_str(),
+                  t.models_done, t.seconds);
+    s << line;
+  }
+  if (!rejects.empty()) {
+    s << "rejected inputs:\n";
+    for (const auto& r : rejects) s << "  [" << r.stage << "] " << r.reason << "\n";
+  }
+  s << (complete ? "release complete\n" : "release INCOMPLETE\n");
+  return s.str();
+}
+
+BuildReport RunBuild(const BuildOptions& options) {
+  if (options.inputs.empty() && options.stages.front() == "ingest")
+    ThrowInvalid("no --input given");
+  if (options.view_resolution < 16 || options.view_resolution > 4096)
+    ThrowInvalid("--view-size: " + std::to_string(options.view_resolution) +
+                 " is outside [16, 4096]");
+  const int jobs = options.jobs > 0 ? options.jobs : HardwareJobs();
+  BuildReport report;
+
+  auto release = store::ReleaseStore::OpenForWriting(options.out);
+  nlohmann::json sources = nlohmann::json::array();
+  for (const auto& p : options.inputs) sources.push_back(fs::absolute(p).string());
+  release.InitRelease(ParametersJson(options), sources.dump());
+  std::vector<Eigen::Vector3d> dirs(ViewDirections().begin(), ViewDirections().end());
+  release.EnsureViewpoints(dirs);
+
+  auto has = [&](const char* stage) {
+    return std::find(options.stages.begin(), options.stages.end(), stage) != options.stages.end();
+  };
+
+  if (has("ingest")) {
+    const auto start = std::chrono::steady_clock::now();
+    SourceOptions so;
+    so.directory_units = options.directory_units;
+    so.classes = options.classes;
+    Sources found = DiscoverSources(options.inputs, so);
+    report.ignored_files = found.ignored_files;
+    const auto known = release.KnownSources();
+    for (const auto& r : found.rejects)
+      if (!known.count(r.path)) release.InsertReject({r.path, r.name, "ingest", r.reason});
+    std::vector<SourceItem> todo;
+    for (auto& item : found.items)
+      if (!known.count(item.path.string())) todo.push_back(std::move(item));
+    Progress progress("ingest", todo.size(), options.quiet);
+    std::size_t done = 0;
+    OrderedBatches<IngestResult>(
+        todo.size(), jobs, [&](std::size_t i) { return Ingest(todo[i]); },
+        [&](std::size_t i, IngestResult& r) {
+          if (r.ok) {
+            release.InsertModel(r.model, r.mesh, options.scales, r.seconds);
+            ++done;
+          } else {
+            release.InsertReject({todo[i].path.string(), todo[i].name, "ingest", r.reason});
+          }
+          r = IngestResult{};  // free the mesh
+          progress.Advance();
+        });
+    progress.Finish();
+    report.models_added = done;
+    report.timings.push_back({"ingest", Seconds(start), done});
+  }
+
+  if (has("render")) {
+    const auto start = std::chrono::steady_clock::now();
+    EmbreeDevice device("threads=" + std::to_string(jobs));
+    const auto ids = release.ModelsMissingStage("render");
+    Progress progress("render", ids.size(), options.quiet);
+    std::vector<store::ModelRecord> models;
+    std::vector<Mesh> meshes;
+    std::size_t done = 0;
+    // Meshes are read by this thread (the connection is single-threaded), a batch at a time.
+    const std::size_t batch = static_cast<std::size_t>(std::max(4, 2 * jobs));
+    for (std::size_t begin = 0; begin < ids.size(); begin += batch) {
+      const std::size_t end = std::min(ids.size(), begin + batch);
+      models.clear();
+      meshes.clear();
+      for (std::size_t i = begin; i < end; ++i) {
+        models.push_back(release.Model(ids[i]));
+        meshes.push_back(release.LoadMesh(ids[i]));
+      }
+      OrderedBatches<RenderResult>(
+          end - begin, jobs,
+          [&](std::size_t k) { return Render(device, meshes[k], models[k], options); },
+          [&](std::size_t k, RenderResult& r) {
+            if (r.ok) {
+              release.InsertViews(models[k].model_id, r.views, r.seconds);
+              ++done;
+            } else {
+              release.InsertReject({models[k].source_path, models[k].name, "render", r.reason});
+            }
+            progress.Advance();
+          });
+    }
+    progress.Finish();
+    report.timings.push_back({"render", Seconds(start), done});
+  }
+
+  if (options.dump_views) DumpViews(release, *options.dump_views);
+
+  report.models_in_release = static_cast<std::size_t>(release.Count("models"));
+  report.rejects = release.Rejects();
+  report.complete = true;
+  for (const auto& stage : options.stages) {
+    if (stage == "ingest") continue;
+    // A model whose stage failed is listed among the rejects; it does not make the release
+    // incomplete, but a model not yet attempted does.
+    std::set<std::string> failed;
+    for (const auto& r : report.rejects)
+      if (r.stage == stage) failed.insert(r.source_path);
+    for (auto id : release.ModelsMissingStage(stage))
+      if (!failed.count(release.Model(id).source_path)) report.complete = false;
+  }
+  return report;
+}
+
+}  // namespace capgrasp::build

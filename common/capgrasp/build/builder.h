@@ -1,0 +1,72 @@
+// The offline builder's stage runner: sources -> ingest (load, validate, measure, scale) ->
+// render (60 depth views per model) -> ... into one SQLite release file. Work on models runs
+// on `jobs` threads; one writer (the calling thread) commits each model's results in input
+// order, one transaction per model and stage, so a rerun of a killed build resumes where it
+// stopped and produces the same rows as a clean build.
+#pragma once
+
+#include <filesystem>
+#include <optional>
+#include <string>
+#include <vector>
+
+#include "capgrasp/geometry/units.h"
+#include "capgrasp/store/release_store.h"
+
+namespace capgrasp::build {
+
+// Stage names, in pipeline order.
+inline const std::vector<std::string>& AllStages() {
+  static const std::vector<std::string> kStages = {"ingest", "render"};
+  return kStages;
+}
+// Parses "ingest,render" or "all"; throws Error(kInvalidInput) naming an unknown stage.
+std::vector<std::string> ParseStages(const std::string& text);
+
+struct BuildOptions {
+  // Directories of meshes, manifest .csv files or .cla files (see sources.h).
+  std::vector<std::filesystem::path> inputs;
+  // The release file; created if absent, resumed otherwise.
+  std::filesystem::path out;
+  // Classes for directory inputs (PSB .cla).
+  std::optional<std::filesystem::path> classes;
+  // Units of meshes in directories and .cla inputs.
+  LengthUnit directory_units = LengthUnit::kUnitless;
+  // Stages to run, in pipeline order.
+  std::vector<std::string> stages = AllStages();
+  // Worker threads; <= 0: all cores.
+  int jobs = 0;
+  // Planning scales (multiples of the reference size).
+  std::vector<double> scales = {0.75, 1.0, 1.25, 1.5};
+  // Depth view size in pixels (square).
+  int view_resolution = 256;
+  // Where to write each model's view PNGs and contact sheet (none when empty).
+  std::optional<std::filesystem::path> dump_views;
+  // No progress output.
+  bool quiet = false;
+};
+
+struct StageTiming {
+  std::string stage;
+  double seconds = 0;
+  std::size_t models_done = 0;
+};
+
+struct BuildReport {
+  std::size_t models_in_release = 0;
+  std::size_t models_added = 0;
+  std::vector<store::RejectRecord> rejects;  // every reject in the release
+  std::size_t ignored_files = 0;
+  std::vector<StageTiming> timings;
+  bool complete = false;  // every requested stage done for every model
+
+  // Human-readable report (models ok / rejected with reasons, time per stage).
+  std::string Text() const;
+};
+
+BuildReport RunBuild(const BuildOptions& options);
+
+// The parameters that determine a release's content, as canonical JSON.
+std::string ParametersJson(const BuildOptions& options);
+
+}  // namespace capgrasp::build

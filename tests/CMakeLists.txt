@@ -1,0 +1,24 @@
+# One GoogleTest binary per module folder, tests/<module>/*_test.cc -> capgrasp_<module>_tests.
+# Tests that need ../shared/data find it through CAPGRASP_SHARED_DATA and skip, saying so,
+# when it is absent.
+find_package(GTest REQUIRED)
+include(GoogleTest)
+get_filename_component(CAPGRASP_DEFAULT_SHARED_DATA ${CMAKE_SOURCE_DIR}/../shared/data ABSOLUTE)
+file(GLOB module_dirs LIST_DIRECTORIES true ${CMAKE_CURRENT_SOURCE_DIR}/*)
+foreach(dir ${module_dirs})
+  if(IS_DIRECTORY ${dir})
+    file(GLOB test_sources CONFIGURE_DEPENDS ${dir}/*_test.cc)
+    if(test_sources)
+      get_filename_component(module ${dir} NAME)
+      set(target capgrasp_${module}_tests)
+      add_executable(${target} ${test_sources} ${CMAKE_CURRENT_SOURCE_DIR}/test_support.cc)
+      target_include_directories(${target} PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})
+      target_link_libraries(${target} PRIVATE capgrasp_common GTest::gtest GTest::gtest_main)
+      target_compile_definitions(${target} PRIVATE
+        CAPGRASP_DEFAULT_SHARED_DATA="${CAPGRASP_DEFAULT_SHARED_DATA}"
+        CAPGRASP_BINARY_DIR="${CMAKE_BINARY_DIR}")
+      gtest_discover_tests(${target} DISCOVERY_TIMEOUT 60
+        PROPERTIES ENVIRONMENT "CAPGRASP_BINARY_DIR=${CMAKE_BINARY_DIR}")
+    endif()
+  endif()
+endforeach()
