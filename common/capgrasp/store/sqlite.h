@@ -44,6 +44,7 @@ class Statement {
   void Run();
   void Reset();
 
+  int ColumnCount() const { return sqlite3_column_count(stmt_.get()); }
   bool IsNull(int col) const;
   std::int64_t Int(int col) const;
   double Double(int col) const;

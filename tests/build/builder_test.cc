@@ -1,0 +1,227 @@
+// End-to-end tests of capgrasp-build: bad inputs are rejected with reasons while the rest of
+// the build completes; a build killed with SIGKILL resumes to the same content as a clean one.
+#include <gtest/gtest.h>
+#include <signal.h>
+#include <unistd.h>
+
+#include <chrono>
+#include <fstream>
+#include <thread>
+
+#include "capgrasp/store/release_store.h"
+#include "test_support.h"
+
+namespace capgrasp {
+namespace {
+
+std::string BuildBinary() { return (testing::BinaryDir() / "builder/capgrasp-build").string(); }
+
+TEST(Builder, RejectsBadFilesWithReasonsAndBuildsTheRest) {
+  const auto dir = testing::ScratchDir("in");
+  testing::WriteOff(MakeBox({0.1, 0.05, 0.02}), dir / "box.off");
+  testing::WriteOff(MakeSphere(0.04), dir / "sphere.off");
+  testing::WriteOff(MakeCylinder(0.03, 0.1), dir / "sub/cylinder.off");
+  std::filesystem::create_directories(dir / "sub");
+  testing::WriteOff(MakeCylinder(0.03, 0.1), dir / "sub/cylinder.off");
+  testing::WriteBytes(dir / "truncated.off", "OFF\n8 12 0\n0 0 0\n1 0 0\n");
+  testing::WriteBytes(dir / "empty.obj", "");
+  testing::WriteBytes(dir / "nan.off", "OFF\n3 1 0\n0 0 0\nnan 0 0\n0 1 0\n3 0 1 2\n");
+  testing::WriteBytes(dir / "garbage.ply", std::string("\x01\x02\xff\xfe\x00garbage", 13));
+  testing::WriteBytes(dir / "image.stl", std::string("\x89PNG\r\n\x1a\n\0\0\0\rIHDR", 16));
+  testing::WriteBytes(dir / "notes.txt", "not a mesh, ignored");
+  const auto db = dir.parent_path() / "release.db";
+  std::string out;
+  const std::string cmd = BuildBinary() + " --input " + dir.string() + " --out " + db.string() +
+                          " --units m --jobs 2 --view-size 64 --quiet";
+  ASSERT_EQ(testing::RunCommand(cmd, &out), 0) << out;
+  for (const char* name : {"truncated.off", "empty.obj", "nan.off", "garbage.ply", "image.stl"})
+    EXPECT_NE(out.find(name), std::string::npos) << name << " not reported in:\n" << out;
+  EXPECT_NE(out.find("3 models"), std::string::npos) << out;
+  EXPECT_NE(out.find("5 rejected"), std::string::npos) << out;
+  EXPECT_NE(out.find("release complete"), std::string::npos) << out;
+  {
+    auto release = store::ReleaseStore::OpenReadOnly(db);
+    EXPECT_EQ(release.Count("models"), 3);
+    EXPECT_EQ(release.Count("views"), 180);
+    EXPECT_EQ(release.Count("model_instances"), 12);
+    EXPECT_EQ(release.Count("rejects"), 5);
+    for (const auto& r : release.Rejects()) EXPECT_FALSE(r.reason.empty());
+  }
+  // A rerun adds nothing and stays complete.
+  ASSERT_EQ(testing::RunCommand(cmd, &out), 0) << out;
+  EXPECT_NE(out.find("0 added"), std::string::npos) << out;
+  auto release = store::ReleaseStore::OpenReadOnly(db);
+  EXPECT_EQ(release.Count("models"), 3);
+  EXPECT_EQ(release.Count("views"), 180);
+}
+
+TEST(Builder, NothingUsableIsAFailure) {
+  const auto dir = testing::ScratchDir("in");
+  testing::WriteBytes(dir / "empty.off", "");
+  std::string out;
+  EXPECT_EQ(testing::RunCommand(BuildBinary() + " --input " + dir.string() + " --out " +
+                                    (dir / "r.db").string() + " --quiet",
+                                &out),
+            1)
+      << out;
+  EXPECT_NE(out.find("no usable model"), std::string::npos) << out;
+}
+
+TEST(Builder, UsageErrorsNameTheOption) {
+  std::string out;
+  EXPECT_EQ(testing::RunCommand(BuildBinary() + " --input x --out y --stages ingest,paint", &out), 2);
+  EXPECT_NE(out.find("paint"), std::string::npos) << out;
+  EXPECT_EQ(testing::RunCommand(BuildBinary() + " --input x --out y --scales 1,abc", &out), 2);
+  EXPECT_NE(out.find("abc"), std::string::npos) << out;
+  EXPECT_EQ(testing::RunCommand(BuildBinary() + " --input x", &out), 2);
+  EXPECT_NE(out.find("--out"), std::string::npos) << out;
+}
+
+TEST(Builder, StagesRunOneAtATime) {
+  const auto dir = testing::ScratchDir("in");
+  testing::WriteOff(MakeBox({0.1, 0.05, 0.02}), dir / "box.off");
+  const auto db = dir / "r.db";
+  const std::string base = BuildBinary() + " --input " + dir.string() + " --out " + db.string() +
+                           " --units m --view-size 32 --quiet";
+  std::string out;
+  ASSERT_EQ(testing::RunCommand(base + " --stages ingest", &out), 0) << out;
+  EXPECT_EQ(store::ReleaseStore::OpenReadOnly(db).Count("models"), 1);
+  EXPECT_EQ(store::ReleaseStore::OpenReadOnly(db).Count("views"), 0);
+  ASSERT_EQ(testing::RunCommand(base + " --stages render", &out), 0) << out;
+  EXPECT_EQ(store::ReleaseStore::OpenReadOnly(db).Count("views"), 60);
+  // Other parameters on a resumed release are refused, naming both.
+  EXPECT_EQ(testing::RunCommand(base + " --scales 1,2", &out), 1) << out;
+  EXPECT_NE(out.find("other parameters"), std::string::npos) << out;
+}
+
+// Everything a release holds except timestamps and timings, as one string.
+std::string ReleaseContent(const std::filesystem::path& path) {
+  store::Database db(path, store::Database::Mode::kReadOnly);
+  std::string text;
+  auto dump = [&](const std::string& sql) {
+    auto st = db.Prepare(sql);
+    while (st.Step()) {
+      for (int c = 0; c < st.ColumnCount(); ++c) {
+        // Every value as its bytes: numbers by their text, blobs byte for byte.
+        const auto blob = st.Blob(c);
+        text.append(reinterpret_cast<const char*>(blob.data()), blob.size());
+        text += '|';
+      }
+      text += '\n';
+    }
+  };
+  dump("SELECT model_id, name, class, source_path, num_vertices, num_triangles, surface_area_m2, "
+       "volume_m3, com_x_m, com_y_m, com_z_m, sphere_radius_m, obb_axes FROM models ORDER BY 1");
+  dump("SELECT model_id, vertices, triangles FROM meshes ORDER BY 1");
+  dump("SELECT instance_id, model_id, scale, sphere_radius_m FROM model_instances ORDER BY 1");
+  dump("SELECT model_id, view_index, dir_x, dir_y, dir_z, pixels, depth_min_m, depth_max_m, "
+       "image_png FROM views ORDER BY 1, 2");
+  dump("SELECT model_id, stage FROM model_stages ORDER BY 1, 2");
+  dump("SELECT source_path, reason FROM rejects ORDER BY 1");
+  return text;
+}
+
+std::int64_t CountRows(const std::filesystem::path& path, const std::string& sql) {
+  try {
+    store::Database db(path, store::Database::Mode::kReadOnly);
+    auto st = db.Prepare(sql);
+    return st.Step() ? st.Int(0) : 0;
+  } catch (const std::exception&) {
+    return 0;  // not created yet
+  }
+}
+
+TEST(Builder, KilledBuildResumesToTheContentOfACleanBuild) {
+  CAPGRASP_REQUIRE_SHARED_DATA("psb-subset/psb_subset_20class.cla");
+  const auto dir = testing::ScratchDir("kill");
+  const std::string input = (testing::SharedData() / "psb-subset/psb_subset_20class.cla").string();
+  const std::string args = " --input " + input + " --jobs 2 --view-size 96 --quiet";
+  const auto killed = dir / "killed.db";
+  const auto clean = dir / "clean.db";
+
+  const pid_t pid = fork();
+  ASSERT_GE(pid, 0);
+  if (pid == 0) {
+    const std::string bin = BuildBinary();
+    const std::string out = killed.string();
+    execl(bin.c_str(), bin.c_str(), "--input", input.c_str(), "--out", out.c_str(), "--jobs", "2",
+          "--view-size", "96", "--quiet", static_cast<char*>(nullptr));
+    _exit(127);
+  }
+  // Kill it halfway through rendering.
+  const auto deadline = std::chrono::steady_clock::now() + std::chrono::minutes(5);
+  std::int64_t rendered = 0;
+  while (std::chrono::steady_clock::now() < deadline) {
+    rendered = CountRows(killed, "SELECT COUNT(*) FROM model_stages WHERE stage = 'render'");
+    if (rendered >= 100) break;
+    std::this_thread::sleep_for(std::chrono::milliseconds(20));
+  }
+  kill(pid, SIGKILL);
+  int status = 0;
+  waitpid(pid, &status, 0);
+  ASSERT_TRUE(WIFSIGNALED(status)) << "the build finished before it could be killed";
+  ASSERT_GE(rendered, 100);
+  ASSERT_LT(rendered, 200) << "killed too late to test resuming";
+
+  std::string out;
+  ASSERT_EQ(testing::RunCommand(BuildBinary() + args + " --out " + killed.string(), &out), 0) << out;
+  ASSERT_EQ(testing::RunCommand(BuildBinary() + args + " --out " + clean.string(), &out), 0) << out;
+  for (const char* table : {"models", "meshes", "model_instances", "views", "model_stages",
+                            "rejects", "viewpoints", "release"}) {
+    const std::string sql = std::string("SELECT COUNT(*) FROM ") + table;
+    EXPECT_EQ(CountRows(killed, sql), CountRows(clean, sql)) << table;
+  }
+  EXPECT_EQ(CountRows(clean, "SELECT COUNT(*) FROM views"), 200 * 60);
+  EXPECT_TRUE(ReleaseContent(killed) == ReleaseContent(clean))
+      << "resumed release differs from the clean build";
+  store::Database db(killed, store::Database::Mode::kReadOnly);
+  auto check = db.Prepare("PRAGMA integrity_check");
+  ASSERT_TRUE(check.Step());
+  EXPECT_EQ(check.Text(0), "ok");
+}
+
+}  // namespace
+}  // namespace capgrasp
+
+namespace capgrasp {
+namespace {
+
+TEST(Builder, EveryModelOfTheSharedDatasetsIngests) {
+  CAPGRASP_REQUIRE_SHARED_DATA("ycb/manifest.csv");
+  CAPGRASP_REQUIRE_SHARED_DATA("psb-subset/psb_subset_20class.cla");
+  CAPGRASP_REQUIRE_SHARED_DATA("capod/CAPOD.cla");
+  const auto dir = testing::ScratchDir("all");
+  const auto db = dir / "all.db";
+  const auto data = testing::SharedData();
+  std::string out;
+  ASSERT_EQ(testing::RunCommand(BuildBinary() + " --input " + (data / "ycb/manifest.csv").string() +
+                                    " --input " + (data / "psb-subset/psb_subset_20class.cla").string() +
+                                    " --input " + (data / "capod/CAPOD.cla").string() + " --out " +
+                                    db.string() + " --stages ingest --quiet",
+                                &out),
+            0)
+      << out;
+  auto release = store::ReleaseStore::OpenReadOnly(db);
+  EXPECT_EQ(release.Count("models"), 78 + 200 + 180);
+  EXPECT_EQ(release.Count("rejects"), 0) << out;
+  EXPECT_EQ(release.Count("model_instances"), 4 * (78 + 200 + 180));
+  bool found_mug = false;
+  for (const auto& m : release.Models()) {
+    EXPECT_GT(m.stats.surface_area_m2, 0) << m.name;
+    EXPECT_GT(m.stats.sphere_radius_m, 0) << m.name;
+    if (m.units == LengthUnit::kUnitless) {
+      // Unitless models are brought to the toy reference size.
+      EXPECT_NEAR(m.stats.sphere_radius_m, 0.085, 1e-6) << m.name;
+      EXPECT_TRUE(m.class_name.has_value()) << m.name;
+    }
+    if (m.name == "025_mug") {
+      found_mug = true;
+      EXPECT_DOUBLE_EQ(m.mass_kg.value_or(0), 0.118);
+      EXPECT_NEAR(m.stats.aabb_size().maxCoeff(), 0.117, 0.004);
+    }
+  }
+  EXPECT_TRUE(found_mug);
+}
+
+}  // namespace
+}  // namespace capgrasp
