@@ -20,12 +20,16 @@ done
 "$bin/tools/capgrasp-sh3f" "${catalogs[@]}" --max-size-cm 30 --out "$demo/manifest.csv"
 "$bin/builder/capgrasp-build" --input "$demo/manifest.csv" --out "$demo/release.db" \
   --dump-views "$demo/views"
-# A query as a sensor sees it: the KatorLegaz coffee mug, 0.6 m away, Kinect-like camera.
-mug=$(grep -m1 '^Coffee mug' "$demo/manifest.csv" | cut -d, -f2 || true)
+# A query as a sensor sees it: a coffee mug of the release, seen by a Kinect-like camera
+# (640 x 480, f = 525 px) from 0.6 m, with sensor noise. Sweet Home 3D models are y-up.
+mug=$(sqlite3 "$demo/release.db" "SELECT model_id FROM models WHERE name LIKE 'Coffee mug%' ORDER BY model_id LIMIT 1")
 if [ -n "$mug" ]; then
-  "$bin/tools/capgrasp-render" --mesh "$demo/$mug" --size-m 0.12 \
-    --look-from 0.45,0.35,0.25 --noise --out "$demo/query_depth.png" --pose-out "$demo/query_pose.json"
-  echo "demo: sensor view of the coffee mug in $demo/query_depth.png"
+  eye=$(sqlite3 -separator ' ' "$demo/release.db" "SELECT com_x_m, com_y_m, com_z_m FROM models WHERE model_id = $mug" |
+        awk '{printf "%.4f,%.4f,%.4f", $1 + 0.42, $2 + 0.30, $3 + 0.30}')
+  "$bin/tools/capgrasp-render" --db "$demo/release.db" --model "$mug" --look-from "$eye" --up 0,1,0 \
+    --noise --out "$demo/query_depth.png"
+  "$bin/tools/capgrasp-render" views --db "$demo/release.db" --model "$mug" --out-dir "$demo/mug_views"
+  echo "demo: sensor view of the coffee mug: $demo/query_depth.png (+ .json); its 60 views: $demo/mug_views"
 fi
 echo "demo: release $demo/release.db"
 sqlite3 "$demo/release.db" "SELECT COUNT(*) || ' models, ' || (SELECT COUNT(*) FROM views) || ' views, ' || (SELECT COUNT(*) FROM rejects) || ' rejected' FROM models"

@@ -1,0 +1,240 @@
+#include "capgrasp/views/sensor.h"
+
+#include <array>
+#include <cmath>
+#include <fstream>
+#include <iterator>
+#include <numbers>
+#include <opencv2/imgcodecs.hpp>
+#include <sstream>
+#include <string>
+#include <vector>
+
+#include "capgrasp/util/error.h"
+#include "capgrasp/util/parallel.h"
+
+namespace capgrasp {
+namespace {
+
+std::string Num(double v) {
+  std::ostringstream s;
+  s << v;
+  return s.str();
+}
+
+// splitmix64 finaliser: a good 64-bit mix, used as a counter-based generator.
+std::uint64_t Mix(std::uint64_t x) {
+  x += 0x9E3779B97F4A7C15ull;
+  x = (x ^ (x >> 30)) * 0xBF58476D1CE4E5B9ull;
+  x = (x ^ (x >> 27)) * 0x94D049BB133111EBull;
+  return x ^ (x >> 31);
+}
+
+// Uniform in (0, 1], from the 53 high bits.
+double Uniform(std::uint64_t bits) { return (static_cast<double>(bits >> 11) + 1.0) * 0x1.0p-53; }
+
+struct PixelRandom {
+  std::uint64_t base;
+  double U(std::uint64_t pixel, std::uint64_t stream) const {
+    return Uniform(Mix(base ^ Mix(pixel * 4 + stream)));
+  }
+  double Gaussian(std::uint64_t pixel) const {  // Box-Muller
+    const double r = std::sqrt(-2.0 * std::log(U(pixel, 1)));
+    return r * std::cos(2.0 * std::numbers::pi * U(pixel, 2));
+  }
+};
+
+std::string PathText(const std::filesystem::path& path) {
+  std::string text = "'";  // built by appending: GCC 12 warns falsely on "'" + string
+  text += path.string();
+  text += '\'';
+  return text;
+}
+
+[[noreturn]] void BadPng(const std::filesystem::path& path, const std::string& what) {
+  ThrowInvalid("depth PNG " + PathText(path) + ": " + what);
+}
+
+std::uint32_t Crc32(const unsigned char* data, std::size_t n) {
+  static constexpr auto kTable = [] {
+    std::array<std::uint32_t, 256> table{};
+    for (std::uint32_t i = 0; i < 256; ++i) {
+      std::uint32_t c = i;
+      for (int k = 0; k < 8; ++k) c = (c & 1) ? 0xEDB88320u ^ (c >> 1) : c >> 1;
+      table[i] = c;
+    }
+    return table;
+  }();
+  std::uint32_t c = 0xFFFFFFFFu;
+  for (std::size_t i = 0; i < n; ++i) c = kTable[(c ^ data[i]) & 0xFF] ^ (c >> 8);
+  return c ^ 0xFFFFFFFFu;
+}
+
+std::uint32_t BigEndian32(const unsigned char* p) {
+  return (std::uint32_t{p[0]} << 24) | (std::uint32_t{p[1]} << 16) | (std::uint32_t{p[2]} << 8) |
+         std::uint32_t{p[3]};
+}
+
+// Walks the chunks of a PNG file: signature, IHDR first, CRCs, IEND present. Rejects 8-bit and
+// non-grayscale images with a message saying so.
+void CheckPngStructure(const std::filesystem::path& path, const std::vector<unsigned char>& b) {
+  static constexpr unsigned char kSignature[8] = {0x89, 'P', 'N', 'G', '\r', '\n', 0x1A, '\n'};
+  if (b.size() < 8 || !std::equal(kSignature, kSignature + 8, b.begin())) {
+    BadPng(path, "not a PNG file (bad signature, " + std::to_string(b.size()) + " bytes)");
+  }
+  std::size_t pos = 8;
+  bool first = true;
+  while (true) {
+    if (pos + 8 > b.size()) {
+      BadPng(path,
+             "truncated: the file ends at byte " + std::to_string(b.size()) +
+                 " before the IEND chunk");
+    }
+    const std::uint32_t length = BigEndian32(&b[pos]);
+    const std::string type(reinterpret_cast<const char*>(&b[pos + 4]), 4);
+    if (length > 0x7FFFFFFFu) BadPng(path, "corrupt chunk length at byte " + std::to_string(pos));
+    if (pos + 12 + std::size_t{length} > b.size()) {
+      BadPng(path,
+             "truncated: the file ends at byte " + std::to_string(b.size()) + " inside chunk " +
+                 type + " (starting at byte " + std::to_string(pos) + ", " +
+                 std::to_string(length) + " data bytes)");
+    }
+    const std::uint32_t stored = BigEndian32(&b[pos + 8 + length]);
+    if (Crc32(&b[pos + 4], length + 4) != stored) {
+      BadPng(path, "corrupt: CRC mismatch in chunk " + type + " at byte " + std::to_string(pos));
+    }
+    if (first) {
+      if (type != "IHDR" || length < 13) BadPng(path, "corrupt: the first chunk is not IHDR");
+      const int bit_depth = b[pos + 8 + 8];
+      const int colour_type = b[pos + 8 + 9];
+      if (colour_type != 0) {
+        BadPng(path,
+               "colour type " + std::to_string(colour_type) +
+                   "; a depth PNG must be single-channel grayscale (type 0)");
+      }
+      if (bit_depth != 16) {
+        BadPng(path,
+               std::to_string(bit_depth) + "-bit PNG; a depth PNG must be 16-bit (millimetres)");
+      }
+      first = false;
+    }
+    pos += 12 + std::size_t{length};
+    if (type == "IEND") return;
+  }
+}
+
+}  // namespace
+
+void SensorNoise::Validate() const {
+  auto bad = [](const char* field, double value, const char* expected) {
+    ThrowInvalid(std::string("sensor noise: ") + field + " = " + Num(value) +
+                 " is invalid (expected " + expected + ")");
+  };
+  if (!std::isfinite(sigma_per_m) || sigma_per_m < 0) bad("sigma_per_m", sigma_per_m, ">= 0");
+  if (!std::isfinite(quantisation_m) || quantisation_m < 0) {
+    bad("quantisation_m", quantisation_m, ">= 0 metres");
+  }
+  if (!(grazing_max_deg > 0 && grazing_max_deg <= 90)) {
+    bad("grazing_max_deg", grazing_max_deg, "in (0, 90] degrees");
+  }
+  if (!(dropout >= 0 && dropout <= 1)) bad("dropout", dropout, "in [0, 1]");
+}
+
+cv::Mat RenderSensorView(const EmbreeScene& scene,
+                         const PinholeIntrinsics& intrinsics,
+                         const Eigen::Isometry3d& camera_to_world,
+                         const SensorNoise& noise,
+                         int jobs) {
+  noise.Validate();
+  const DepthImage depth = RenderDepth(
+      scene, intrinsics, camera_to_world, {.jobs = jobs, .cos_incidence = noise.enabled});
+  cv::Mat out(depth.height, depth.width, CV_16UC1);
+  const PixelRandom random{Mix(noise.seed)};
+  const double min_cos = std::cos(noise.grazing_max_deg * std::numbers::pi / 180.0);
+  ParallelFor(static_cast<std::size_t>(depth.height), jobs, [&](std::size_t row) {
+    const int v = static_cast<int>(row);
+    auto* dst = out.ptr<std::uint16_t>(v);
+    for (int u = 0; u < depth.width; ++u) {
+      const std::size_t i = static_cast<std::size_t>(v) * depth.width + u;
+      double z = depth.depth[i];
+      if (z > 0 && noise.enabled) {
+        if (depth.cos_incidence[i] < min_cos || random.U(i, 0) <= noise.dropout) {
+          z = 0;
+        } else {
+          z += noise.sigma_per_m * z * random.Gaussian(i);
+          if (noise.quantisation_m > 0)
+            z = std::round(z / noise.quantisation_m) * noise.quantisation_m;
+        }
+      }
+      const double mm = std::round(z * 1000.0);
+      dst[u] = (mm >= 1.0 && mm <= 65535.0) ? static_cast<std::uint16_t>(mm) : 0;
+    }
+  });
+  return out;
+}
+
+DepthImage DepthImageFromMillimetres(const cv::Mat& depth_mm) {
+  if (depth_mm.empty() || depth_mm.type() != CV_16UC1) {
+    ThrowInvalid("depth image must be a non-empty CV_16UC1 image of millimetres");
+  }
+  DepthImage image;
+  image.width = depth_mm.cols;
+  image.height = depth_mm.rows;
+  image.depth.resize(static_cast<std::size_t>(image.width) * image.height);
+  for (int v = 0; v < image.height; ++v) {
+    const auto* row = depth_mm.ptr<std::uint16_t>(v);
+    for (int u = 0; u < image.width; ++u) {
+      image.depth[static_cast<std::size_t>(v) * image.width + u] = row[u] * 0.001f;
+    }
+  }
+  return image;
+}
+
+void WriteDepthPng(const std::filesystem::path& path, const cv::Mat& depth_mm) {
+  if (depth_mm.empty() || depth_mm.type() != CV_16UC1) {
+    ThrowInvalid("depth PNG " + PathText(path) +
+                 ": the image must be a non-empty CV_16UC1 image of millimetres");
+  }
+  std::vector<unsigned char> bytes;
+  try {
+    if (!cv::imencode(".png", depth_mm, bytes))
+      ThrowIo("depth PNG " + PathText(path) + ": encoding failed");
+  } catch (const cv::Exception& e) {
+    ThrowIo("depth PNG " + PathText(path) + ": encoding failed: " + e.what());
+  }
+  std::ofstream file(path, std::ios::binary | std::ios::trunc);
+  if (!file) ThrowIo("depth PNG " + PathText(path) + ": cannot open for writing");
+  file.write(reinterpret_cast<const char*>(bytes.data()),
+             static_cast<std::streamsize>(bytes.size()));
+  file.close();
+  if (!file) ThrowIo("depth PNG " + PathText(path) + ": write failed");
+}
+
+cv::Mat ReadDepthPng(const std::filesystem::path& path) {
+  std::error_code ec;
+  if (!std::filesystem::exists(path, ec)) ThrowIo("depth PNG " + PathText(path) + ": no such file");
+  if (!std::filesystem::is_regular_file(path, ec)) {
+    ThrowIo("depth PNG " + PathText(path) + ": not a regular file");
+  }
+  std::ifstream file(path, std::ios::binary);
+  if (!file) ThrowIo("depth PNG " + PathText(path) + ": cannot open for reading");
+  std::vector<unsigned char> bytes((std::istreambuf_iterator<char>(file)),
+                                   std::istreambuf_iterator<char>());
+  if (file.bad()) ThrowIo("depth PNG " + PathText(path) + ": read failed");
+  CheckPngStructure(path, bytes);
+  cv::Mat image;
+  try {
+    image = cv::imdecode(bytes, cv::IMREAD_UNCHANGED);
+  } catch (const cv::Exception& e) {
+    BadPng(path, std::string("could not be decoded: ") + e.what());
+  }
+  if (image.empty()) BadPng(path, "could not be decoded");
+  if (image.type() != CV_16UC1) {
+    BadPng(path,
+           "decoded to an image of OpenCV type " + std::to_string(image.type()) +
+               ", expected CV_16UC1");
+  }
+  return image;
+}
+
+}  // namespace capgrasp

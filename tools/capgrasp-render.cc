@@ -1,0 +1,365 @@
+// capgrasp-render: simulated sensor depth images and the 60 model views of a mesh.
+//
+//   capgrasp-render --mesh FILE ... --out depth.png     one 16-bit millimetre depth PNG + JSON
+//   capgrasp-render views --mesh FILE --out-dir DIR     the 60 8-bit views and a contact sheet
+//   capgrasp-render --help
+//
+// Exit status: 0 on success, 2 for bad input or usage (stderr says what), 1 for other failures.
+#include <Eigen/Core>
+#include <Eigen/Geometry>
+#include <algorithm>
+#include <cmath>
+#include <cstdio>
+#include <filesystem>
+#include <fstream>
+#include <iomanip>
+#include <iostream>
+#include <map>
+#include <nlohmann/json.hpp>
+#include <optional>
+#include <sstream>
+#include <string>
+#include <vector>
+
+#include "capgrasp/geometry/load.h"
+#include "capgrasp/geometry/stats.h"
+#include "capgrasp/geometry/units.h"
+#include "capgrasp/store/release_store.h"
+#include "capgrasp/util/error.h"
+#include "capgrasp/util/strings.h"
+#include "capgrasp/views/camera.h"
+#include "capgrasp/views/contact_sheet.h"
+#include "capgrasp/views/depth_render.h"
+#include "capgrasp/views/embree_scene.h"
+#include "capgrasp/views/model_views.h"
+#include "capgrasp/views/sensor.h"
+
+namespace {
+
+constexpr const char* kUsage = R"(usage:
+  capgrasp-render (--mesh FILE [--units m|cm|mm|in] | --db RELEASE --model NAME|ID)
+                  [--intrinsics W,H,FX,FY,CX,CY]
+                  (--look-from X,Y,Z [--look-at X,Y,Z] [--up X,Y,Z] | --pose M00,M01,...,M33)
+                  [--noise] [--seed N] [--jobs N] --out depth.png [--pose-out pose.json]
+  capgrasp-render views (--mesh FILE [--units ..] | --db RELEASE --model NAME|ID) --out-dir DIR
+                  [--resolution N] [--distance-factor F] [--jobs N]
+  capgrasp-render --help
+
+Sensor image: renders the mesh with a pinhole camera (OpenCV axes: x right, y down, z forward)
+and writes a 16-bit grayscale PNG of linear depth along the optical axis in millimetres
+(0 = missing), plus a JSON sidecar (default: the PNG's path with extension .json) holding the
+intrinsics and the camera-to-world pose in metres. Coordinates are in the mesh file's frame,
+converted to metres by --units (default m); a release's model (--db, --model) is in metres at
+scale 1.0, in its source file's frame.
+  --intrinsics    default 640,480,525,525,319.5,239.5 (pixels; pixel centres at integers)
+  --look-from     camera position; --look-at defaults to the mesh centre of mass and --up to
+                  0,0,1 (a fixed fallback axis is used when up is parallel to the view)
+  --pose          16 numbers, row-major camera-to-world matrix (rigid; metres), given as one
+                  comma-separated argument or as 16 arguments
+  --noise         Kinect-like noise: sigma = 0.0015 * depth, 1 mm steps, pixels beyond 78 deg
+                  incidence missing, 1% random dropout; --seed N (default 1) makes it repeatable
+  --jobs          threads (default: all)
+
+Views: the 60 views of the seed paper (truncated icosahedron), framed exactly as the builder
+frames them: looking at the bounding sphere's centre from --distance-factor (default 3) times
+its radius, each
+--resolution (default 256) pixels square. Writes DIR/view_00.png .. view_59.png (8-bit: near
+255, far 1, background 0) and DIR/contact_sheet.png.
+)";
+
+struct UsageError {
+  std::string message;
+};
+
+std::vector<double> Numbers(const std::string& text, const std::string& flag, std::size_t count) {
+  const std::vector<std::string> items = capgrasp::SplitString(text, ',');
+  if (items.size() != count) {
+    throw UsageError{flag + ": expected " + std::to_string(count) +
+                     " comma-separated numbers, got '" + text + "'"};
+  }
+  std::vector<double> out;
+  for (std::size_t i = 0; i < count; ++i) {
+    const double x = capgrasp::ParseDouble(items[i], flag + "[" + std::to_string(i) + "]");
+    if (!std::isfinite(x)) throw UsageError{flag + ": '" + items[i] + "' is not finite"};
+    out.push_back(x);
+  }
+  return out;
+}
+
+Eigen::Vector3d Vector3(const std::string& text, const std::string& flag) {
+  const std::vector<double> v = Numbers(text, flag, 3);
+  return {v[0], v[1], v[2]};
+}
+
+int Integer(const std::string& text, const std::string& flag, long long lo, long long hi) {
+  const long long v = capgrasp::ParseInt(text, flag);
+  if (v < lo || v > hi) {
+    throw UsageError{flag + ": " + text + " is out of range [" + std::to_string(lo) + ", " +
+                     std::to_string(hi) + "]"};
+  }
+  return static_cast<int>(v);
+}
+
+// Flags: name -> value ("" for switches). --pose may take 16 separate arguments.
+struct Args {
+  std::map<std::string, std::string> values;
+  bool Has(const std::string& k) const { return values.count(k) > 0; }
+  std::optional<std::string> Get(const std::string& k) const {
+    auto it = values.find(k);
+    return it == values.end() ? std::nullopt : std::optional<std::string>(it->second);
+  }
+  std::string Required(const std::string& k) const {
+    auto it = values.find(k);
+    if (it == values.end()) throw UsageError{k + " is required"};
+    return it->second;
+  }
+};
+
+Args ParseArgs(const std::vector<std::string>& argv,
+               const std::vector<std::string>& valued,
+               const std::vector<std::string>& switches) {
+  Args args;
+  auto is_in = [](const std::vector<std::string>& list, const std::string& s) {
+    return std::find(list.begin(), list.end(), s) != list.end();
+  };
+  for (std::size_t i = 0; i < argv.size(); ++i) {
+    const std::string& flag = argv[i];
+    if (args.Has(flag)) throw UsageError{flag + " given twice"};
+    if (is_in(switches, flag)) {
+      args.values[flag] = "";
+    } else if (is_in(valued, flag)) {
+      if (i + 1 >= argv.size()) throw UsageError{flag + " needs a value"};
+      std::string value = argv[++i];
+      if (flag == "--pose") {  // "a,b,...", "a b ...", or a mix: gather 16 numbers
+        auto count = [](const std::string& s) {
+          int n = 0;
+          for (const std::string& item : capgrasp::SplitString(s, ',')) n += !item.empty();
+          return n;
+        };
+        while (count(value) < 16 && i + 1 < argv.size() && argv[i + 1].rfind("--", 0) != 0) {
+          value += "," + argv[++i];
+        }
+        std::string compact;  // drop empty items left by "a, b" spellings
+        for (const std::string& item : capgrasp::SplitString(value, ',')) {
+          if (item.empty()) continue;
+          compact += (compact.empty() ? "" : ",") + item;
+        }
+        value = compact;
+      }
+      args.values[flag] = value;
+    } else {
+      throw UsageError{"unknown argument '" + flag + "'"};
+    }
+  }
+  return args;
+}
+
+// The mesh to render: a file (--mesh, --units), or a model of a release (--db, --model NAME
+// or id), which is already in metres at scale 1.0.
+capgrasp::Mesh LoadArgsMesh(const Args& args) {
+  if (args.Has("--db") || args.Has("--model")) {
+    if (args.Has("--mesh")) throw UsageError{"give either --mesh or --db with --model"};
+    auto release = capgrasp::store::ReleaseStore::OpenReadOnly(args.Required("--db"));
+    const std::string wanted = args.Required("--model");
+    for (const auto& model : release.Models()) {
+      if (model.name == wanted || std::to_string(model.model_id) == wanted)
+        return release.LoadMesh(model.model_id);
+    }
+    throw capgrasp::Error(capgrasp::ErrorKind::kInvalidInput,
+                          "--model: no model named or numbered '" + wanted + "' in " +
+                              args.Required("--db"));
+  }
+  capgrasp::MeshLoadOptions options;
+  if (auto units = args.Get("--units")) options.units = capgrasp::ParseLengthUnit(*units);
+  return capgrasp::LoadMesh(args.Required("--mesh"), options);
+}
+
+std::string MeshSource(const Args& args) {
+  if (args.Has("--db")) return args.Required("--db") + "#" + args.Required("--model");
+  return args.Required("--mesh");
+}
+
+nlohmann::json PoseJson(const Eigen::Isometry3d& pose) {
+  nlohmann::json rows = nlohmann::json::array();
+  for (int r = 0; r < 4; ++r) {
+    nlohmann::json row = nlohmann::json::array();
+    for (int c = 0; c < 4; ++c) row.push_back(pose.matrix()(r, c));
+    rows.push_back(row);
+  }
+  return rows;
+}
+
+int RunSensor(const std::vector<std::string>& argv) {
+  const Args args = ParseArgs(argv,
+                              {"--mesh",
+                               "--db",
+                               "--model",
+                               "--units",
+                               "--intrinsics",
+                               "--look-from",
+                               "--look-at",
+                               "--up",
+                               "--pose",
+                               "--seed",
+                               "--jobs",
+                               "--out",
+                               "--pose-out"},
+                              {"--noise"});
+  const std::filesystem::path out = args.Required("--out");
+  const std::filesystem::path pose_out =
+      args.Get("--pose-out") ? std::filesystem::path(*args.Get("--pose-out"))
+                             : std::filesystem::path(out).replace_extension(".json");
+  if (args.Has("--pose") == args.Has("--look-from")) {
+    throw UsageError{"give exactly one of --look-from and --pose"};
+  }
+  if (args.Has("--pose") && (args.Has("--look-at") || args.Has("--up"))) {
+    throw UsageError{"--look-at and --up go with --look-from, not --pose"};
+  }
+  capgrasp::PinholeIntrinsics intrinsics;
+  if (auto text = args.Get("--intrinsics")) {
+    const std::vector<double> v = Numbers(*text, "--intrinsics", 6);
+    for (int i : {0, 1}) {
+      if (v[i] != std::round(v[i]))
+        throw UsageError{"--intrinsics: width and height must be integers"};
+    }
+    intrinsics = {.width = static_cast<int>(std::clamp(v[0], -1.0, 1e6)),
+                  .height = static_cast<int>(std::clamp(v[1], -1.0, 1e6)),
+                  .fx = v[2],
+                  .fy = v[3],
+                  .cx = v[4],
+                  .cy = v[5]};
+  }
+  intrinsics.Validate();
+  capgrasp::SensorNoise noise;
+  noise.enabled = args.Has("--noise");
+  if (auto seed = args.Get("--seed")) {
+    const long long s = capgrasp::ParseInt(*seed, "--seed");
+    if (s < 0) throw UsageError{"--seed must be >= 0"};
+    noise.seed = static_cast<std::uint64_t>(s);
+  }
+  const int jobs = args.Get("--jobs") ? Integer(*args.Get("--jobs"), "--jobs", 0, 4096) : 0;
+
+  const capgrasp::Mesh mesh = LoadArgsMesh(args);
+  Eigen::Isometry3d pose;
+  if (auto text = args.Get("--pose")) {
+    const std::vector<double> m = Numbers(*text, "--pose", 16);
+    pose.matrix() = Eigen::Map<const Eigen::Matrix<double, 4, 4, Eigen::RowMajor>>(m.data());
+    capgrasp::ValidateRigidPose(pose, "--pose");
+  } else {
+    const Eigen::Vector3d eye = Vector3(*args.Get("--look-from"), "--look-from");
+    const Eigen::Vector3d target = args.Get("--look-at")
+                                       ? Vector3(*args.Get("--look-at"), "--look-at")
+                                       : capgrasp::ComputeMeshStats(mesh).center_of_mass;
+    const Eigen::Vector3d up =
+        args.Get("--up") ? Vector3(*args.Get("--up"), "--up") : Eigen::Vector3d::UnitZ();
+    pose = capgrasp::LookAt(eye, target, up);
+  }
+
+  const capgrasp::EmbreeScene scene(mesh);
+  const cv::Mat depth = capgrasp::RenderSensorView(scene, intrinsics, pose, noise, jobs);
+  capgrasp::WriteDepthPng(out, depth);
+
+  nlohmann::json sidecar = {
+      {"format", "capgrasp-depth"},
+      {"version", 1},
+      {"depth_png", out.filename().string()},
+      {"depth_unit", "mm"},
+      {"depth_kind", "linear depth along the optical axis (camera z); 0 = missing"},
+      {"mesh", MeshSource(args)},
+      {"mesh_units",
+       std::string(capgrasp::LengthUnitName(args.Get("--units")
+                                                ? capgrasp::ParseLengthUnit(*args.Get("--units"))
+                                                : capgrasp::LengthUnit::kMetre))},
+      {"intrinsics",
+       {{"width", intrinsics.width},
+        {"height", intrinsics.height},
+        {"fx", intrinsics.fx},
+        {"fy", intrinsics.fy},
+        {"cx", intrinsics.cx},
+        {"cy", intrinsics.cy}}},
+      {"camera_to_world", PoseJson(pose)},
+      {"pose_unit", "m"},
+      {"camera_axes", "OpenCV: x right, y down, z forward"},
+      {"noise",
+       {{"enabled", noise.enabled},
+        {"sigma_per_m", noise.sigma_per_m},
+        {"quantisation_m", noise.quantisation_m},
+        {"grazing_max_deg", noise.grazing_max_deg},
+        {"dropout", noise.dropout},
+        {"seed", noise.seed}}},
+  };
+  std::ofstream file(pose_out);
+  if (!file) throw capgrasp::Error(capgrasp::ErrorKind::kIo, "cannot write " + pose_out.string());
+  file << std::setw(2) << sidecar << "\n";
+  file.close();
+  if (!file) throw capgrasp::Error(capgrasp::ErrorKind::kIo, "cannot write " + pose_out.string());
+  int hits = cv::countNonZero(depth);
+  std::cout << "wrote " << out.string() << " (" << intrinsics.width << "x" << intrinsics.height
+            << ", " << hits << " pixels with depth) and " << pose_out.string() << "\n";
+  return 0;
+}
+
+int RunViews(const std::vector<std::string>& argv) {
+  const Args args = ParseArgs(
+      argv,
+      {"--mesh", "--db", "--model", "--units", "--out-dir", "--resolution", "--distance-factor", "--jobs"},
+      {});
+  const std::filesystem::path dir = args.Required("--out-dir");
+  capgrasp::ModelViewOptions options;
+  if (auto r = args.Get("--resolution")) options.resolution = Integer(*r, "--resolution", 8, 4096);
+  if (auto f = args.Get("--distance-factor")) {
+    options.distance_factor = capgrasp::ParseDouble(*f, "--distance-factor");
+  }
+  if (auto j = args.Get("--jobs")) options.jobs = Integer(*j, "--jobs", 0, 4096);
+  options.Validate();
+
+  const capgrasp::Mesh mesh = LoadArgsMesh(args);
+  const capgrasp::MeshStats stats = capgrasp::ComputeMeshStats(mesh);
+  const capgrasp::EmbreeScene scene(mesh);
+  const std::vector<capgrasp::ModelView> views =
+      capgrasp::RenderModelViews(scene, stats.sphere_center, stats.sphere_radius_m, options);
+
+  std::error_code ec;
+  std::filesystem::create_directories(dir, ec);
+  if (ec) {
+    throw capgrasp::Error(capgrasp::ErrorKind::kIo,
+                          "cannot create directory " + dir.string() + ": " + ec.message());
+  }
+  for (const capgrasp::ModelView& view : views) {
+    char name[32];
+    std::snprintf(name, sizeof name, "view_%02d.png", view.index);
+    capgrasp::WritePng8(dir / name, view.image8);
+  }
+  capgrasp::WritePng8(dir / "contact_sheet.png", capgrasp::MakeContactSheet(views));
+  std::cout << "wrote 60 views (" << options.resolution << " px, bounding sphere centre "
+            << stats.sphere_center.transpose() << ", radius " << stats.sphere_radius_m
+            << " m) and contact_sheet.png to " << dir.string() << "\n";
+  return 0;
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  std::vector<std::string> args(argv + 1, argv + argc);
+  for (const std::string& a : args) {
+    if (a == "--help" || a == "-h") {
+      std::cout << kUsage;
+      return 0;
+    }
+  }
+  try {
+    if (args.empty()) throw UsageError{"no arguments"};
+    if (args[0] == "views") return RunViews({args.begin() + 1, args.end()});
+    return RunSensor(args);
+  } catch (const UsageError& e) {
+    std::cerr << "capgrasp-render: " << e.message << "\n(see capgrasp-render --help)\n";
+    return 2;
+  } catch (const capgrasp::Error& e) {
+    std::cerr << "capgrasp-render: " << capgrasp::ErrorKindName(e.kind()) << ": " << e.what()
+              << "\n";
+    return e.kind() == capgrasp::ErrorKind::kInvalidInput ? 2 : 1;
+  } catch (const std::exception& e) {
+    std::cerr << "capgrasp-render: " << e.what() << "\n";
+    return 1;
+  }
+}
