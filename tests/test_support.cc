@@ -2,9 +2,33 @@
 
 #include <gtest/gtest.h>
 
+#include <unistd.h>
+
 #include <cstdlib>
 
 namespace capgrasp::testing {
+namespace {
+
+// Per process, so test binaries running at the same time never share files.
+std::filesystem::path ScratchRoot() {
+  return std::filesystem::temp_directory_path() / "capgrasp-tests" / std::to_string(getpid());
+}
+
+// Removes this process's scratch files at exit when every test passed (kept otherwise, for
+// inspection).
+class ScratchCleanup : public ::testing::Environment {
+ public:
+  void TearDown() override {
+    if (::testing::UnitTest::GetInstance()->Passed()) {
+      std::error_code ec;
+      std::filesystem::remove_all(ScratchRoot(), ec);
+    }
+  }
+};
+[[maybe_unused]] ::testing::Environment* const kScratchCleanup =
+    ::testing::AddGlobalTestEnvironment(new ScratchCleanup);
+
+}  // namespace
 
 std::filesystem::path SharedData() {
   if (const char* env = std::getenv("CAPGRASP_SHARED_DATA"); env && *env) {
@@ -19,7 +43,7 @@ std::filesystem::path ScratchDir(const std::string& name) {
   std::string tag = info ? std::string(info->test_suite_name()) + "." + info->name() : "test";
   for (char& c : tag)
     if (c == '/') c = '_';
-  auto dir = std::filesystem::temp_directory_path() / "capgrasp-tests" / tag / name;
+  auto dir = ScratchRoot() / tag / name;
   std::filesystem::remove_all(dir);
   std::filesystem::create_directories(dir);
   return dir;

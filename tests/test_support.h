@@ -9,8 +9,8 @@ namespace capgrasp::testing {
 // ../shared/data beside the project (or $CAPGRASP_SHARED_DATA); empty path when absent.
 std::filesystem::path SharedData();
 
-// A fresh, empty directory under the system temp dir, unique to this test; removed at exit
-// of the test binary only if the test passed (kept for inspection otherwise).
+// A fresh, empty directory under the system temp dir, unique to this process and test; all of
+// them are removed at exit of the test binary when every test passed (kept otherwise).
 std::filesystem::path ScratchDir(const std::string& name);
 
 // Directory holding the built binaries (capgrasp-build, capgrasp-render, ...).

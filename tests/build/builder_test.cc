@@ -29,7 +29,7 @@ TEST(Builder, RejectsBadFilesWithReasonsAndBuildsTheRest) {
   testing::WriteBytes(dir / "garbage.ply", std::string("\x01\x02\xff\xfe\x00garbage", 13));
   testing::WriteBytes(dir / "image.stl", std::string("\x89PNG\r\n\x1a\n\0\0\0\rIHDR", 16));
   testing::WriteBytes(dir / "notes.txt", "not a mesh, ignored");
-  const auto db = dir.parent_path() / "release.db";
+  const auto db = testing::ScratchDir("out") / "release.db";
   std::string out;
   const std::string cmd = BuildBinary() + " --input " + dir.string() + " --out " + db.string() +
                           " --units m --jobs 2 --view-size 64 --quiet";
