@@ -44,6 +44,9 @@ target_include_directories(capgrasp_common PUBLIC
   ${CMAKE_SOURCE_DIR}/common ${CMAKE_BINARY_DIR}/generated)
 target_compile_definitions(capgrasp_common PUBLIC
   CAPGRASP_VERSION="${PROJECT_VERSION}")
+# Hand descriptions are read from the source tree unless $CAPGRASP_HANDS_DIR says otherwise.
+target_compile_definitions(capgrasp_common PRIVATE
+  CAPGRASP_HANDS_DIR="${CMAKE_SOURCE_DIR}/hands")
 # Export capgrasp's Assimp::aiAssertViolation from every binary so it overrides the aborting
 # one inside libassimp (see common/capgrasp/geometry/load.cc).
 target_link_options(capgrasp_common INTERFACE

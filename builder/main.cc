@@ -26,10 +26,17 @@ same --out skips every model already done and continues where the last run stopp
   --units U         units of meshes in directories and .cla inputs: m, cm, mm, in or
                     unitless (default unitless: rescaled to a toy size, bounding-sphere
                     radius 0.085 m, a coffee mug's)
-  --stages LIST     comma-separated stages to run, or all (default): ingest,render
+  --stages LIST     comma-separated stages to run, or all (default):
+                    ingest,render,features,codebook,bags
   --jobs N          worker threads (default: all cores)
   --scales LIST     planning scales (default 0.75,1,1.25,1.5)
   --view-size N     depth view width and height in pixels (default 256)
+  --framing F       how views become feature images: sphere (default: the model's bounding
+                    sphere, the seed paper's) or silhouette (reproducible from a scan)
+  --codebook-method M   affinity_propagation (default, the seed paper's) or kmeans
+  --codebook-words N    words wanted (default 1500)
+  --codebook-knn N      affinity propagation: neighbours per feature (default 500)
+  --sift-contrast X     SIFT contrast threshold (default 0.04)
   --dump-views DIR  write each model's 60 views as PNG and a contact sheet of them
   --quiet           no progress output
   --help, --version
@@ -73,6 +80,17 @@ int main(int argc, char** argv) {
         options.scales = capgrasp::ParseScales(value());
       } else if (arg == "--view-size") {
         options.view_resolution = static_cast<int>(capgrasp::ParseInt(value(), "--view-size"));
+      } else if (arg == "--framing") {
+        options.framing = capgrasp::ParseFraming(value());
+      } else if (arg == "--codebook-method") {
+        options.codebook.method = capgrasp::ParseCodebookMethod(value());
+      } else if (arg == "--codebook-words") {
+        options.codebook.target_words =
+            static_cast<int>(capgrasp::ParseInt(value(), "--codebook-words"));
+      } else if (arg == "--codebook-knn") {
+        options.codebook.knn = static_cast<int>(capgrasp::ParseInt(value(), "--codebook-knn"));
+      } else if (arg == "--sift-contrast") {
+        options.sift.contrast_threshold = capgrasp::ParseDouble(value(), "--sift-contrast");
       } else if (arg == "--dump-views") {
         options.dump_views = value();
       } else if (arg == "--quiet") {
@@ -82,6 +100,8 @@ int main(int argc, char** argv) {
       }
     }
     if (options.out.empty()) capgrasp::ThrowInvalid("--out FILE is required (see --help)");
+    options.sift.Validate();
+    options.codebook.Validate();
   } catch (const capgrasp::Error& e) {
     std::fprintf(stderr, "capgrasp-build: %s\n", e.what());
     return 2;

@@ -32,7 +32,7 @@ TEST(Builder, RejectsBadFilesWithReasonsAndBuildsTheRest) {
   const auto db = testing::ScratchDir("out") / "release.db";
   std::string out;
   const std::string cmd = BuildBinary() + " --input " + dir.string() + " --out " + db.string() +
-                          " --units m --jobs 2 --view-size 64 --quiet";
+                          " --units m --jobs 2 --view-size 64 --stages ingest,render --quiet";
   ASSERT_EQ(testing::RunCommand(cmd, &out), 0) << out;
   for (const char* name : {"truncated.off", "empty.obj", "nan.off", "garbage.ply", "image.stl"})
     EXPECT_NE(out.find(name), std::string::npos) << name << " not reported in:\n" << out;
@@ -135,7 +135,8 @@ TEST(Builder, KilledBuildResumesToTheContentOfACleanBuild) {
   CAPGRASP_REQUIRE_SHARED_DATA("psb-subset/psb_subset_20class.cla");
   const auto dir = testing::ScratchDir("kill");
   const std::string input = (testing::SharedData() / "psb-subset/psb_subset_20class.cla").string();
-  const std::string args = " --input " + input + " --jobs 2 --view-size 96 --quiet";
+  const std::string args =
+      " --input " + input + " --jobs 2 --view-size 96 --stages ingest,render --quiet";
   const auto killed = dir / "killed.db";
   const auto clean = dir / "clean.db";
 
@@ -145,7 +146,8 @@ TEST(Builder, KilledBuildResumesToTheContentOfACleanBuild) {
     const std::string bin = BuildBinary();
     const std::string out = killed.string();
     execl(bin.c_str(), bin.c_str(), "--input", input.c_str(), "--out", out.c_str(), "--jobs", "2",
-          "--view-size", "96", "--quiet", static_cast<char*>(nullptr));
+          "--view-size", "96", "--stages", "ingest,render", "--quiet",
+          static_cast<char*>(nullptr));
     _exit(127);
   }
   // Kill it halfway through rendering.

@@ -16,6 +16,8 @@
 #include "capgrasp/util/parallel.h"
 #include "capgrasp/util/progress.h"
 #include "capgrasp/util/strings.h"
+#include "capgrasp/features/bag.h"
+#include "capgrasp/store/features_store.h"
 #include "capgrasp/views/contact_sheet.h"
 #include "capgrasp/views/embree_scene.h"
 #include "capgrasp/views/model_views.h"
@@ -137,7 +139,13 @@ RenderResult Render(const EmbreeDevice& device,
         rec.depth_max_m = v.depth_max_m;
       }
       rec.pixels = v.pixels;
-      rec.image_png = EncodePng(v.image8, model.name);
+      const cv::Mat image8 =
+          options.framing == Framing::kSphere
+              ? v.image8
+              : MakeSilhouetteView(v.depth, v.frame.intrinsics,
+                                   CanonicalViewOptions{.size = options.view_resolution})
+                    .image8;
+      rec.image_png = EncodePng(image8, model.name);
       r.views.push_back(std::move(rec));
     }
     r.ok = true;
@@ -206,7 +214,15 @@ std::string ParametersJson(const BuildOptions& options) {
   j["view_resolution"] = options.view_resolution;
   j["views"] = kNumViews;
   j["toy_reference_radius_m"] = kToyReferenceRadiusM;
-  j["model_view_distance_factor"] = ModelViewOptions{}.distance_factor;
+  j["distance_factor"] = ModelViewOptions{}.distance_factor;
+  j["framing"] = FramingName(options.framing);
+  const CanonicalViewOptions canonical{.size = options.view_resolution};
+  j["canonical"] = {{"size", canonical.size},
+                    {"fill", canonical.fill},
+                    {"depth_levels_per_pixel", canonical.depth_levels_per_pixel},
+                    {"min_pixels", canonical.min_pixels}};
+  j["sift"] = nlohmann::json::parse(options.sift.ToJson());
+  j["codebook"] = nlohmann::json::parse(options.codebook.ToJson());
   return j.dump();
 }
 
@@ -317,18 +333,149 @@ BuildReport RunBuild(const BuildOptions& options) {
     report.timings.push_back({"render", Seconds(start), done});
   }
 
+  if (release.Count("models") == 0) {
+    report.rejects = release.Rejects();
+    return report;  // nothing usable: the later stages have nothing to work on
+  }
+
+  if (has("features")) {
+    const auto start = std::chrono::steady_clock::now();
+    options.sift.Validate();
+    const auto unrendered = release.ModelsMissingStage("render");  // ascending
+    std::vector<std::int64_t> ids;  // models with views and without features
+    for (auto id : release.ModelsMissingStage(store::kFeaturesStage))
+      if (!std::binary_search(unrendered.begin(), unrendered.end(), id)) ids.push_back(id);
+    Progress progress("features", ids.size(), options.quiet);
+    std::size_t done = 0;
+    const std::size_t batch = static_cast<std::size_t>(std::max(4, 2 * jobs));
+    for (std::size_t begin = 0; begin < ids.size(); begin += batch) {
+      const std::size_t end = std::min(ids.size(), begin + batch);
+      std::vector<std::vector<store::ViewRecord>> views;
+      for (std::size_t i = begin; i < end; ++i) views.push_back(release.Views(ids[i]));
+      struct Result {
+        std::vector<ViewFeatures> features;
+        double seconds = 0;
+        std::string error;
+      };
+      OrderedBatches<Result>(
+          end - begin, jobs,
+          [&](std::size_t k) {
+            const auto t0 = std::chrono::steady_clock::now();
+            Result r;
+            try {
+              for (const auto& v : views[k]) {
+                const cv::Mat img = cv::imdecode(v.image_png, cv::IMREAD_UNCHANGED);
+                if (img.empty() || img.type() != CV_8UC1)
+                  ThrowDatabase("view " + std::to_string(v.view_index) + " of model " +
+                                std::to_string(v.model_id) + " is not an 8-bit PNG");
+                ViewFeatures f = ExtractSift(img, options.sift);
+                f.view_index = v.view_index;
+                r.features.push_back(std::move(f));
+              }
+            } catch (const std::exception& e) {
+              r.error = e.what();
+            }
+            r.seconds = Seconds(t0);
+            return r;
+          },
+          [&](std::size_t k, Result& r) {
+            const auto id = ids[begin + k];
+            if (r.error.empty()) {
+              store::InsertViewFeatures(release.db(), id, r.features, r.seconds);
+              ++done;
+            } else {
+              const auto m = release.Model(id);
+              release.InsertReject({m.source_path, m.name, "features", r.error});
+            }
+            progress.Advance();
+          });
+    }
+    progress.Finish();
+    report.timings.push_back({"features", Seconds(start), done});
+  }
+
+  if (has("codebook")) {
+    const auto start = std::chrono::steady_clock::now();
+    std::size_t done = 0;
+    if (!store::LoadCodebook(release.db())) {
+      // Training features: per model, the views chosen by the codebook options.
+      std::vector<std::uint8_t> training;
+      for (const auto& model : release.Models()) {
+        const auto features = store::LoadViewFeatures(release.db(), model.model_id);
+        if (features.empty()) continue;
+        std::vector<int> chosen;
+        if (options.codebook.training == TrainingSelection::kObbFaceViews)
+          chosen = TrainingViews(model.stats.obb.axes);
+        for (const auto& f : features) {
+          if (!chosen.empty() &&
+              std::find(chosen.begin(), chosen.end(), f.view_index) == chosen.end())
+            continue;
+          training.insert(training.end(), f.descriptors.begin(), f.descriptors.end());
+        }
+      }
+      const std::size_t n = training.size() / 128;
+      if (n < static_cast<std::size_t>(options.codebook.target_words))
+        ThrowInvalid("codebook: " + std::to_string(n) + " training features, fewer than the " +
+                     std::to_string(options.codebook.target_words) +
+                     " words asked for (--codebook-words); add models or ask for fewer words");
+      CodebookOptions co = options.codebook;
+      co.jobs = jobs;
+      if (!options.quiet)
+        std::fprintf(stderr, "codebook: %s over %zu training features, %d words wanted\n",
+                     std::string(CodebookMethodName(co.method)).c_str(), n, co.target_words);
+      const Codebook codebook = BuildCodebook(training, co, nullptr);
+      store::SaveCodebook(release.db(), codebook);
+      if (!options.quiet)
+        std::fprintf(stderr, "codebook: %d words (%s)\n", codebook.size(),
+                     codebook.stats.converged ? "converged" : "not converged");
+      done = 1;
+    }
+    report.timings.push_back({"codebook", Seconds(start), done});
+  }
+
+  if (has("bags")) {
+    const auto start = std::chrono::steady_clock::now();
+    const auto codebook = store::LoadCodebook(release.db());
+    if (!codebook) ThrowInvalid("bags: the release has no codebook; run the codebook stage first");
+    const Quantiser quantiser(*codebook);
+    const auto ids = release.ModelsMissingStage(store::kBagsStage);
+    Progress progress("bags", ids.size(), options.quiet);
+    std::size_t done = 0;
+    for (auto id : ids) {
+      const auto t0 = std::chrono::steady_clock::now();
+      const auto features = store::LoadViewFeatures(release.db(), id);
+      if (features.empty()) {
+        progress.Advance();
+        continue;
+      }
+      std::vector<store::ViewBag> bags;
+      for (const auto& f : features) {
+        const auto words = quantiser.Nearest(f.descriptors, jobs);
+        bags.push_back({f.view_index, Bag::FromCodewords(quantiser.size(), words)});
+      }
+      store::InsertViewBags(release.db(), id, bags, Seconds(t0));
+      ++done;
+      progress.Advance();
+    }
+    progress.Finish();
+    report.timings.push_back({"bags", Seconds(start), done});
+  }
+
   if (options.dump_views) DumpViews(release, *options.dump_views);
 
   report.models_in_release = static_cast<std::size_t>(release.Count("models"));
   report.rejects = release.Rejects();
   report.complete = true;
+  // A model that failed a stage is listed among the rejects; it does not make the release
+  // incomplete, but a model not yet attempted does.
+  std::set<std::string> failed;
+  for (const auto& r : report.rejects) failed.insert(r.source_path);
   for (const auto& stage : options.stages) {
     if (stage == "ingest") continue;
-    // A model whose stage failed is listed among the rejects; it does not make the release
-    // incomplete, but a model not yet attempted does.
-    std::set<std::string> failed;
-    for (const auto& r : report.rejects)
-      if (r.stage == stage) failed.insert(r.source_path);
+    if (stage == "codebook") {
+      if (!store::LoadCodebook(release.db())) report.complete = false;
+      continue;
+    }
     for (auto id : release.ModelsMissingStage(stage))
       if (!failed.count(release.Model(id).source_path)) report.complete = false;
   }

@@ -10,14 +10,18 @@
 #include <string>
 #include <vector>
 
+#include "capgrasp/features/codebook.h"
+#include "capgrasp/features/sift.h"
 #include "capgrasp/geometry/units.h"
+#include "capgrasp/views/canonical.h"
 #include "capgrasp/store/release_store.h"
 
 namespace capgrasp::build {
 
 // Stage names, in pipeline order.
 inline const std::vector<std::string>& AllStages() {
-  static const std::vector<std::string> kStages = {"ingest", "render"};
+  static const std::vector<std::string> kStages = {"ingest", "render", "features", "codebook",
+                                                   "bags"};
   return kStages;
 }
 // Parses "ingest,render" or "all"; throws Error(kInvalidInput) naming an unknown stage.
@@ -40,6 +44,14 @@ struct BuildOptions {
   std::vector<double> scales = {0.75, 1.0, 1.25, 1.5};
   // Depth view size in pixels (square).
   int view_resolution = 256;
+  // How each rendered view becomes the 8-bit image features are computed on (canonical.h):
+  // kSphere frames the model's bounding sphere (the seed paper); kSilhouette frames the
+  // silhouette with depth tied to the image scale, which a scan can reproduce.
+  Framing framing = Framing::kSphere;
+  // SIFT on each view.
+  SiftOptions sift;
+  // Codebook construction (jobs is taken from `jobs`).
+  CodebookOptions codebook;
   // Where to write each model's view PNGs and contact sheet (none when empty).
   std::optional<std::filesystem::path> dump_views;
   // No progress output.

@@ -379,7 +379,8 @@ std::vector<ViewRecord> ReleaseStore::Views(std::int64_t model_id) {
 
 std::int64_t ReleaseStore::Count(const std::string& table) {
   static const char* const kTables[] = {"models", "meshes", "model_instances", "viewpoints",
-                                        "views", "rejects", "model_stages", "release"};
+                                        "views", "rejects", "model_stages", "release",
+                                        "view_features", "codebook", "view_bags"};
   bool known = false;
   for (const char* t : kTables) known = known || table == t;
   if (!known) ThrowInvalid("unknown table '" + table + "'");

@@ -1,0 +1,143 @@
+// The visual codebook (seed paper II-C): K words of 128-D SIFT space, built once from the
+// training features by affinity propagation on a kNN graph (default) or k-means (comparison),
+// and the exact quantisation of features to their nearest word.
+//
+// Build time (BuildCodebook) and query time (Quantiser) are apart: a Quantiser packs the words
+// once and is immutable, so concurrent Nearest() calls are safe; a Codebook is a plain value.
+// Cost: BuildCodebook with affinity propagation = exact kNN O(n^2 d) + O(n k) per AP
+// iteration (234,000 x 500: see bench/codebook_bench.cc); k-means O(n K d) per iteration.
+// Quantisation is O(n K d), exact (ties to the lower word index). Deterministic for a seed.
+#pragma once
+
+#include <Eigen/Core>
+#include <cstdint>
+#include <span>
+#include <string>
+#include <string_view>
+#include <vector>
+
+#include "capgrasp/features/affinity_propagation.h"
+#include "capgrasp/features/nearest.h"
+
+namespace capgrasp {
+
+class Progress;
+
+inline constexpr int kSiftDims = 128;
+
+// Stored by name in the release ("affinity_propagation", "kmeans"): never rename.
+enum class CodebookMethod { kAffinityPropagation, kKMeans };
+std::string_view CodebookMethodName(CodebookMethod method);
+CodebookMethod ParseCodebookMethod(std::string_view name);  // throws for an unknown name
+
+// Which views' features train the codebook (the builder applies it; recorded in the JSON).
+enum class TrainingSelection { kObbFaceViews, kAllViews };
+std::string_view TrainingSelectionName(TrainingSelection selection);  // "obb_faces", "all"
+
+struct CodebookOptions {
+  // Clustering method; the paper's is affinity propagation.
+  CodebookMethod method = CodebookMethod::kAffinityPropagation;
+  // Number of words wanted (AP: reached by the preference search, within tolerance), >= 1.
+  int target_words = 1500;
+  // AP: neighbours per feature in the sparse similarity graph, >= 1.
+  int knn = 500;
+  // AP: message damping in [0.5, 1).
+  double damping = 0.9;
+  // AP: iteration cap per run; k-means: iteration cap. >= 1.
+  int max_iterations = 1000;
+  // AP: converged after this many iterations with unchanged exemplars, >= 1.
+  int convergence_iterations = 100;
+  // AP: accepted relative deviation from target_words, in [0, 1).
+  double tolerance = 0.005;
+  // AP: maximum runs of the preference search, >= 1.
+  int max_preference_runs = 10;
+  // AP: warm-start each preference run from the previous messages.
+  bool warm_start = true;
+  // Seed of AP's tie noise and of k-means++ seeding.
+  std::uint64_t seed = 1;
+  // Training features: the 6 views nearest the oriented-bounding-box face normals, or all.
+  TrainingSelection training = TrainingSelection::kObbFaceViews;
+  // Threads; <= 0 uses every hardware thread. Results do not depend on it.
+  int jobs = 0;
+
+  // Throws Error(kInvalidInput) naming the bad field and value.
+  void Validate() const;
+  // Every field that changes the codebook, as a JSON object (stored with the codebook).
+  std::string ToJson() const;
+};
+
+struct CodebookStats {
+  std::size_t training_features = 0;
+  int iterations = 0;         // AP: of the chosen run; k-means: Lloyd iterations
+  bool converged = false;
+  double preference = 0;      // AP only
+  int preference_runs = 0;    // AP only
+  std::size_t unlabelled = 0; // AP: features assigned by distance (no exemplar neighbour)
+  double knn_seconds = 0;
+  double seconds = 0;         // total build time
+};
+
+struct Codebook {
+  CodebookMethod method = CodebookMethod::kAffinityPropagation;
+  std::string parameters_json;  // CodebookOptions::ToJson() of the build
+  FloatRows words;              // K x dims, row-major
+  CodebookStats stats;
+
+  int size() const { return static_cast<int>(words.rows); }
+  int dims() const { return words.cols; }
+};
+
+// The 6 view indices nearest to +-each column of `obb_axes` (order +x, -x, +y, -y, +z, -z,
+// duplicates dropped). Throws Error(kInvalidInput) for a zero or non-finite axis.
+std::vector<int> TrainingViews(const Eigen::Matrix3d& obb_axes);
+
+// Builds the codebook from `descriptors` (n x 128 uint8, row-major). Needs n >= target_words.
+// progress (optional) advances per kNN row and per AP / k-means iteration.
+Codebook BuildCodebook(std::span<const std::uint8_t> descriptors,
+                       const CodebookOptions& options,
+                       Progress* progress = nullptr);
+
+// Words of `words` clusters: the mean of each cluster's points. labels[i] in [0, clusters)
+// or -1 (assigned here to the cluster of the nearest exemplar, `exemplars` being point indices).
+FloatRows ClusterMeans(const FloatRows& points,
+                       std::vector<int>* labels,
+                       const std::vector<std::uint32_t>& exemplars,
+                       int jobs);
+
+struct KMeansOptions {
+  // Lloyd iteration cap, >= 1; stops earlier when no assignment changes.
+  int max_iterations = 100;
+  // k-means++ seeding seed.
+  std::uint64_t seed = 1;
+  // Threads; <= 0 uses every hardware thread.
+  int jobs = 0;
+};
+struct KMeansResult {
+  FloatRows centres;
+  std::vector<int> labels;
+  int iterations = 0;
+  bool converged = false;
+  double inertia = 0;  // sum of squared distances to the assigned centres
+};
+// k-means++ seeding then Lloyd; an emptied cluster is re-seeded with the point farthest from
+// its centre. Requires 1 <= k <= points.rows.
+KMeansResult KMeans(const FloatRows& points, int k, const KMeansOptions& options);
+
+// Exact nearest word of each feature.
+class Quantiser {
+ public:
+  explicit Quantiser(const Codebook& codebook);
+  int size() const { return static_cast<int>(packed_.centres().rows); }
+  // descriptors: n x dims uint8. Returns n word indices.
+  std::vector<int> Nearest(std::span<const std::uint8_t> descriptors, int jobs = 1) const;
+
+ private:
+  PackedCentres packed_;
+};
+
+// Convenience: Quantiser(codebook).Nearest(descriptors, jobs).
+std::vector<int> Quantise(const Codebook& codebook,
+                          std::span<const std::uint8_t> descriptors,
+                          int jobs = 1);
+
+}  // namespace capgrasp

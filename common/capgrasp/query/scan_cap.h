@@ -1,0 +1,68 @@
+// Query caps from sensor data (seed paper, section III): one or more metric depth images of an
+// unseen object, with pinhole intrinsics and camera poses in a common (world) frame, become one
+// Cap descriptor: segment the object in each image, bring each image to the builder's canonical
+// framing using only the scan itself (views/canonical.h), extract SIFT, quantise on the release's
+// codebook, OR the views' bags. Also estimates what the database search and the alignment need:
+// the object's centroid (biased toward the sensors: it is of the visible surface), the centre
+// view direction v (object -> most central camera) and the solid angle Omega the cameras span.
+// The builder's views and these scans go through the same canonical function.
+// Thread-safe: everything is per call (the Quantiser is only read).
+#pragma once
+
+#include <Eigen/Core>
+#include <Eigen/Geometry>
+#include <opencv2/core.hpp>
+#include <span>
+#include <vector>
+
+#include "capgrasp/features/bag.h"
+#include "capgrasp/features/codebook.h"
+#include "capgrasp/features/sift.h"
+#include "capgrasp/views/camera.h"
+#include "capgrasp/views/canonical.h"
+#include "capgrasp/views/viewpoints.h"
+
+namespace capgrasp {
+
+struct DepthFrame {
+  cv::Mat depth_mm;  // CV_16UC1, linear depth along the optical axis in millimetres; 0 = missing
+  PinholeIntrinsics intrinsics;
+  Eigen::Isometry3d camera_to_world = Eigen::Isometry3d::Identity();  // OpenCV camera axes
+};
+
+struct QueryCapOptions {
+  // Must equal the release's framing (its parameters record it).
+  Framing framing = Framing::kSilhouette;
+  CanonicalViewOptions canonical;
+  // kSphere: the builder's distance factor (gives the sphere's fill of the image).
+  double sphere_distance_factor = 3.0;
+  // Must equal the release's SIFT options.
+  SiftOptions sift;
+};
+
+struct QueryCap {
+  Bag cap;                          // OR of the frames' bags
+  Eigen::Vector3d centroid = Eigen::Vector3d::Zero();           // of all object points, world
+  Eigen::Vector3d center_direction = Eigen::Vector3d::UnitZ();  // unit, centroid -> central camera
+  int central_frame = 0;            // frame whose direction is nearest the mean direction
+  double half_angle_rad = 0;        // largest angle between a frame's direction and the centre's
+  double omega_sr = 0;              // 2 pi (1 - cos half_angle)
+  SolidAngle omega = SolidAngle::k0;  // the standard solid angle whose cap half-angle is nearest
+  int features = 0;                 // SIFT features over all frames
+  std::vector<cv::Mat> canonical_views;  // per frame, CV_8UC1 (for pictures and debugging)
+  std::vector<Eigen::Vector3d> points;   // object points (world, metres), every 2nd pixel
+};
+
+// Back-projects the object pixels (largest connected component) of a frame to world points.
+std::vector<Eigen::Vector3d> BackProject(const DepthFrame& frame, int stride = 1);
+
+// Throws Error(kInvalidInput) for no frames, a frame that is not CV_16UC1 or does not match
+// its intrinsics, a non-rigid pose, or frames without any object pixel.
+QueryCap BuildQueryCap(std::span<const DepthFrame> frames,
+                       const Quantiser& quantiser,
+                       const QueryCapOptions& options = {});
+
+// The standard solid angle whose cap half-angle is nearest `half_angle_rad`.
+SolidAngle NearestStandardSolidAngle(double half_angle_rad);
+
+}  // namespace capgrasp

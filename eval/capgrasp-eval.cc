@@ -1,0 +1,720 @@
+// capgrasp-eval: accuracy experiments over a release (issue 3, items 6 and 7).
+//
+//   capgrasp-eval retrieval --db FILE --classes FILE.cla --mode capset|scan|baselines
+//                           --json OUT.json --plot OUT.png [options]
+//   capgrasp-eval --help
+//
+// Exit status: 0 on success, 2 for bad usage or input (stderr says what), 1 for other failures.
+#include <Eigen/Core>
+#include <Eigen/Geometry>
+#include <algorithm>
+#include <atomic>
+#include <cmath>
+#include <cstdint>
+#include <cstdio>
+#include <filesystem>
+#include <fstream>
+#include <iomanip>
+#include <iostream>
+#include <map>
+#include <memory>
+#include <mutex>
+#include <nlohmann/json.hpp>
+#include <numbers>
+#include <optional>
+#include <set>
+#include <sstream>
+#include <string>
+#include <vector>
+
+#include "capgrasp/build/sources.h"
+#include "capgrasp/eval/d2.h"
+#include "capgrasp/eval/plot.h"
+#include "capgrasp/eval/retrieval_measures.h"
+#include "capgrasp/eval/zernike.h"
+#include "capgrasp/features/bag.h"
+#include "capgrasp/features/codebook.h"
+#include "capgrasp/geometry/mesh.h"
+#include "capgrasp/geometry/stats.h"
+#include "capgrasp/query/scan_cap.h"
+#include "capgrasp/store/features_store.h"
+#include "capgrasp/store/release_store.h"
+#include "capgrasp/util/error.h"
+#include "capgrasp/util/parallel.h"
+#include "capgrasp/util/progress.h"
+#include "capgrasp/util/strings.h"
+#include "capgrasp/views/camera.h"
+#include "capgrasp/views/embree_scene.h"
+#include "capgrasp/views/sensor.h"
+#include "capgrasp/views/viewpoints.h"
+
+namespace {
+
+namespace fs = std::filesystem;
+using capgrasp::SolidAngle;
+using capgrasp::eval::RetrievalResult;
+
+constexpr const char* kUsage = R"(usage:
+  capgrasp-eval retrieval --db RELEASE --classes FILE.cla --mode capset|scan|baselines
+                          --json OUT.json --plot OUT.png
+                          [--omega LIST] [--keep-own-model] [--baselines zernike,d2|none]
+                          [--scan-centres N] [--framing sphere|silhouette] [--jobs N] [--quiet]
+  capgrasp-eval --help
+
+Shape-retrieval benchmark of the seed paper's Figure 2 on a classified collection: nearest
+neighbour, first and second tier, E-measure (top 32), DCG and precision at 20 recall levels
+(psbTable / psbPlot definitions, shared/reference/retrieval-evaluation.md), micro-averaged over
+the queries (macro in the JSON too). Classes of 2 or fewer members give no queries.
+
+  --db          the release (capgrasp-build); CapSet modes need its view bags
+                (capgrasp-build --stages features,codebook,bags)
+  --classes     PSB .cla file; its ids are matched to the release's model names (a name equal to
+                the id, or a letter prefix plus the id, as CAPOD's m12 for id 12)
+  --mode        capset: every model's CapSet against every other model's (eq. 2), the paper's
+                        Figure 2; the query's own model is excluded from its ranking
+                scan:   query caps built from simulated sensor views of each model (640 x 480,
+                        fx = fy = 525 px, 0.5 to 1.0 m away, Kinect-like noise): a camera at the
+                        centre direction and a ring on the cap boundary of the given Omega, for
+                        each of the model's 6 oriented-bounding-box face directions (one query
+                        each), searched against the other models' CapSets (eq. 1)
+                baselines: only the full-model baselines (needs meshes only)
+  --omega       comma-separated subset of 0,pi/3,pi,2pi,4pi (default: all five)
+  --keep-own-model  keep the query's own model in its ranking as a retrievable relevant item
+                (psbPlot's USE_QUERY counting); default: left out
+  --baselines   full-model baselines, zernike (3D Zernike, order 20, 64^3 shell) and/or d2 (D2
+                shape distribution); default zernike,d2 ; none to skip. They are emitted once,
+                with omega "4pi" and mode "full_model"
+  --scan-centres  scan mode: how many of the 6 bounding-box face directions to use (1..6,
+                default 6)
+  --framing     scan mode: canonical framing of the release's views, when its parameters do
+                not record it (default: from the release, else silhouette)
+  --jobs        threads (default: all)
+  --quiet       no progress on stderr
+
+Output: a table on stdout (method, mode, omega, nn, ft, st, e, dcg, P at recall 0.05), the JSON
+{"records": [{"method", "mode", "omega", "nn", "first_tier", "second_tier", "e_measure", "dcg",
+"precision_at_recall": [20 values], "own_model", "queries", "macro": {...}}], ...} and a PNG of
+the precision-recall curves (one per Omega plus the baselines).
+)";
+
+struct UsageError {
+  std::string message;
+};
+
+struct Args {
+  std::map<std::string, std::string> values;
+  bool Has(const std::string& k) const { return values.count(k) > 0; }
+  std::optional<std::string> Get(const std::string& k) const {
+    auto it = values.find(k);
+    return it == values.end() ? std::nullopt : std::optional<std::string>(it->second);
+  }
+  std::string Required(const std::string& k) const {
+    auto it = values.find(k);
+    if (it == values.end()) throw UsageError{k + " is required"};
+    return it->second;
+  }
+};
+
+Args ParseArgs(const std::vector<std::string>& argv,
+               const std::set<std::string>& valued,
+               const std::set<std::string>& switches) {
+  Args args;
+  for (std::size_t i = 0; i < argv.size(); ++i) {
+    const std::string& flag = argv[i];
+    if (args.Has(flag)) throw UsageError{flag + " given twice"};
+    if (switches.count(flag)) {
+      args.values[flag] = "";
+    } else if (valued.count(flag)) {
+      if (i + 1 >= argv.size()) throw UsageError{flag + " needs a value"};
+      args.values[flag] = argv[++i];
+    } else {
+      throw UsageError{"unknown argument '" + flag + "'"};
+    }
+  }
+  return args;
+}
+
+int IntArg(const std::string& text, const std::string& flag, long long lo, long long hi) {
+  const long long v = capgrasp::ParseInt(text, flag);
+  if (v < lo || v > hi)
+    throw UsageError{flag + ": " + text + " is out of range [" + std::to_string(lo) + ", " +
+                     std::to_string(hi) + "]"};
+  return static_cast<int>(v);
+}
+
+// ---------------------------------------------------------------------------------------------
+// The collection: .cla members found in the release, in .cla order.
+
+struct Item {
+  std::string id;         // .cla model id
+  std::string class_name;
+  std::int64_t model_id;  // in the release
+  std::string model_name;
+};
+
+// A release model name for a .cla id: equal, or a letter prefix plus the id (CAPOD m12 <- 12).
+bool NameMatchesId(const std::string& name, const std::string& id) {
+  if (name == id) return true;
+  if (name.size() <= id.size() || name.compare(name.size() - id.size(), id.size(), id) != 0)
+    return false;
+  for (std::size_t i = 0; i + id.size() < name.size(); ++i) {
+    if (!std::isalpha(static_cast<unsigned char>(name[i]))) return false;
+  }
+  return true;
+}
+
+std::vector<Item> MatchItems(capgrasp::store::ReleaseStore& release, const fs::path& cla,
+                             std::vector<std::string>* missing) {
+  const capgrasp::build::Classification classes = capgrasp::build::ReadClassification(cla);
+  const std::vector<capgrasp::store::ModelRecord> models = release.Models();
+  std::map<std::string, const capgrasp::store::ModelRecord*> by_name;
+  for (const auto& m : models) by_name[m.name] = &m;
+  std::vector<Item> items;
+  std::set<std::int64_t> used;
+  for (const auto& [id, cls] : classes.members) {
+    const capgrasp::store::ModelRecord* hit = nullptr;
+    if (auto it = by_name.find(id); it != by_name.end()) {
+      hit = it->second;
+    } else {
+      for (const auto& m : models) {
+        if (NameMatchesId(m.name, id)) {
+          if (hit) {
+            throw capgrasp::Error(capgrasp::ErrorKind::kInvalidInput,
+                                  cla.string() + ": id '" + id + "' matches models '" +
+                                      hit->name + "' and '" + m.name + "'");
+          }
+          hit = &m;
+        }
+      }
+    }
+    if (!hit || used.count(hit->model_id)) {
+      missing->push_back(id);
+      continue;
+    }
+    used.insert(hit->model_id);
+    items.push_back({id, cls, hit->model_id, hit->name});
+  }
+  return items;
+}
+
+// ---------------------------------------------------------------------------------------------
+// Records of the run.
+
+struct Record {
+  std::string method;  // capset, zernike, d2
+  std::string mode;    // capset, scan, full_model
+  std::string omega;   // 0, pi/3, pi, 2pi, 4pi
+  RetrievalResult result;
+  std::string note;
+};
+
+nlohmann::json ScoresJson(const capgrasp::eval::Scores& s) {
+  return {{"nn", s.nn},
+          {"first_tier", s.first_tier},
+          {"second_tier", s.second_tier},
+          {"e_measure", s.e_measure},
+          {"dcg", s.dcg},
+          {"precision_at_recall",
+           std::vector<double>(s.precision_at_recall.begin(), s.precision_at_recall.end())}};
+}
+
+// ---------------------------------------------------------------------------------------------
+// CapSets.
+
+std::vector<std::vector<capgrasp::Bag>> LoadItemBags(capgrasp::store::ReleaseStore& release,
+                                                     const std::vector<Item>& items) {
+  const char* hint = "run capgrasp-build --stages features,codebook,bags first";
+  std::int64_t rows = 0;
+  {
+    auto st = release.db().Prepare(
+        "SELECT count(*) FROM sqlite_master WHERE type = 'table' AND name = 'view_bags'");
+    if (st.Step() && st.Int(0) > 0) {
+      auto count = release.db().Prepare("SELECT count(*) FROM view_bags");
+      if (count.Step()) rows = count.Int(0);
+    }
+  }
+  if (rows == 0) {
+    throw capgrasp::Error(capgrasp::ErrorKind::kInvalidInput,
+                          "the release has no view bags: " + std::string(hint));
+  }
+  const auto all = capgrasp::store::LoadAllViewBags(release.db());
+  std::vector<std::vector<capgrasp::Bag>> out;
+  std::vector<std::string> lacking;
+  int bits = -1;
+  for (const Item& item : items) {
+    auto it = all.find(item.model_id);
+    std::vector<capgrasp::Bag> bags(capgrasp::kNumViews);
+    int have = 0;
+    if (it != all.end()) {
+      for (const auto& vb : it->second) {
+        if (vb.view_index < 0 || vb.view_index >= capgrasp::kNumViews) continue;
+        bags[vb.view_index] = vb.bag;
+        ++have;
+        if (bits < 0) bits = vb.bag.num_bits();
+        if (vb.bag.num_bits() != bits) {
+          throw capgrasp::Error(capgrasp::ErrorKind::kDatabase,
+                                "model '" + item.model_name + "': bags of " +
+                                    std::to_string(vb.bag.num_bits()) + " bits, others " +
+                                    std::to_string(bits));
+        }
+      }
+    }
+    if (have != capgrasp::kNumViews) lacking.push_back(item.model_name);
+    out.push_back(std::move(bags));
+  }
+  if (!lacking.empty()) {
+    std::string list;
+    for (std::size_t i = 0; i < lacking.size() && i < 5; ++i) list += (i ? ", " : "") + lacking[i];
+    if (lacking.size() > 5) list += ", ...";
+    throw capgrasp::Error(capgrasp::ErrorKind::kInvalidInput,
+                          std::to_string(lacking.size()) + " of " + std::to_string(items.size()) +
+                              " models lack the bags of their 60 views (" + list + "): " + hint);
+  }
+  return out;
+}
+
+std::vector<capgrasp::CapSet> MakeCapSets(const std::vector<std::vector<capgrasp::Bag>>& bags,
+                                          SolidAngle omega, int jobs) {
+  std::vector<capgrasp::CapSet> sets(bags.size());
+  capgrasp::ParallelFor(bags.size(), jobs, [&](std::size_t i) {
+    sets[i] = capgrasp::MakeCapSet(bags[i], omega);
+  });
+  return sets;
+}
+
+capgrasp::CapIndex MakeIndex(const std::vector<capgrasp::CapSet>& sets) {
+  capgrasp::CapIndex index(sets.front().caps.front().num_bits());
+  for (const auto& s : sets) index.Add(s);
+  return index;
+}
+
+RetrievalResult CapSetRetrieval(const capgrasp::eval::Labels& labels,
+                                const std::vector<std::vector<capgrasp::Bag>>& bags,
+                                SolidAngle omega, const capgrasp::eval::RetrievalOptions& options,
+                                int jobs, bool quiet) {
+  const std::vector<capgrasp::CapSet> sets = MakeCapSets(bags, omega, jobs);
+  const capgrasp::CapIndex index = MakeIndex(sets);
+  const std::size_t n = sets.size();
+  std::vector<double> matrix(n * n);
+  capgrasp::Progress progress("capset " + std::string(capgrasp::SolidAngleName(omega)), n, quiet);
+  capgrasp::ParallelFor(n, jobs, [&](std::size_t q) {
+    const std::vector<capgrasp::CapMatch> matches = index.MatchAll(sets[q]);
+    for (const auto& m : matches) matrix[q * n + m.model] = m.distance;
+    progress.Advance();
+  });
+  progress.Finish();
+  return capgrasp::eval::EvaluateMatrix(labels, matrix, options);
+}
+
+// ---------------------------------------------------------------------------------------------
+// Scan mode.
+
+// Query-cap options matching the release: its build parameters, where they record the framing,
+// the canonical view and SIFT options (searched by key anywhere in the JSON).
+const nlohmann::json* FindKey(const nlohmann::json& j, const std::string& key) {
+  if (j.is_object()) {
+    if (auto it = j.find(key); it != j.end()) return &*it;
+    for (const auto& [k, v] : j.items()) {
+      if (const nlohmann::json* hit = FindKey(v, key)) return hit;
+    }
+  }
+  return nullptr;
+}
+
+capgrasp::QueryCapOptions QueryOptionsFromRelease(capgrasp::store::ReleaseStore& release,
+                                                  const std::optional<std::string>& framing_flag,
+                                                  std::string* note) {
+  capgrasp::QueryCapOptions o;
+  nlohmann::json params;
+  if (auto text = release.ParametersJson()) params = nlohmann::json::parse(*text, nullptr, false);
+  std::vector<std::string> found;
+  if (const nlohmann::json* f = FindKey(params, "framing"); f && f->is_string()) {
+    o.framing = capgrasp::ParseFraming(f->get<std::string>());
+    found.push_back("framing");
+  }
+  if (const nlohmann::json* c = FindKey(params, "canonical"); c && c->is_object()) {
+    o.canonical.size = c->value("size", o.canonical.size);
+    o.canonical.fill = c->value("fill", o.canonical.fill);
+    o.canonical.depth_levels_per_pixel =
+        c->value("depth_levels_per_pixel", o.canonical.depth_levels_per_pixel);
+    o.canonical.min_pixels = c->value("min_pixels", o.canonical.min_pixels);
+    found.push_back("canonical");
+  }
+  if (const nlohmann::json* d = FindKey(params, "distance_factor"); d && d->is_number()) {
+    o.sphere_distance_factor = d->get<double>();
+    found.push_back("distance_factor");
+  }
+  if (const nlohmann::json* s = FindKey(params, "sift"); s && s->is_object()) {
+    if (s->contains("sampling"))
+      o.sift.sampling = s->at("sampling") == "dense" ? capgrasp::SiftSampling::kDense
+                                                     : capgrasp::SiftSampling::kDetector;
+    o.sift.max_features = s->value("max_features", o.sift.max_features);
+    o.sift.octave_layers = s->value("octave_layers", o.sift.octave_layers);
+    o.sift.contrast_threshold = s->value("contrast_threshold", o.sift.contrast_threshold);
+    o.sift.edge_threshold = s->value("edge_threshold", o.sift.edge_threshold);
+    o.sift.sigma = s->value("sigma", o.sift.sigma);
+    o.sift.dense_step_px = s->value("dense_step_px", o.sift.dense_step_px);
+    o.sift.dense_size_px = s->value("dense_size_px", o.sift.dense_size_px);
+    found.push_back("sift");
+  }
+  if (framing_flag) o.framing = capgrasp::ParseFraming(*framing_flag);
+  *note = "query options: framing " + std::string(capgrasp::FramingName(o.framing)) +
+          (found.empty() ? " (release parameters record none of framing/canonical/sift: defaults)"
+                         : "");
+  o.canonical.Validate();
+  o.sift.Validate();
+  return o;
+}
+
+// SplitMix64 finaliser: per-camera seeds and distances from (model, centre, camera).
+std::uint64_t Mix(std::uint64_t x) {
+  x += 0x9E3779B97F4A7C15ull;
+  x = (x ^ (x >> 30)) * 0xBF58476D1CE4E5B9ull;
+  x = (x ^ (x >> 27)) * 0x94D049BB133111EBull;
+  return x ^ (x >> 31);
+}
+
+// Camera directions for a cap of `omega` around `center`: the centre, and a ring on the cap
+// boundary (3 cameras for pi/3, 4 for pi and 2pi; 4pi: a ring of 4 at 90 degrees and the
+// antipode), so the scan's estimated Omega is the nominal one.
+std::vector<Eigen::Vector3d> CameraDirections(const Eigen::Vector3d& center, SolidAngle omega) {
+  std::vector<Eigen::Vector3d> dirs = {center};
+  if (omega == SolidAngle::k0) return dirs;
+  const double theta = omega == SolidAngle::k4Pi ? std::numbers::pi / 2
+                                                 : capgrasp::CapHalfAngle(capgrasp::Steradians(omega));
+  const int ring = omega == SolidAngle::kPiOver3 ? 3 : 4;
+  const Eigen::Vector3d a = center.unitOrthogonal();
+  const Eigen::Vector3d b = center.cross(a);
+  for (int k = 0; k < ring; ++k) {
+    const double phi = 2 * std::numbers::pi * k / ring;
+    dirs.push_back(std::cos(theta) * center +
+                   std::sin(theta) * (std::cos(phi) * a + std::sin(phi) * b));
+  }
+  if (omega == SolidAngle::k4Pi) dirs.push_back(-center);
+  return dirs;
+}
+
+struct ScanSetup {
+  capgrasp::QueryCapOptions query;
+  int centres = 6;
+  bool quiet = false;
+  int jobs = 0;
+};
+
+// Query caps of every item at one Omega: items x centres, in that order.
+std::vector<capgrasp::QueryCap> ScanQueries(const std::vector<capgrasp::Mesh>& meshes,
+                                            const capgrasp::Quantiser& quantiser,
+                                            SolidAngle omega, const ScanSetup& setup,
+                                            std::atomic<int>* omega_mismatches) {
+  const std::size_t n = meshes.size();
+  const int c = setup.centres;
+  std::vector<capgrasp::QueryCap> caps(n * c);
+  capgrasp::EmbreeDevice device("threads=1");
+  capgrasp::Progress progress("scan " + std::string(capgrasp::SolidAngleName(omega)), n,
+                              setup.quiet);
+  capgrasp::ParallelFor(n, setup.jobs, [&](std::size_t i) {
+    capgrasp::Mesh mesh = meshes[i];
+    capgrasp::MeshStats stats = capgrasp::ComputeMeshStats(mesh);
+    // Unitless collections: bring objects to a graspable size (bounding radius 0.15 m).
+    if (stats.sphere_radius_m < 0.02 || stats.sphere_radius_m > 0.45) {
+      mesh.Scale(0.15 / stats.sphere_radius_m);
+      stats = capgrasp::ComputeMeshStats(mesh);
+    }
+    const capgrasp::EmbreeScene scene(device, mesh);
+    const Eigen::Vector3d target = stats.sphere_center;
+    const capgrasp::PinholeIntrinsics intrinsics;  // 640 x 480, fx = fy = 525
+    for (int k = 0; k < c; ++k) {
+      const Eigen::Vector3d centre = (k % 2 == 0 ? 1.0 : -1.0) * stats.obb.axes.col(k / 2);
+      std::vector<capgrasp::DepthFrame> frames;
+      const auto dirs = CameraDirections(centre, omega);
+      for (std::size_t f = 0; f < dirs.size(); ++f) {
+        const std::uint64_t h = Mix((static_cast<std::uint64_t>(i) << 20) ^ (k << 8) ^ f);
+        const double distance = std::max(0.5 + 0.5 * (h >> 11) * 0x1.0p-53,
+                                         stats.sphere_radius_m + 0.2);
+        const Eigen::Isometry3d pose =
+            capgrasp::LookAt(target + distance * dirs[f].normalized(), target);
+        capgrasp::SensorNoise noise;
+        noise.enabled = true;
+        noise.seed = h;
+        frames.push_back({capgrasp::RenderSensorView(scene, intrinsics, pose, noise, 1),
+                          intrinsics, pose});
+      }
+      capgrasp::QueryCap q = capgrasp::BuildQueryCap(frames, quantiser, setup.query);
+      if (q.omega != omega) ++*omega_mismatches;
+      q.canonical_views.clear();
+      q.points.clear();
+      caps[i * c + k] = std::move(q);
+    }
+    progress.Advance();
+  });
+  progress.Finish();
+  return caps;
+}
+
+// ---------------------------------------------------------------------------------------------
+// Baselines.
+
+template <typename Descriptor, typename Distance>
+RetrievalResult DescriptorRetrieval(const capgrasp::eval::Labels& labels,
+                                    const std::vector<capgrasp::Mesh>& meshes,
+                                    const std::string& name, Descriptor descriptor,
+                                    Distance distance,
+                                    const capgrasp::eval::RetrievalOptions& options, int jobs,
+                                    bool quiet) {
+  const std::size_t n = meshes.size();
+  std::vector<std::vector<double>> d(n);
+  {
+    capgrasp::Progress progress(name, n, quiet);
+    capgrasp::ParallelFor(n, jobs, [&](std::size_t i) {
+      d[i] = descriptor(meshes[i]);
+      progress.Advance();
+    });
+  }
+  std::vector<double> matrix(n * n);
+  capgrasp::ParallelFor(n, jobs, [&](std::size_t i) {
+    for (std::size_t j = 0; j < n; ++j) matrix[i * n + j] = distance(d[i], d[j]);
+  });
+  return capgrasp::eval::EvaluateMatrix(labels, matrix, options);
+}
+
+// ---------------------------------------------------------------------------------------------
+
+std::string Fixed(double v, int digits = 3) {
+  std::ostringstream s;
+  s << std::fixed << std::setprecision(digits) << v;
+  return s.str();
+}
+
+std::string CurveLabel(const Record& r) {
+  if (r.method == "zernike") return "3D Zernike (full model)";
+  if (r.method == "d2") return "D2 shape distribution (full model)";
+  std::string omega = r.omega == "0" ? "0" : r.omega;
+  return std::string(r.mode == "scan" ? "scan cap" : "CapSet") + ", Omega = " + omega;
+}
+
+int RunRetrieval(const std::vector<std::string>& argv) {
+  const Args args = ParseArgs(argv,
+                              {"--db", "--classes", "--mode", "--json", "--plot", "--omega",
+                               "--baselines", "--jobs", "--scan-centres", "--framing"},
+                              {"--keep-own-model", "--quiet"});
+  const fs::path db_path = args.Required("--db");
+  const fs::path cla_path = args.Required("--classes");
+  const std::string mode = args.Required("--mode");
+  if (mode != "capset" && mode != "scan" && mode != "baselines")
+    throw UsageError{"--mode: '" + mode + "' is not capset, scan or baselines"};
+  const fs::path json_path = args.Required("--json");
+  const fs::path plot_path = args.Required("--plot");
+  std::vector<SolidAngle> omegas(capgrasp::kStandardSolidAngles.begin(),
+                                 capgrasp::kStandardSolidAngles.end());
+  if (auto list = args.Get("--omega")) {
+    omegas.clear();
+    for (const std::string& item : capgrasp::SplitString(*list, ',')) {
+      const SolidAngle o = capgrasp::ParseSolidAngle(item);
+      if (std::find(omegas.begin(), omegas.end(), o) == omegas.end()) omegas.push_back(o);
+    }
+    if (omegas.empty()) throw UsageError{"--omega: empty list"};
+  }
+  bool zernike = true, d2 = true;
+  if (auto list = args.Get("--baselines")) {
+    zernike = d2 = false;
+    for (const std::string& item : capgrasp::SplitString(*list, ',')) {
+      if (item == "zernike") zernike = true;
+      else if (item == "d2") d2 = true;
+      else if (item != "none") throw UsageError{"--baselines: unknown baseline '" + item + "' (zernike, d2, none)"};
+    }
+  }
+  if (mode == "baselines" && !zernike && !d2) throw UsageError{"--mode baselines with --baselines none: nothing to do"};
+  const int jobs = args.Has("--jobs") ? IntArg(args.Required("--jobs"), "--jobs", 0, 4096) : 0;
+  const bool quiet = args.Has("--quiet");
+  const bool keep = args.Has("--keep-own-model");
+  ScanSetup scan;
+  scan.jobs = jobs;
+  scan.quiet = quiet;
+  if (auto c = args.Get("--scan-centres")) scan.centres = IntArg(*c, "--scan-centres", 1, 6);
+  if (auto f = args.Get("--framing")) capgrasp::ParseFraming(*f);  // checked before any work
+  // Output paths are checked before hours of work.
+  for (const fs::path& p : {json_path, plot_path}) {
+    const fs::path dir = p.has_parent_path() ? p.parent_path() : fs::path(".");
+    if (!fs::is_directory(dir))
+      throw capgrasp::Error(capgrasp::ErrorKind::kIo, p.string() + ": directory " + dir.string() + " does not exist");
+  }
+
+  if (!fs::is_regular_file(db_path))
+    throw capgrasp::Error(capgrasp::ErrorKind::kInvalidInput, "--db: no such release file " + db_path.string());
+  if (!fs::is_regular_file(cla_path))
+    throw capgrasp::Error(capgrasp::ErrorKind::kInvalidInput, "--classes: no such file " + cla_path.string());
+  auto release = capgrasp::store::ReleaseStore::OpenReadOnly(db_path);
+  std::vector<std::string> missing;
+  const std::vector<Item> items = MatchItems(release, cla_path, &missing);
+  if (items.empty())
+    throw capgrasp::Error(capgrasp::ErrorKind::kInvalidInput,
+                          "none of the models of " + cla_path.string() + " is in " + db_path.string() +
+                              " (ids are matched to model names)");
+  if (!missing.empty()) {
+    std::cerr << "capgrasp-eval: note: " << missing.size() << " .cla ids are not in the release (first: '"
+              << missing.front() << "'); evaluating the " << items.size() << " found\n";
+  }
+  std::vector<std::string> class_names;
+  for (const Item& it : items) class_names.push_back(it.class_name);
+  const capgrasp::eval::Labels labels = capgrasp::eval::MakeLabels(class_names);
+  const capgrasp::eval::RetrievalOptions options{.leave_own_model_out = !keep};
+  const std::string own = keep ? "kept" : "left_out";
+
+  std::vector<Record> records;
+  std::vector<std::string> notes;
+  std::vector<std::vector<capgrasp::Bag>> bags;
+  if (mode != "baselines") bags = LoadItemBags(release, items);
+
+  std::vector<capgrasp::Mesh> meshes;
+  if (mode == "scan" || zernike || d2) {
+    capgrasp::Progress progress("load meshes", items.size(), quiet);
+    for (const Item& it : items) {
+      meshes.push_back(release.LoadMesh(it.model_id));
+      progress.Advance();
+    }
+  }
+
+  if (mode == "capset") {
+    for (SolidAngle omega : omegas) {
+      records.push_back({"capset", "capset", std::string(capgrasp::SolidAngleName(omega)),
+                         CapSetRetrieval(labels, bags, omega, options, jobs, quiet), ""});
+    }
+  } else if (mode == "scan") {
+    const std::optional<capgrasp::Codebook> codebook = capgrasp::store::LoadCodebook(release.db());
+    if (!codebook)
+      throw capgrasp::Error(capgrasp::ErrorKind::kInvalidInput,
+                            "the release has no codebook: run capgrasp-build --stages features,codebook,bags first");
+    const capgrasp::Quantiser quantiser(*codebook);
+    std::string note;
+    scan.query = QueryOptionsFromRelease(release, args.Get("--framing"), &note);
+    notes.push_back(note);
+    for (SolidAngle omega : omegas) {
+      std::atomic<int> mismatches{0};
+      const std::vector<capgrasp::QueryCap> caps = ScanQueries(meshes, quantiser, omega, scan, &mismatches);
+      const std::vector<capgrasp::CapSet> sets = MakeCapSets(bags, omega, jobs);
+      const capgrasp::CapIndex index = MakeIndex(sets);
+      std::vector<capgrasp::eval::QueryRanking> rankings(caps.size());
+      std::atomic<long long> features{0}, empty{0};
+      capgrasp::ParallelFor(caps.size(), jobs, [&](std::size_t q) {
+        features += caps[q].features;
+        if (caps[q].cap.Empty()) ++empty;
+        rankings[q].query_item = static_cast<int>(q / scan.centres);
+        for (const auto& m : index.MatchAll(caps[q].cap))
+          rankings[q].results.push_back({m.model, m.distance});
+      });
+      const std::string name(capgrasp::SolidAngleName(omega));
+      std::string rec_note = std::to_string(caps.size()) + " queries, " +
+                             Fixed(static_cast<double>(features) / caps.size(), 1) +
+                             " features per query, " + std::to_string(empty.load()) +
+                             " empty caps, " + std::to_string(mismatches.load()) +
+                             " with an estimated Omega other than " + name;
+      records.push_back({"capset", "scan", name,
+                         capgrasp::eval::EvaluateRankings(labels, rankings, options), rec_note});
+    }
+  }
+  if (zernike) {
+    records.push_back({"zernike", "full_model", "4pi",
+                       DescriptorRetrieval(
+                           labels, meshes, "zernike",
+                           [](const capgrasp::Mesh& m) { return capgrasp::eval::ZernikeDescriptor(m); },
+                           capgrasp::eval::L2Distance, options, jobs, quiet),
+                       "order 20, 64^3 area-weighted surface shell, L2"});
+  }
+  if (d2) {
+    records.push_back({"d2", "full_model", "4pi",
+                       DescriptorRetrieval(
+                           labels, meshes, "d2",
+                           [](const capgrasp::Mesh& m) { return capgrasp::eval::D2Descriptor(m); },
+                           capgrasp::eval::L1Distance, options, jobs, quiet),
+                       "2^18 pairs, 64 bins over 3 x mean distance, L1"});
+  }
+
+  // Table.
+  std::cout << "retrieval on " << items.size() << " models, " << labels.class_names.size()
+            << " classes (" << cla_path.filename().string() << "), query's own model " << own << "\n";
+  for (const std::string& n : notes) std::cout << n << "\n";
+  std::cout << std::left << std::setw(9) << "method" << std::setw(12) << "mode" << std::setw(7)
+            << "omega" << std::right << std::setw(8) << "queries" << std::setw(7) << "nn"
+            << std::setw(7) << "ft" << std::setw(7) << "st" << std::setw(7) << "e" << std::setw(7)
+            << "dcg" << std::setw(9) << "P@0.05" << "\n";
+  for (const Record& r : records) {
+    const auto& s = r.result.micro;
+    std::cout << std::left << std::setw(9) << r.method << std::setw(12) << r.mode << std::setw(7)
+              << r.omega << std::right << std::setw(8) << r.result.queries.size() << std::setw(7)
+              << Fixed(s.nn) << std::setw(7) << Fixed(s.first_tier) << std::setw(7)
+              << Fixed(s.second_tier) << std::setw(7) << Fixed(s.e_measure) << std::setw(7)
+              << Fixed(s.dcg) << std::setw(9) << Fixed(s.precision_at_recall[0]) << "\n";
+  }
+  for (const Record& r : records) {
+    if (!r.note.empty()) std::cout << "  " << r.method << " " << r.mode << " " << r.omega << ": " << r.note << "\n";
+  }
+
+  // JSON.
+  nlohmann::json out;
+  out["records"] = nlohmann::json::array();
+  for (const Record& r : records) {
+    nlohmann::json j = ScoresJson(r.result.micro);
+    j["method"] = r.method;
+    j["mode"] = r.mode;
+    j["omega"] = r.omega;
+    j["own_model"] = own;
+    j["queries"] = r.result.queries.size();
+    j["macro"] = ScoresJson(r.result.macro);
+    if (!r.note.empty()) j["note"] = r.note;
+    out["records"].push_back(j);
+  }
+  out["dataset"] = {{"db", db_path.string()},
+                    {"classes", cla_path.string()},
+                    {"models", items.size()},
+                    {"num_classes", labels.class_names.size()},
+                    {"cla_ids_not_in_release", missing.size()}};
+  {
+    std::ofstream f(json_path);
+    f << std::setw(2) << out << "\n";
+    f.close();
+    if (!f) throw capgrasp::Error(capgrasp::ErrorKind::kIo, "cannot write " + json_path.string());
+  }
+
+  // Plot.
+  std::vector<capgrasp::eval::PlotCurve> curves;
+  for (const Record& r : records) {
+    capgrasp::eval::PlotCurve c{.label = CurveLabel(r), .recall = {}, .precision = {}};
+    for (int j = 0; j < capgrasp::eval::kRecallLevels; ++j) {
+      c.recall.push_back((j + 1) / 20.0);
+      c.precision.push_back(r.result.micro.precision_at_recall[j]);
+    }
+    curves.push_back(std::move(c));
+  }
+  const std::string title = "Precision / recall: " + cla_path.stem().string() + ", " +
+                            (mode == "scan" ? "scan queries" : mode == "capset" ? "CapSet vs CapSet" : "full models") +
+                            ", own model " + (keep ? "kept" : "left out");
+  capgrasp::eval::WritePrecisionRecallPng(plot_path, curves, {.title = title});
+  std::cout << "wrote " << json_path.string() << " and " << plot_path.string() << "\n";
+  return 0;
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  std::vector<std::string> args(argv + 1, argv + argc);
+  for (const std::string& a : args) {
+    if (a == "--help" || a == "-h") {
+      std::cout << kUsage;
+      return 0;
+    }
+  }
+  try {
+    if (args.empty()) throw UsageError{"no arguments"};
+    if (args[0] == "retrieval") return RunRetrieval({args.begin() + 1, args.end()});
+    throw UsageError{"unknown command '" + args[0] + "' (known: retrieval)"};
+  } catch (const UsageError& e) {
+    std::cerr << "capgrasp-eval: " << e.message << "\n(see capgrasp-eval --help)\n";
+    return 2;
+  } catch (const capgrasp::Error& e) {
+    std::cerr << "capgrasp-eval: " << capgrasp::ErrorKindName(e.kind()) << ": " << e.what() << "\n";
+    return e.kind() == capgrasp::ErrorKind::kInvalidInput ? 2 : 1;
+  } catch (const std::exception& e) {
+    std::cerr << "capgrasp-eval: " << e.what() << "\n";
+    return 1;
+  }
+}

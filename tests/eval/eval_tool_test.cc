@@ -1,0 +1,218 @@
+// End-to-end checks of capgrasp-eval retrieval (skipped when it has not been built): argument
+// errors, a release without bags, the baselines and CapSet modes on a tiny release made here.
+#include <gtest/gtest.h>
+
+#include <cstdlib>
+#include <fstream>
+#include <nlohmann/json.hpp>
+#include <opencv2/imgcodecs.hpp>
+#include <sstream>
+#include <string>
+
+#include "capgrasp/features/bag.h"
+#include "capgrasp/features/codebook.h"
+#include "capgrasp/geometry/mesh.h"
+#include "capgrasp/geometry/stats.h"
+#include "capgrasp/store/features_store.h"
+#include "capgrasp/store/release_store.h"
+#include "capgrasp/views/viewpoints.h"
+#include "test_support.h"
+
+namespace capgrasp {
+namespace {
+
+namespace fs = std::filesystem;
+
+fs::path Tool() { return testing::BinaryDir() / "eval" / "capgrasp-eval"; }
+
+int RunTool(const std::string& args, const fs::path& dir, std::string* err = nullptr,
+            std::string* out = nullptr) {
+  const std::string command = Tool().string() + " " + args + " > " + (dir / "stdout.txt").string() +
+                              " 2> " + (dir / "stderr.txt").string();
+  const int status = std::system(command.c_str());
+  auto slurp = [](const fs::path& p) {
+    std::ifstream f(p);
+    std::stringstream s;
+    s << f.rdbuf();
+    return s.str();
+  };
+  if (err) *err = slurp(dir / "stderr.txt");
+  if (out) *out = slurp(dir / "stdout.txt");
+  return WIFEXITED(status) ? WEXITSTATUS(status) : -1;
+}
+
+// Three classes of three models (boxes, spheres, cylinders of slightly different sizes), ids
+// 1..9 named m1..m9 in the release (the CAPOD naming), and the .cla naming them by number.
+// With `bags`, each model gets 60 view bags that share class-specific codewords.
+void MakeRelease(const fs::path& dir, bool bags) {
+  auto release = store::ReleaseStore::OpenForWriting(dir / "r.db");
+  release.InitRelease(R"({"test":1})", "[]");
+  if (bags) {  // a codebook of 128 arbitrary words (scan mode quantises with it)
+    Codebook codebook;
+    codebook.method = CodebookMethod::kKMeans;
+    codebook.parameters_json = "{}";
+    codebook.words = FloatRows(128, kSiftDims);
+    for (std::size_t i = 0; i < codebook.words.data.size(); ++i)
+      codebook.words.data[i] = static_cast<float>((i * 2654435761u) % 97);
+    store::SaveCodebook(release.db(), codebook);
+  }
+  std::ofstream cla(dir / "c.cla");
+  cla << "PSB 1\n3 9\n\n";
+  const char* classes[3] = {"box", "sphere", "cylinder"};
+  for (int c = 0; c < 3; ++c) {
+    cla << classes[c] << " 0 3\n";
+    for (int k = 0; k < 3; ++k) {
+      const double s = 0.1 * (1 + 0.15 * k);
+      const Mesh mesh = c == 0 ? MakeBox({s, 0.6 * s, 0.3 * s})
+                               : c == 1 ? MakeSphere(s / 2, 32, 16) : MakeCylinder(s / 4, s);
+      store::ModelRecord model;
+      const int id = 3 * c + k + 1;
+      model.name = std::string("m").append(std::to_string(id));
+      model.class_name = classes[c];
+      model.source_path = (fs::path("/x") / model.name).replace_extension(".obj").string();
+      model.stats = ComputeMeshStats(mesh);
+      const auto model_id = release.InsertModel(model, mesh, {1.0}, 0.0);
+      cla << id << "\n";
+      if (!bags) continue;
+      std::vector<store::ViewRecord> views;
+      std::vector<store::ViewBag> vb;
+      for (int v = 0; v < kNumViews; ++v) {
+        store::ViewRecord r;
+        r.model_id = model_id;
+        r.view_index = v;
+        r.direction = ViewDirections()[v];
+        r.width = r.height = 8;
+        r.camera_distance_m = 1;
+        r.fov_rad = 0.5;
+        r.pixels = 1;
+        r.image_png = {0};
+        views.push_back(r);
+        Bag bag(128);
+        for (int w = 0; w < 6; ++w) bag.Set(20 * c + w);   // the class's words
+        bag.Set(60 + (id * 7 + v) % 60);                    // a per-model, per-view word
+        vb.push_back({v, bag});
+      }
+      release.EnsureViewpoints(std::vector<Eigen::Vector3d>(ViewDirections().begin(), ViewDirections().end()));
+      release.InsertViews(model_id, views, 0.0);
+      store::InsertViewBags(release.db(), model_id, vb, 0.0);
+    }
+    cla << "\n";
+  }
+}
+
+class EvalTool : public ::testing::Test {
+ protected:
+  void SetUp() override {
+    if (!fs::exists(Tool())) GTEST_SKIP() << "capgrasp-eval not built at " << Tool();
+  }
+};
+
+TEST_F(EvalTool, HelpAndArgumentErrors) {
+  const auto dir = testing::ScratchDir("eval_args");
+  std::string err, out;
+  EXPECT_EQ(RunTool("--help", dir, nullptr, &out), 0);
+  EXPECT_NE(out.find("--keep-own-model"), std::string::npos);
+  EXPECT_EQ(RunTool("", dir, &err), 2);
+  EXPECT_EQ(RunTool("frobnicate", dir, &err), 2);
+  EXPECT_NE(err.find("unknown command"), std::string::npos);
+  const std::string base = "retrieval --db " + (dir / "none.db").string() + " --classes " +
+                           (dir / "c.cla").string() + " --json " + (dir / "o.json").string() +
+                           " --plot " + (dir / "o.png").string();
+  EXPECT_EQ(RunTool(base, dir, &err), 2);  // no --mode
+  EXPECT_NE(err.find("--mode is required"), std::string::npos);
+  EXPECT_EQ(RunTool(base + " --mode sideways", dir, &err), 2);
+  EXPECT_NE(err.find("--mode"), std::string::npos);
+  EXPECT_EQ(RunTool(base + " --mode capset --omega pi/2", dir, &err), 2);
+  EXPECT_EQ(RunTool(base + " --mode capset --baselines sh", dir, &err), 2);
+  EXPECT_NE(err.find("unknown baseline"), std::string::npos);
+  EXPECT_EQ(RunTool(base + " --mode capset --jobs -3", dir, &err), 2);
+  EXPECT_EQ(RunTool(base + " --mode capset --bogus", dir, &err), 2);
+  EXPECT_EQ(RunTool(base + " --mode capset", dir, &err), 2);  // missing release
+  EXPECT_NE(err.find("no such release file"), std::string::npos);
+}
+
+TEST_F(EvalTool, ReleaseWithoutBagsSaysWhatToRun) {
+  const auto dir = testing::ScratchDir("eval_nobags");
+  MakeRelease(dir, false);
+  std::string err;
+  const std::string cmd = "retrieval --db " + (dir / "r.db").string() + " --classes " +
+                          (dir / "c.cla").string() + " --mode capset --quiet --json " +
+                          (dir / "o.json").string() + " --plot " + (dir / "o.png").string();
+  EXPECT_EQ(RunTool(cmd, dir, &err), 2);
+  EXPECT_NE(err.find("capgrasp-build --stages features,codebook,bags"), std::string::npos) << err;
+}
+
+TEST_F(EvalTool, BaselinesOnTinyRelease) {
+  const auto dir = testing::ScratchDir("eval_baselines");
+  MakeRelease(dir, false);
+  std::string err, out;
+  const std::string cmd = "retrieval --db " + (dir / "r.db").string() + " --classes " +
+                          (dir / "c.cla").string() + " --mode baselines --quiet --jobs 2 --json " +
+                          (dir / "o.json").string() + " --plot " + (dir / "o.png").string();
+  ASSERT_EQ(RunTool(cmd, dir, &err, &out), 0) << err;
+  std::ifstream f(dir / "o.json");
+  const nlohmann::json j = nlohmann::json::parse(f);
+  ASSERT_EQ(j["records"].size(), 2u);
+  for (const auto& r : j["records"]) {
+    EXPECT_EQ(r["omega"], "4pi");
+    EXPECT_EQ(r["precision_at_recall"].size(), 20u);
+    EXPECT_EQ(r["queries"], 9);
+    EXPECT_GE(r["nn"].get<double>(), 0.0);
+  }
+  // Boxes, spheres and cylinders are told apart by D2.
+  EXPECT_EQ(j["records"][1]["method"], "d2");
+  EXPECT_GT(j["records"][1]["nn"].get<double>(), 0.6);
+  const cv::Mat png = cv::imread((dir / "o.png").string());
+  EXPECT_EQ(png.cols, 960);
+  EXPECT_EQ(png.rows, 720);
+}
+
+TEST_F(EvalTool, CapSetModeOnSyntheticBags) {
+  const auto dir = testing::ScratchDir("eval_capset");
+  MakeRelease(dir, true);
+  std::string err, out;
+  const std::string cmd = "retrieval --db " + (dir / "r.db").string() + " --classes " +
+                          (dir / "c.cla").string() + " --mode capset --baselines none --quiet --json " +
+                          (dir / "o.json").string() + " --plot " + (dir / "o.png").string();
+  ASSERT_EQ(RunTool(cmd, dir, &err, &out), 0) << err;
+  std::ifstream f(dir / "o.json");
+  const nlohmann::json j = nlohmann::json::parse(f);
+  ASSERT_EQ(j["records"].size(), 5u);
+  const char* omegas[5] = {"0", "pi/3", "pi", "2pi", "4pi"};
+  for (int i = 0; i < 5; ++i) {
+    const auto& r = j["records"][i];
+    EXPECT_EQ(r["method"], "capset");
+    EXPECT_EQ(r["mode"], "capset");
+    EXPECT_EQ(r["omega"], omegas[i]);
+    EXPECT_EQ(r["own_model"], "left_out");
+    // Class words dominate every bag: retrieval is perfect.
+    EXPECT_DOUBLE_EQ(r["nn"].get<double>(), 1.0);
+    EXPECT_DOUBLE_EQ(r["first_tier"].get<double>(), 1.0);
+    EXPECT_DOUBLE_EQ(r["dcg"].get<double>(), 1.0);
+  }
+  EXPECT_NE(out.find("capset"), std::string::npos);
+}
+
+TEST_F(EvalTool, ScanModeRunsEndToEnd) {
+  // Real sensor renders, SIFT and quantisation against arbitrary words: checks the plumbing
+  // (records, query counts, own model left out), not the figures.
+  const auto dir = testing::ScratchDir("eval_scan");
+  MakeRelease(dir, true);
+  std::string err, out;
+  const std::string cmd = "retrieval --db " + (dir / "r.db").string() + " --classes " +
+                          (dir / "c.cla").string() +
+                          " --mode scan --omega 0,pi --scan-centres 1 --baselines none --quiet"
+                          " --jobs 2 --json " + (dir / "o.json").string() + " --plot " +
+                          (dir / "o.png").string();
+  ASSERT_EQ(RunTool(cmd, dir, &err, &out), 0) << err;
+  std::ifstream f(dir / "o.json");
+  const nlohmann::json j = nlohmann::json::parse(f);
+  ASSERT_EQ(j["records"].size(), 2u);
+  EXPECT_EQ(j["records"][0]["mode"], "scan");
+  EXPECT_EQ(j["records"][1]["omega"], "pi");
+  EXPECT_EQ(j["records"][0]["queries"], 9);
+  EXPECT_EQ(j["records"][0]["precision_at_recall"].size(), 20u);
+}
+
+}  // namespace
+}  // namespace capgrasp
