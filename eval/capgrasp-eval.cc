@@ -439,7 +439,16 @@ std::vector<capgrasp::QueryCap> ScanQueries(const std::vector<capgrasp::Mesh>& m
         frames.push_back({capgrasp::RenderSensorView(scene, intrinsics, pose, noise, 1),
                           intrinsics, pose});
       }
-      capgrasp::QueryCap q = capgrasp::BuildQueryCap(frames, quantiser, setup.query);
+      capgrasp::QueryCap q;
+      try {
+        q = capgrasp::BuildQueryCap(frames, quantiser, setup.query);
+      } catch (const capgrasp::Error& e) {
+        // A view that sees nothing (a flat model edge-on) is a failed query, not a failed run:
+        // its empty cap ranks every model at distance 1.
+        if (e.kind() != capgrasp::ErrorKind::kInvalidInput) throw;
+        q.cap = capgrasp::Bag(quantiser.size());
+        q.omega = omega;
+      }
       if (q.omega != omega) ++*omega_mismatches;
       q.canonical_views.clear();
       q.points.clear();

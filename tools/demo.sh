@@ -19,7 +19,7 @@ for f in "$sh3f"/*.sh3f; do
 done
 "$bin/tools/capgrasp-sh3f" "${catalogs[@]}" --max-size-cm 30 --out "$demo/manifest.csv"
 "$bin/builder/capgrasp-build" --input "$demo/manifest.csv" --out "$demo/release.db" \
-  --dump-views "$demo/views"
+  --dump-views "$demo/views" --codebook-words 500 --codebook-knn 100
 # A query as a sensor sees it: a coffee mug of the release, seen by a Kinect-like camera
 # (640 x 480, f = 525 px) from 0.6 m, with sensor noise. Sweet Home 3D models are y-up.
 mug=$(sqlite3 "$demo/release.db" "SELECT model_id FROM models WHERE name LIKE 'Coffee mug%' ORDER BY model_id LIMIT 1")
