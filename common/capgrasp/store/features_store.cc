@@ -1,5 +1,7 @@
 #include "capgrasp/store/features_store.h"
 
+#include "capgrasp/store/blob.h"
+
 #include <bit>
 #include <cstring>
 #include <string>
@@ -9,25 +11,6 @@
 
 namespace capgrasp::store {
 namespace {
-
-static_assert(std::endian::native == std::endian::little,
-              "blobs are stored little-endian by memcpy; add byte swapping for this platform");
-
-template <typename T>
-std::vector<std::uint8_t> Bytes(const T* data, std::size_t count) {
-  std::vector<std::uint8_t> bytes(count * sizeof(T));
-  if (count) std::memcpy(bytes.data(), data, bytes.size());
-  return bytes;
-}
-
-template <typename T>
-void Unpack(const std::vector<std::uint8_t>& bytes, std::size_t count, T* out,
-            const std::string& what) {
-  if (bytes.size() != count * sizeof(T))
-    ThrowDatabase(what + ": blob of " + std::to_string(bytes.size()) + " bytes, expected " +
-                  std::to_string(count * sizeof(T)));
-  if (count) std::memcpy(out, bytes.data(), bytes.size());
-}
 
 void CheckView(int view_index, const char* what) {
   if (view_index < 0 || view_index >= kNumViews)
@@ -60,10 +43,10 @@ ViewFeatures ReadFeatures(const Statement& st) {
   if (count < 0 || dims != 128) ThrowDatabase(what + ": bad count or dims");
   v.keypoints.resize(static_cast<std::size_t>(count));
   static_assert(sizeof(SiftKeypoint) == 4 * sizeof(float));
-  Unpack(st.Blob(4), static_cast<std::size_t>(count) * 4,
+  FromBlob(st.Blob(4), static_cast<std::size_t>(count) * 4,
          reinterpret_cast<float*>(v.keypoints.data()), what + " (keypoints)");
   v.descriptors.resize(static_cast<std::size_t>(count * dims));
-  Unpack(st.Blob(5), v.descriptors.size(), v.descriptors.data(), what + " (descriptors)");
+  FromBlob(st.Blob(5), v.descriptors.size(), v.descriptors.data(), what + " (descriptors)");
   return v;
 }
 
@@ -76,7 +59,7 @@ ViewBag ReadBag(const Statement& st) {
   const std::int64_t bits = st.Int(2);
   if (bits < 1 || bits > (1 << 30)) ThrowDatabase(what + ": bad num_bits");
   std::vector<std::uint64_t> words(static_cast<std::size_t>((bits + 63) / 64));
-  Unpack(st.Blob(4), words.size(), words.data(), what + " (bits)");
+  FromBlob(st.Blob(4), words.size(), words.data(), what + " (bits)");
   try {
     b.bag = Bag::FromWords(static_cast<int>(bits), std::move(words));
   } catch (const Error& e) {
@@ -106,7 +89,7 @@ void InsertViewFeatures(Database& db,
     st.Bind(1, model_id)
         .Bind(2, v.view_index)
         .Bind(3, static_cast<std::int64_t>(v.keypoints.size()))
-        .BindBlob(4, Bytes(reinterpret_cast<const float*>(v.keypoints.data()),
+        .BindBlob(4, ToBlob(reinterpret_cast<const float*>(v.keypoints.data()),
                            v.keypoints.size() * 4))
         .BindBlob(5, v.descriptors)
         .Run();
@@ -147,7 +130,7 @@ void SaveCodebook(Database& db, const Codebook& cb) {
       .Bind(2, cb.parameters_json)
       .Bind(3, static_cast<std::int64_t>(cb.words.rows))
       .Bind(4, cb.words.cols)
-      .BindBlob(5, Bytes(cb.words.data.data(), cb.words.data.size()))
+      .BindBlob(5, ToBlob(cb.words.data.data(), cb.words.data.size()))
       .Bind(6, static_cast<std::int64_t>(cb.stats.training_features))
       .Bind(7, cb.stats.iterations)
       .Bind(8, cb.stats.converged ? 1 : 0)
@@ -177,7 +160,7 @@ std::optional<Codebook> LoadCodebook(Database& db) {
   if (words < 1 || dims < 1 || words * dims > (std::int64_t{1} << 32))
     ThrowDatabase("codebook: bad shape " + std::to_string(words) + " x " + std::to_string(dims));
   cb.words = FloatRows(static_cast<std::size_t>(words), static_cast<int>(dims));
-  Unpack(st.Blob(4), cb.words.data.size(), cb.words.data.data(), "codebook (vectors)");
+  FromBlob(st.Blob(4), cb.words.data.size(), cb.words.data.data(), "codebook (vectors)");
   cb.stats.training_features = static_cast<std::size_t>(st.Int(5));
   cb.stats.iterations = static_cast<int>(st.Int(6));
   cb.stats.converged = st.Int(7) != 0;
@@ -205,7 +188,7 @@ void InsertViewBags(Database& db,
         .Bind(2, b.view_index)
         .Bind(3, b.bag.num_bits())
         .Bind(4, b.bag.Count())
-        .BindBlob(5, Bytes(b.bag.words().data(), b.bag.words().size()))
+        .BindBlob(5, ToBlob(b.bag.words().data(), b.bag.words().size()))
         .Run();
   }
   MarkStage(db, model_id, kBagsStage, seconds);

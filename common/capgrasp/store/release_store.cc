@@ -3,33 +3,13 @@
 #include <bit>
 #include <cstring>
 
+#include "capgrasp/store/blob.h"
 #include "capgrasp/store/schema_sql.h"
 #include "capgrasp/util/error.h"
 #include "capgrasp/util/strings.h"
 
 namespace capgrasp::store {
 namespace {
-
-static_assert(std::endian::native == std::endian::little,
-              "blobs are stored little-endian by memcpy; add byte swapping for this platform");
-
-template <typename T>
-std::vector<std::uint8_t> ToBytes(const T* data, std::size_t count) {
-  std::vector<std::uint8_t> bytes(count * sizeof(T));
-  if (count) std::memcpy(bytes.data(), data, bytes.size());
-  return bytes;
-}
-
-template <typename T>
-std::vector<T> FromBytes(const std::vector<std::uint8_t>& bytes, std::size_t count,
-                         const std::string& what) {
-  if (bytes.size() != count * sizeof(T))
-    ThrowDatabase(what + ": blob of " + std::to_string(bytes.size()) + " bytes, expected " +
-                  std::to_string(count * sizeof(T)));
-  std::vector<T> out(count);
-  if (count) std::memcpy(out.data(), bytes.data(), bytes.size());
-  return out;
-}
 
 constexpr const char* kModelColumns =
     "model_id, name, class, source_path, units, metres_per_unit, mass_kg, num_vertices, "
@@ -63,7 +43,7 @@ ModelRecord ReadModel(const Statement& st) {
   vec(s.aabb_min);
   vec(s.aabb_max);
   vec(s.obb.center);
-  const auto axes = FromBytes<double>(st.Blob(c++), 9, "models.obb_axes");
+  const auto axes = FromBlob<double>(st.Blob(c++), 9, "models.obb_axes");
   s.obb.axes = Eigen::Map<const Eigen::Matrix3d>(axes.data());
   vec(s.obb.size);
   vec(s.sphere_center);
@@ -193,7 +173,7 @@ std::int64_t ReleaseStore::InsertModel(const ModelRecord& model,
   vec(s.aabb_min);
   vec(s.aabb_max);
   vec(s.obb.center);
-  ins.BindBlob(c++, ToBytes(s.obb.axes.data(), 9));
+  ins.BindBlob(c++, ToBlob(s.obb.axes.data(), 9));
   vec(s.obb.size);
   vec(s.sphere_center);
   ins.Bind(c++, s.sphere_radius_m);
@@ -214,8 +194,8 @@ std::int64_t ReleaseStore::InsertModel(const ModelRecord& model,
       .Bind(1, id)
       .Bind(2, static_cast<std::int64_t>(mesh.vertices.size()))
       .Bind(3, static_cast<std::int64_t>(mesh.triangles.size()))
-      .BindBlob(4, ToBytes(vertices.data(), vertices.size()))
-      .BindBlob(5, ToBytes(triangles.data(), triangles.size()))
+      .BindBlob(4, ToBlob(vertices.data(), vertices.size()))
+      .BindBlob(5, ToBlob(triangles.data(), triangles.size()))
       .Run();
   auto inst = db_.Prepare(
       "INSERT INTO model_instances (model_id, scale, sphere_radius_m) VALUES (?1, ?2, ?3)");
@@ -282,8 +262,8 @@ Mesh ReleaseStore::LoadMesh(std::int64_t model_id) {
   const auto nv = static_cast<std::size_t>(st.Int(0));
   const auto nt = static_cast<std::size_t>(st.Int(1));
   const std::string what = "meshes row of model " + std::to_string(model_id);
-  const auto v = FromBytes<float>(st.Blob(2), nv * 3, what + " (vertices)");
-  const auto t = FromBytes<std::int32_t>(st.Blob(3), nt * 3, what + " (triangles)");
+  const auto v = FromBlob<float>(st.Blob(2), nv * 3, what + " (vertices)");
+  const auto t = FromBlob<std::int32_t>(st.Blob(3), nt * 3, what + " (triangles)");
   Mesh mesh;
   mesh.vertices.resize(nv);
   for (std::size_t i = 0; i < nv; ++i) mesh.vertices[i] = {v[3 * i], v[3 * i + 1], v[3 * i + 2]};
