@@ -12,21 +12,21 @@ all: build
 deps:
 	./tools/install-deps.sh
 
-configure:
+configure: | deps
 	cmake -S . -B $(BUILD_DIR) -DCMAKE_BUILD_TYPE=Release
 
 build: configure
 	cmake --build $(BUILD_DIR) -j$(JOBS)
 
-test: deps build
+test: build
 	ctest --test-dir $(BUILD_DIR) --output-on-failure -j$(JOBS) --timeout 600
 
 # The demo: real household objects from Debian's sweethome3d-furniture (CC0 / CC-BY), at their
 # real size, built into a release; then a robot-like sensor view of one of them.
-demo: deps build
+demo: build
 	./tools/demo.sh "$(BIN)" "$(DEMO_DIR)" "$(SH3F_DIR)"
 
-bench: deps build
+bench: build
 	./tools/bench.sh "$(BIN)"
 
 clean:

@@ -100,6 +100,11 @@ int main(int argc, char** argv) {
       }
     }
     if (options.out.empty()) capgrasp::ThrowInvalid("--out FILE is required (see --help)");
+    if (options.inputs.empty() && options.stages.front() == "ingest")
+      capgrasp::ThrowInvalid("no --input given (see --help)");
+    if (options.view_resolution < 16 || options.view_resolution > 4096)
+      capgrasp::ThrowInvalid("--view-size " + std::to_string(options.view_resolution) +
+                             " is outside [16, 4096]");
     options.sift.Validate();
     options.codebook.Validate();
   } catch (const capgrasp::Error& e) {

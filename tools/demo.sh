@@ -4,6 +4,10 @@
 # render a noisy sensor view of one object as a robot's RGB-D camera would see it.
 set -euo pipefail
 bin=${1:-build}; demo=${2:-build/demo}; sh3f=${3:-/usr/share/sweethome3d/furniture}
+if ! ls "$sh3f"/*.sh3f >/dev/null 2>&1; then
+  echo "demo: no .sh3f catalogs in $sh3f (install Debian's sweethome3d-furniture: make deps)" >&2
+  exit 1
+fi
 mkdir -p "$demo/catalogs"
 catalogs=()
 for f in "$sh3f"/*.sh3f; do

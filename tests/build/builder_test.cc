@@ -227,3 +227,42 @@ TEST(Builder, EveryModelOfTheSharedDatasetsIngests) {
 
 }  // namespace
 }  // namespace capgrasp
+
+namespace capgrasp {
+namespace {
+
+TEST(Builder, ShapeMatchingStagesAndAStaleCodebookIsRefused) {
+  const auto dir = testing::ScratchDir("in");
+  testing::WriteOff(MakeBox({0.1, 0.05, 0.02}), dir / "box.off");
+  testing::WriteOff(MakeCylinder(0.03, 0.1, 24), dir / "cylinder.off");
+  Mesh l = MakeBox({0.1, 0.02, 0.02});
+  Mesh arm = MakeBox({0.02, 0.08, 0.02});
+  arm.Transform(Eigen::Affine3d(Eigen::Translation3d(0.04, 0.03, 0)));
+  l.Append(arm);
+  testing::WriteOff(l, dir / "ell.off");
+  const auto db = testing::ScratchDir("out") / "r.db";
+  const std::string base = BuildBinary() + " --input " + dir.string() + " --out " + db.string() +
+                           " --units m --view-size 128 --codebook-method kmeans"
+                           " --codebook-words 16 --quiet";
+  std::string out;
+  ASSERT_EQ(testing::RunCommand(base, &out), 0) << out;
+  {
+    store::Database d(db, store::Database::Mode::kReadOnly);
+    auto count = [&](const char* sql) {
+      auto st = d.Prepare(sql);
+      return st.Step() ? st.Int(0) : -1;
+    };
+    EXPECT_EQ(count("SELECT COUNT(*) FROM view_features"), 180);
+    EXPECT_GT(count("SELECT SUM(count) FROM view_features"), 180);  // features were found
+    EXPECT_EQ(count("SELECT COUNT(*) FROM codebook"), 1);
+    EXPECT_EQ(count("SELECT COUNT(*) FROM view_bags"), 180);
+    EXPECT_EQ(count("SELECT COUNT(*) FROM model_stages WHERE stage = 'codebook'"), 3);
+  }
+  // A model added later would be bagged against words trained without it: refused.
+  testing::WriteOff(MakeSphere(0.04, 24, 12), dir / "sphere.off");
+  EXPECT_EQ(testing::RunCommand(base, &out), 1) << out;
+  EXPECT_NE(out.find("after this release's codebook was built"), std::string::npos) << out;
+}
+
+}  // namespace
+}  // namespace capgrasp

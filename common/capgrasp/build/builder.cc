@@ -187,6 +187,18 @@ void DumpViews(store::ReleaseStore& release, const fs::path& dir) {
   }
 }
 
+// Models still missing `stage`, less those that failed it before (listed in rejects): a
+// rerun does not retry a reject.
+std::vector<std::int64_t> ModelsToDo(store::ReleaseStore& release, const std::string& stage) {
+  std::set<std::string> failed;
+  for (const auto& r : release.Rejects())
+    if (r.stage == stage) failed.insert(r.source_path);
+  std::vector<std::int64_t> ids;
+  for (auto id : release.ModelsMissingStage(stage))
+    if (failed.empty() || !failed.count(release.Model(id).source_path)) ids.push_back(id);
+  return ids;
+}
+
 }  // namespace
 
 std::vector<std::string> ParseStages(const std::string& text) {
@@ -216,6 +228,8 @@ std::string ParametersJson(const BuildOptions& options) {
   j["views"] = kNumViews;
   j["toy_reference_radius_m"] = kToyReferenceRadiusM;
   j["distance_factor"] = ModelViewOptions{}.distance_factor;
+  j["directory_units"] = LengthUnitName(options.directory_units);
+  j["classes"] = options.classes ? fs::absolute(*options.classes).string() : std::string();
   j["framing"] = FramingName(options.framing);
   const CanonicalViewOptions canonical{.size = options.view_resolution};
   j["canonical"] = {{"size", canonical.size},
@@ -302,7 +316,7 @@ BuildReport RunBuild(const BuildOptions& options) {
   if (has("render")) {
     const auto start = std::chrono::steady_clock::now();
     EmbreeDevice device("threads=" + std::to_string(jobs));
-    const auto ids = release.ModelsMissingStage("render");
+    const auto ids = ModelsToDo(release, "render");
     Progress progress("render", ids.size(), options.quiet);
     std::vector<store::ModelRecord> models;
     std::vector<Mesh> meshes;
@@ -347,7 +361,7 @@ BuildReport RunBuild(const BuildOptions& options) {
     cv::setNumThreads(1);
     const auto unrendered = release.ModelsMissingStage("render");  // ascending
     std::vector<std::int64_t> ids;  // models with views and without features
-    for (auto id : release.ModelsMissingStage(store::kFeaturesStage))
+    for (auto id : ModelsToDo(release, store::kFeaturesStage))
       if (!std::binary_search(unrendered.begin(), unrendered.end(), id)) ids.push_back(id);
     Progress progress("features", ids.size(), options.quiet);
     std::size_t done = 0;
@@ -401,7 +415,20 @@ BuildReport RunBuild(const BuildOptions& options) {
   if (has("codebook")) {
     const auto start = std::chrono::steady_clock::now();
     std::size_t done = 0;
-    if (!store::LoadCodebook(release.db())) {
+    const bool have_codebook = store::LoadCodebook(release.db()).has_value();
+    if (have_codebook) {
+      // Models that got features after the codebook was trained would be bagged against words
+      // that never saw them: a clean build would differ, so refuse.
+      const auto untrained = release.ModelsMissingStage("codebook");
+      const auto featureless = release.ModelsMissingStage(store::kFeaturesStage);
+      std::size_t stale = 0;
+      for (auto id : untrained)
+        if (!std::binary_search(featureless.begin(), featureless.end(), id)) ++stale;
+      if (stale > 0)
+        ThrowInvalid("codebook: " + std::to_string(stale) +
+                     " models got their features after this release's codebook was built; "
+                     "build the grown collection into a new release (--out)");
+    } else {
       // Training features: per model, the views chosen by the codebook options.
       std::vector<std::uint8_t> training;
       for (const auto& model : release.Models()) {
@@ -428,6 +455,19 @@ BuildReport RunBuild(const BuildOptions& options) {
         std::fprintf(stderr, "codebook: %s over %zu training features, %d words wanted\n",
                      std::string(CodebookMethodName(co.method)).c_str(), n, co.target_words);
       const Codebook codebook = BuildCodebook(training, co, nullptr);
+      // Marks first, codebook second: a build killed between the two has no codebook and
+      // simply trains it again.
+      {
+        store::Transaction tx(release.db());
+        auto mark = release.db().Prepare(
+            "INSERT OR REPLACE INTO model_stages (model_id, stage, finished_at, seconds) "
+            "VALUES (?1, 'codebook', ?2, 0)");
+        const auto featureless = release.ModelsMissingStage(store::kFeaturesStage);
+        for (const auto& model : release.Models())
+          if (!std::binary_search(featureless.begin(), featureless.end(), model.model_id))
+            mark.Bind(1, model.model_id).Bind(2, UtcNowIso8601()).Run();
+        tx.Commit();
+      }
       store::SaveCodebook(release.db(), codebook);
       if (!options.quiet)
         std::fprintf(stderr, "codebook: %d words (%s)\n", codebook.size(),
@@ -442,17 +482,16 @@ BuildReport RunBuild(const BuildOptions& options) {
     const auto codebook = store::LoadCodebook(release.db());
     if (!codebook) ThrowInvalid("bags: the release has no codebook; run the codebook stage first");
     const Quantiser quantiser(*codebook);
-    const auto ids = release.ModelsMissingStage(store::kBagsStage);
+    const auto featureless = release.ModelsMissingStage(store::kFeaturesStage);
+    std::vector<std::int64_t> ids;  // models with features and without bags
+    for (auto id : ModelsToDo(release, store::kBagsStage))
+      if (!std::binary_search(featureless.begin(), featureless.end(), id)) ids.push_back(id);
     Progress progress("bags", ids.size(), options.quiet);
     std::size_t done = 0;
     for (auto id : ids) {
       const auto t0 = std::chrono::steady_clock::now();
       const auto features = store::LoadViewFeatures(release.db(), id);
-      if (features.empty()) {
-        progress.Advance();
-        continue;
-      }
-      std::vector<store::ViewBag> bags;
+      std::vector<store::ViewBag> bags;  // none when the model has no feature rows
       for (const auto& f : features) {
         const auto words = quantiser.Nearest(f.descriptors, jobs);
         bags.push_back({f.view_index, Bag::FromCodewords(quantiser.size(), words)});

@@ -139,7 +139,7 @@ void AddClaInput(const fs::path& cla, const SourceOptions& options, Sources& out
         if (StemMatchesId(stem, id)) hits.insert(hits.end(), paths.begin(), paths.end());
     }
     if (hits.size() != 1) {
-      out.rejects.push_back({id, cla.string(),
+      out.rejects.push_back({id, cla.string() + "#" + id,
                              cla.string() + ": model id '" + id + "' matches " +
                                  std::to_string(hits.size()) + " mesh files (expected one)"});
       continue;

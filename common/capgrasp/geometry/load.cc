@@ -48,6 +48,12 @@ void AppendNode(const aiScene& scene, const aiNode& node, const aiMatrix4x4& par
     for (unsigned f = 0; f < mesh.mNumFaces; ++f) {
       const aiFace& face = mesh.mFaces[f];
       if (face.mNumIndices != 3) continue;  // triangulated already; skip points/lines
+      for (unsigned k = 0; k < 3; ++k) {
+        if (face.mIndices[k] >= mesh.mNumVertices)
+          ThrowInvalid(what + ": face " + std::to_string(f) + " refers to vertex " +
+                       std::to_string(face.mIndices[k]) + " of " +
+                       std::to_string(mesh.mNumVertices));
+      }
       out.triangles.emplace_back(offset + static_cast<int>(face.mIndices[0]),
                                  offset + static_cast<int>(face.mIndices[1]),
                                  offset + static_cast<int>(face.mIndices[2]));

@@ -5,6 +5,8 @@
 #include <cmath>
 #include <unordered_map>
 
+#include "capgrasp/util/error.h"
+
 namespace capgrasp {
 namespace {
 
@@ -30,9 +32,12 @@ bool IsClosed(const Mesh& mesh) {
   return true;
 }
 
+}  // namespace
+
 // Ritter's sphere, then passes that pull the centre toward the farthest point while that
 // shrinks the radius: within a few percent of the minimal sphere on typical meshes.
 void BoundingSphere(const std::vector<Eigen::Vector3d>& pts, Eigen::Vector3d& c, double& r) {
+  if (pts.empty()) ThrowInvalid("bounding sphere of no points");
   auto farthest = [&](const Eigen::Vector3d& from) {
     std::size_t best = 0;
     double bd = -1;
@@ -68,8 +73,6 @@ void BoundingSphere(const std::vector<Eigen::Vector3d>& pts, Eigen::Vector3d& c,
   r = best_r;
   for (const auto& p : pts) r = std::max(r, (p - c).norm());  // guarantee containment
 }
-
-}  // namespace
 
 MeshStats ComputeMeshStats(const Mesh& mesh) {
   MeshStats s;

@@ -36,4 +36,10 @@ struct MeshStats {
 
 MeshStats ComputeMeshStats(const Mesh& mesh);
 
+// A bounding sphere of points (Ritter's, then shrunk toward the minimal one; always contains
+// every point). Throws Error(kInvalidInput) for no points.
+void BoundingSphere(const std::vector<Eigen::Vector3d>& points,
+                    Eigen::Vector3d& center,
+                    double& radius);
+
 }  // namespace capgrasp

@@ -100,13 +100,7 @@ QueryCap BuildQueryCap(std::span<const DepthFrame> frames,
   Eigen::Vector3d sphere_c = q.centroid;
   double sphere_r = 0;
   if (options.framing == Framing::kSphere) {
-    Mesh cloud;
-    cloud.vertices.reserve(q.points.size());
-    for (const auto& p : q.points) cloud.vertices.push_back(p.cast<float>());
-    cloud.triangles.push_back({0, 0, 0});
-    const MeshStats s = ComputeMeshStats(cloud);
-    sphere_c = s.sphere_center;
-    sphere_r = s.sphere_radius_m;
+    BoundingSphere(q.points, sphere_c, sphere_r);
   }
 
   for (std::size_t i = 0; i < frames.size(); ++i) {

@@ -1,6 +1,7 @@
 #include "capgrasp/store/release_store.h"
 
-#include <bit>
+#include <algorithm>
+#include <nlohmann/json.hpp>
 #include <cstring>
 
 #include "capgrasp/store/blob.h"
@@ -119,9 +120,23 @@ void ReleaseStore::InitRelease(const std::string& parameters_json,
                    ": this release was built with other parameters; resume with the same "
                    "options or choose a new --out.\n  stored: " +
                    *existing + "\n  given:  " + parameters_json);
+    // Keep every input the release was ever built from, in first-seen order.
+    std::string stored;
+    {
+      auto st = db_.Prepare("SELECT sources_json FROM release WHERE id = 1");
+      if (st.Step()) stored = st.Text(0);
+    }
+    auto merged = nlohmann::json::parse(stored.empty() ? "[]" : stored, nullptr, false);
+    const auto given = nlohmann::json::parse(sources_json, nullptr, false);
+    if (merged.is_array() && given.is_array()) {
+      for (const auto& g : given)
+        if (std::find(merged.begin(), merged.end(), g) == merged.end()) merged.push_back(g);
+    } else {
+      merged = given;
+    }
     db_.Prepare("UPDATE release SET updated_at = ?1, sources_json = ?2 WHERE id = 1")
         .Bind(1, now)
-        .Bind(2, sources_json)
+        .Bind(2, merged.dump())
         .Run();
     return;
   }

@@ -30,10 +30,21 @@ void WarpDepth(const cv::Mat& depth, const cv::Mat& mask, const Eigen::Vector2d&
   cv::Mat m;
   mask.convertTo(m, CV_32F, 1.0 / 255.0);
   cv::Mat dm = depth.mul(m);
+  Eigen::Vector2d center_px = center;
+  if (scale < 1.0) {
+    // warpAffine has no area filter: shrink with cv::resize first, then only translate.
+    cv::Mat dm_small, m_small;
+    cv::resize(dm, dm_small, cv::Size(), scale, scale, cv::INTER_AREA);
+    cv::resize(m, m_small, cv::Size(), scale, scale, cv::INTER_AREA);
+    dm = dm_small;
+    m = m_small;
+    center_px = (center + Eigen::Vector2d(0.5, 0.5)) * scale - Eigen::Vector2d(0.5, 0.5);
+    scale = 1.0;
+  }
   const double c = 0.5 * (size - 1);
-  cv::Mat affine = (cv::Mat_<double>(2, 3) << scale, 0, c - scale * center.x(), 0, scale,
-                    c - scale * center.y());
-  const int interp = scale < 1.0 ? cv::INTER_AREA : cv::INTER_LINEAR;
+  cv::Mat affine = (cv::Mat_<double>(2, 3) << scale, 0, c - scale * center_px.x(), 0, scale,
+                    c - scale * center_px.y());
+  const int interp = cv::INTER_LINEAR;
   cv::Mat wd, wm;
   cv::warpAffine(dm, wd, affine, cv::Size(size, size), interp, cv::BORDER_CONSTANT, 0);
   cv::warpAffine(m, wm, affine, cv::Size(size, size), interp, cv::BORDER_CONSTANT, 0);
