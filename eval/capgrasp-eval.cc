@@ -86,6 +86,9 @@ the queries (macro in the JSON too). Classes of 2 or fewer members give no queri
                 with omega "4pi" and mode "full_model"
   --scan-centres  scan mode: how many of the 6 bounding-box face directions to use (1..6,
                 default 6)
+  --scan-cameras  scan mode: cap (default: as many cameras as the database cap has views, in
+                its layout, turned onto the centre direction) or ring (the centre and 3-4
+                cameras on the cap's boundary)
   --framing     scan mode: canonical framing of the release's views, when its parameters do
                 not record it (default: from the release, else silhouette)
   --jobs        threads (default: all)
@@ -377,6 +380,20 @@ std::uint64_t Mix(std::uint64_t x) {
 // Camera directions for a cap of `omega` around `center`: the centre, and a ring on the cap
 // boundary (3 cameras for pi/3, 4 for pi and 2pi; 4pi: a ring of 4 at 90 degrees and the
 // antipode), so the scan's estimated Omega is the nominal one.
+// Cameras with the database cap's own layout: the members of the cap around the lattice view
+// nearest `center`, rotated so that view falls on `center` (1, 4, 12, 30 or 60 cameras).
+std::vector<Eigen::Vector3d> CapCameraDirections(const Eigen::Vector3d& center, SolidAngle omega) {
+  const int v = capgrasp::NearestView(center);
+  const Eigen::Vector3d dv = capgrasp::ViewDirections()[v];
+  const Eigen::Quaterniond r = Eigen::Quaterniond::FromTwoVectors(dv, center.normalized());
+  std::vector<Eigen::Vector3d> dirs;
+  for (int m : capgrasp::CapMembers(v, omega)) dirs.push_back(r * capgrasp::ViewDirections()[m]);
+  // The centre camera first, so the query's central frame is the cap's centre.
+  std::stable_partition(dirs.begin(), dirs.end(),
+                        [&](const Eigen::Vector3d& d) { return (d - center.normalized()).norm() < 1e-9; });
+  return dirs;
+}
+
 std::vector<Eigen::Vector3d> CameraDirections(const Eigen::Vector3d& center, SolidAngle omega) {
   std::vector<Eigen::Vector3d> dirs = {center};
   if (omega == SolidAngle::k0) return dirs;
@@ -397,6 +414,9 @@ std::vector<Eigen::Vector3d> CameraDirections(const Eigen::Vector3d& center, Sol
 struct ScanSetup {
   capgrasp::QueryCapOptions query;
   int centres = 6;
+  // Cameras per query: the database cap's layout (true) or a centre plus a ring of 3-4 on
+  // the cap's boundary (false).
+  bool cap_cameras = true;
   bool quiet = false;
   int jobs = 0;
 };
@@ -426,7 +446,8 @@ std::vector<capgrasp::QueryCap> ScanQueries(const std::vector<capgrasp::Mesh>& m
     for (int k = 0; k < c; ++k) {
       const Eigen::Vector3d centre = (k % 2 == 0 ? 1.0 : -1.0) * stats.obb.axes.col(k / 2);
       std::vector<capgrasp::DepthFrame> frames;
-      const auto dirs = CameraDirections(centre, omega);
+      const auto dirs = setup.cap_cameras ? CapCameraDirections(centre, omega)
+                                          : CameraDirections(centre, omega);
       for (std::size_t f = 0; f < dirs.size(); ++f) {
         const std::uint64_t h = Mix((static_cast<std::uint64_t>(i) << 20) ^ (k << 8) ^ f);
         const double distance = std::max(0.5 + 0.5 * (h >> 11) * 0x1.0p-53,
@@ -504,7 +525,7 @@ std::string CurveLabel(const Record& r) {
 int RunRetrieval(const std::vector<std::string>& argv) {
   const Args args = ParseArgs(argv,
                               {"--db", "--classes", "--mode", "--json", "--plot", "--omega",
-                               "--baselines", "--jobs", "--scan-centres", "--framing"},
+                               "--baselines", "--jobs", "--scan-centres", "--scan-cameras", "--framing"},
                               {"--keep-own-model", "--quiet"});
   const fs::path db_path = args.Required("--db");
   const fs::path cla_path = args.Required("--classes");
@@ -540,6 +561,10 @@ int RunRetrieval(const std::vector<std::string>& argv) {
   scan.jobs = jobs;
   scan.quiet = quiet;
   if (auto c = args.Get("--scan-centres")) scan.centres = IntArg(*c, "--scan-centres", 1, 6);
+  if (auto c = args.Get("--scan-cameras")) {
+    if (*c != "cap" && *c != "ring") throw UsageError{"--scan-cameras: expected cap or ring, got '" + *c + "'"};
+    scan.cap_cameras = *c == "cap";
+  }
   if (auto f = args.Get("--framing")) capgrasp::ParseFraming(*f);  // checked before any work
   // Output paths are checked before hours of work.
   for (const fs::path& p : {json_path, plot_path}) {
