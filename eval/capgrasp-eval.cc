@@ -86,9 +86,9 @@ the queries (macro in the JSON too). Classes of 2 or fewer members give no queri
                 with omega "4pi" and mode "full_model"
   --scan-centres  scan mode: how many of the 6 bounding-box face directions to use (1..6,
                 default 6)
-  --scan-cameras  scan mode: cap (default: as many cameras as the database cap has views, in
-                its layout, turned onto the centre direction) or ring (the centre and 3-4
-                cameras on the cap's boundary)
+  --scan-cameras  scan mode: ring (default: the centre and 3-4 cameras on the cap's boundary)
+                or cap (as many cameras as the database cap has views, in its layout, turned
+                onto the centre direction)
   --framing     scan mode: canonical framing of the release's views, when its parameters do
                 not record it (default: from the release, else silhouette)
   --jobs        threads (default: all)
@@ -414,9 +414,10 @@ std::vector<Eigen::Vector3d> CameraDirections(const Eigen::Vector3d& center, Sol
 struct ScanSetup {
   capgrasp::QueryCapOptions query;
   int centres = 6;
-  // Cameras per query: the database cap's layout (true) or a centre plus a ring of 3-4 on
-  // the cap's boundary (false).
-  bool cap_cameras = true;
+  // Cameras per query: a centre plus a ring of 3-4 on the cap's boundary (false), or the
+  // database cap's own layout (true). On psb-subset at pi the ring scored NN 0.574 and the
+  // 12-camera layout 0.432: more noisy sensor features only widen the query's bag.
+  bool cap_cameras = false;
   bool quiet = false;
   int jobs = 0;
 };
