@@ -33,6 +33,8 @@ same --out skips every model already done and continues where the last run stopp
   --view-size N     depth view width and height in pixels (default 256)
   --framing F       how views become feature images: sphere (default: the model's bounding
                     sphere, the seed paper's) or silhouette (reproducible from a scan)
+  --rotate-views SEED    turn each model's 60 views by a random rotation (seeded per model),
+                    as if each model had a random pose
   --codebook-method M   affinity_propagation (default, the seed paper's) or kmeans
   --codebook-words N    words wanted (default 1500)
   --codebook-knn N      affinity propagation: neighbours per feature (default 500)
@@ -82,6 +84,10 @@ int main(int argc, char** argv) {
         options.view_resolution = static_cast<int>(capgrasp::ParseInt(value(), "--view-size"));
       } else if (arg == "--framing") {
         options.framing = capgrasp::ParseFraming(value());
+      } else if (arg == "--rotate-views") {
+        const long long seed = capgrasp::ParseInt(value(), "--rotate-views");
+        if (seed < 0) capgrasp::ThrowInvalid("--rotate-views: the seed must be >= 0");
+        options.view_rotation_seed = static_cast<std::uint64_t>(seed);
       } else if (arg == "--codebook-method") {
         options.codebook.method = capgrasp::ParseCodebookMethod(value());
       } else if (arg == "--codebook-words") {

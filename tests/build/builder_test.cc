@@ -266,3 +266,35 @@ TEST(Builder, ShapeMatchingStagesAndAStaleCodebookIsRefused) {
 
 }  // namespace
 }  // namespace capgrasp
+
+namespace capgrasp {
+namespace {
+
+TEST(Builder, RotatedViewLatticesKeepTheirAnglesAndDifferPerModel) {
+  const auto dir = testing::ScratchDir("in");
+  testing::WriteOff(MakeBox({0.1, 0.05, 0.02}), dir / "a.off");
+  testing::WriteOff(MakeBox({0.05, 0.1, 0.02}), dir / "b.off");
+  const auto db = testing::ScratchDir("out") / "r.db";
+  std::string out;
+  ASSERT_EQ(testing::RunCommand(BuildBinary() + " --input " + dir.string() + " --out " +
+                                    db.string() +
+                                    " --units m --view-size 32 --stages ingest,render"
+                                    " --rotate-views 7 --quiet",
+                                &out),
+            0)
+      << out;
+  auto release = store::ReleaseStore::OpenReadOnly(db);
+  const auto a = release.Views(1), b = release.Views(2);
+  ASSERT_EQ(a.size(), 60u);
+  ASSERT_EQ(b.size(), 60u);
+  // A rotation keeps every angle between views (so caps are unchanged)...
+  for (int i = 0; i < 60; i += 7)
+    for (int j = 0; j < 60; j += 5)
+      EXPECT_NEAR(a[i].direction.dot(a[j].direction), b[i].direction.dot(b[j].direction), 1e-9);
+  // ...and each model has its own.
+  EXPECT_LT(a[0].direction.dot(b[0].direction), 0.999);
+  EXPECT_NEAR(a[3].direction.norm(), 1.0, 1e-9);
+}
+
+}  // namespace
+}  // namespace capgrasp

@@ -7,6 +7,8 @@
 #include <nlohmann/json.hpp>
 #include <opencv2/core/utility.hpp>
 #include <opencv2/imgcodecs.hpp>
+#include <numbers>
+#include <random>
 #include <sstream>
 
 #include "capgrasp/build/sources.h"
@@ -100,6 +102,20 @@ IngestResult Ingest(const SourceItem& item) {
   return r;
 }
 
+// A uniformly random rotation (Shoemake's quaternion) drawn from the seed and the model's name,
+// so every rebuild turns each model the same way.
+Eigen::Matrix3d RandomRotation(std::uint64_t seed, const std::string& name) {
+  std::uint64_t h = seed ^ 0x9E3779B97F4A7C15ull;
+  for (unsigned char c : name) h = (h ^ c) * 0x100000001B3ull;  // FNV-1a
+  std::mt19937_64 rng(h);
+  std::uniform_real_distribution<double> u(0.0, 1.0);
+  const double u1 = u(rng), u2 = u(rng), u3 = u(rng);
+  const double a = std::sqrt(1 - u1), b = std::sqrt(u1);
+  const Eigen::Quaterniond q(a * std::sin(2 * std::numbers::pi * u2), a * std::cos(2 * std::numbers::pi * u2),
+                             b * std::sin(2 * std::numbers::pi * u3), b * std::cos(2 * std::numbers::pi * u3));
+  return q.normalized().toRotationMatrix();
+}
+
 struct RenderResult {
   bool ok = false;
   std::string reason;
@@ -124,8 +140,19 @@ RenderResult Render(const EmbreeDevice& device,
     ModelViewOptions view_options;
     view_options.resolution = options.view_resolution;
     view_options.jobs = 1;  // models already run in parallel
-    const auto views =
-        RenderModelViews(scene, model.stats.sphere_center, model.stats.sphere_radius_m, view_options);
+    std::vector<ModelView> views;
+    if (options.view_rotation_seed) {
+      // The model turned by a random rotation = its view lattice turned by the inverse: view i
+      // looks from R d_i. Cap membership is unchanged (angles between views are kept).
+      const Eigen::Matrix3d rotation = RandomRotation(*options.view_rotation_seed, model.name);
+      for (int i = 0; i < kNumViews; ++i)
+        views.push_back(RenderModelView(scene, model.stats.sphere_center,
+                                        model.stats.sphere_radius_m,
+                                        rotation * ViewDirections()[i], view_options, i));
+    } else {
+      views = RenderModelViews(scene, model.stats.sphere_center, model.stats.sphere_radius_m,
+                               view_options);
+    }
     for (const auto& v : views) {
       store::ViewRecord rec;
       rec.model_id = model.model_id;
@@ -231,6 +258,9 @@ std::string ParametersJson(const BuildOptions& options) {
   j["directory_units"] = LengthUnitName(options.directory_units);
   j["classes"] = options.classes ? fs::absolute(*options.classes).string() : std::string();
   j["framing"] = FramingName(options.framing);
+  j["view_rotation_seed"] = options.view_rotation_seed
+                                ? nlohmann::json(*options.view_rotation_seed)
+                                : nlohmann::json(nullptr);
   const CanonicalViewOptions canonical{.size = options.view_resolution};
   j["canonical"] = {{"size", canonical.size},
                     {"fill", canonical.fill},

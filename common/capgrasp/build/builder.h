@@ -48,6 +48,10 @@ struct BuildOptions {
   // kSphere frames the model's bounding sphere (the seed paper); kSilhouette frames the
   // silhouette with depth tied to the image scale, which a scan can reproduce.
   Framing framing = Framing::kSphere;
+  // When set, each model's view lattice is turned by a random rotation drawn from this seed
+  // and the model's name, as if the model had been given a random pose (canonically posed
+  // collections otherwise share the lattice between models and score unrealistically well).
+  std::optional<std::uint64_t> view_rotation_seed;
   // SIFT on each view.
   SiftOptions sift;
   // Codebook construction (jobs is taken from `jobs`).
