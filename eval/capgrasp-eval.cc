@@ -39,6 +39,7 @@
 #include "capgrasp/query/scan_cap.h"
 #include "capgrasp/store/features_store.h"
 #include "capgrasp/store/release_store.h"
+#include "capgrasp/util/cli_args.h"
 #include "capgrasp/util/error.h"
 #include "capgrasp/util/parallel.h"
 #include "capgrasp/util/progress.h"
@@ -100,50 +101,9 @@ Output: a table on stdout (method, mode, omega, nn, ft, st, e, dcg, P at recall 
 the precision-recall curves (one per Omega plus the baselines).
 )";
 
-struct UsageError {
-  std::string message;
-};
-
-struct Args {
-  std::map<std::string, std::string> values;
-  bool Has(const std::string& k) const { return values.count(k) > 0; }
-  std::optional<std::string> Get(const std::string& k) const {
-    auto it = values.find(k);
-    return it == values.end() ? std::nullopt : std::optional<std::string>(it->second);
-  }
-  std::string Required(const std::string& k) const {
-    auto it = values.find(k);
-    if (it == values.end()) throw UsageError{k + " is required"};
-    return it->second;
-  }
-};
-
-Args ParseArgs(const std::vector<std::string>& argv,
-               const std::set<std::string>& valued,
-               const std::set<std::string>& switches) {
-  Args args;
-  for (std::size_t i = 0; i < argv.size(); ++i) {
-    const std::string& flag = argv[i];
-    if (args.Has(flag)) throw UsageError{flag + " given twice"};
-    if (switches.count(flag)) {
-      args.values[flag] = "";
-    } else if (valued.count(flag)) {
-      if (i + 1 >= argv.size()) throw UsageError{flag + " needs a value"};
-      args.values[flag] = argv[++i];
-    } else {
-      throw UsageError{"unknown argument '" + flag + "'"};
-    }
-  }
-  return args;
-}
-
-int IntArg(const std::string& text, const std::string& flag, long long lo, long long hi) {
-  const long long v = capgrasp::ParseInt(text, flag);
-  if (v < lo || v > hi)
-    throw UsageError{flag + ": " + text + " is out of range [" + std::to_string(lo) + ", " +
-                     std::to_string(hi) + "]"};
-  return static_cast<int>(v);
-}
+using capgrasp::IntArg;
+using capgrasp::UsageError;
+using Args = capgrasp::CliArgs;
 
 // ---------------------------------------------------------------------------------------------
 // The collection: .cla members found in the release, in .cla order.
@@ -524,7 +484,7 @@ std::string CurveLabel(const Record& r) {
 }
 
 int RunRetrieval(const std::vector<std::string>& argv) {
-  const Args args = ParseArgs(argv,
+  const Args args = capgrasp::ParseCliArgs(argv,
                               {"--db", "--classes", "--mode", "--json", "--plot", "--omega",
                                "--baselines", "--jobs", "--scan-centres", "--scan-cameras", "--framing"},
                               {"--keep-own-model", "--quiet"});

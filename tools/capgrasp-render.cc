@@ -25,6 +25,7 @@
 #include "capgrasp/geometry/stats.h"
 #include "capgrasp/geometry/units.h"
 #include "capgrasp/store/release_store.h"
+#include "capgrasp/util/cli_args.h"
 #include "capgrasp/util/error.h"
 #include "capgrasp/util/strings.h"
 #include "capgrasp/views/camera.h"
@@ -67,9 +68,8 @@ its radius, each
 255, far 1, background 0) and DIR/contact_sheet.png.
 )";
 
-struct UsageError {
-  std::string message;
-};
+using capgrasp::UsageError;
+using Args = capgrasp::CliArgs;
 
 std::vector<double> Numbers(const std::string& text, const std::string& flag, std::size_t count) {
   const std::vector<std::string> items = capgrasp::SplitString(text, ',');
@@ -89,69 +89,6 @@ std::vector<double> Numbers(const std::string& text, const std::string& flag, st
 Eigen::Vector3d Vector3(const std::string& text, const std::string& flag) {
   const std::vector<double> v = Numbers(text, flag, 3);
   return {v[0], v[1], v[2]};
-}
-
-int Integer(const std::string& text, const std::string& flag, long long lo, long long hi) {
-  const long long v = capgrasp::ParseInt(text, flag);
-  if (v < lo || v > hi) {
-    throw UsageError{flag + ": " + text + " is out of range [" + std::to_string(lo) + ", " +
-                     std::to_string(hi) + "]"};
-  }
-  return static_cast<int>(v);
-}
-
-// Flags: name -> value ("" for switches). --pose may take 16 separate arguments.
-struct Args {
-  std::map<std::string, std::string> values;
-  bool Has(const std::string& k) const { return values.count(k) > 0; }
-  std::optional<std::string> Get(const std::string& k) const {
-    auto it = values.find(k);
-    return it == values.end() ? std::nullopt : std::optional<std::string>(it->second);
-  }
-  std::string Required(const std::string& k) const {
-    auto it = values.find(k);
-    if (it == values.end()) throw UsageError{k + " is required"};
-    return it->second;
-  }
-};
-
-Args ParseArgs(const std::vector<std::string>& argv,
-               const std::vector<std::string>& valued,
-               const std::vector<std::string>& switches) {
-  Args args;
-  auto is_in = [](const std::vector<std::string>& list, const std::string& s) {
-    return std::find(list.begin(), list.end(), s) != list.end();
-  };
-  for (std::size_t i = 0; i < argv.size(); ++i) {
-    const std::string& flag = argv[i];
-    if (args.Has(flag)) throw UsageError{flag + " given twice"};
-    if (is_in(switches, flag)) {
-      args.values[flag] = "";
-    } else if (is_in(valued, flag)) {
-      if (i + 1 >= argv.size()) throw UsageError{flag + " needs a value"};
-      std::string value = argv[++i];
-      if (flag == "--pose") {  // "a,b,...", "a b ...", or a mix: gather 16 numbers
-        auto count = [](const std::string& s) {
-          int n = 0;
-          for (const std::string& item : capgrasp::SplitString(s, ',')) n += !item.empty();
-          return n;
-        };
-        while (count(value) < 16 && i + 1 < argv.size() && argv[i + 1].rfind("--", 0) != 0) {
-          value += "," + argv[++i];
-        }
-        std::string compact;  // drop empty items left by "a, b" spellings
-        for (const std::string& item : capgrasp::SplitString(value, ',')) {
-          if (item.empty()) continue;
-          compact += (compact.empty() ? "" : ",") + item;
-        }
-        value = compact;
-      }
-      args.values[flag] = value;
-    } else {
-      throw UsageError{"unknown argument '" + flag + "'"};
-    }
-  }
-  return args;
 }
 
 // The mesh to render: a file (--mesh, --units), or a model of a release (--db, --model NAME
@@ -190,7 +127,7 @@ nlohmann::json PoseJson(const Eigen::Isometry3d& pose) {
 }
 
 int RunSensor(const std::vector<std::string>& argv) {
-  const Args args = ParseArgs(argv,
+  const Args args = capgrasp::ParseCliArgs(argv,
                               {"--mesh",
                                "--db",
                                "--model",
@@ -204,7 +141,8 @@ int RunSensor(const std::vector<std::string>& argv) {
                                "--jobs",
                                "--out",
                                "--pose-out"},
-                              {"--noise"});
+                              {"--noise"},
+                              {{"--pose", 16}});
   const std::filesystem::path out = args.Required("--out");
   const std::filesystem::path pose_out =
       args.Get("--pose-out") ? std::filesystem::path(*args.Get("--pose-out"))
@@ -237,7 +175,7 @@ int RunSensor(const std::vector<std::string>& argv) {
     if (s < 0) throw UsageError{"--seed must be >= 0"};
     noise.seed = static_cast<std::uint64_t>(s);
   }
-  const int jobs = args.Get("--jobs") ? Integer(*args.Get("--jobs"), "--jobs", 0, 4096) : 0;
+  const int jobs = args.Get("--jobs") ? capgrasp::IntArg(*args.Get("--jobs"), "--jobs", 0, 4096) : 0;
 
   const capgrasp::Mesh mesh = LoadArgsMesh(args);
   Eigen::Isometry3d pose;
@@ -300,17 +238,17 @@ int RunSensor(const std::vector<std::string>& argv) {
 }
 
 int RunViews(const std::vector<std::string>& argv) {
-  const Args args = ParseArgs(
+  const Args args = capgrasp::ParseCliArgs(
       argv,
       {"--mesh", "--db", "--model", "--units", "--out-dir", "--resolution", "--distance-factor", "--jobs"},
       {});
   const std::filesystem::path dir = args.Required("--out-dir");
   capgrasp::ModelViewOptions options;
-  if (auto r = args.Get("--resolution")) options.resolution = Integer(*r, "--resolution", 8, 4096);
+  if (auto r = args.Get("--resolution")) options.resolution = capgrasp::IntArg(*r, "--resolution", 8, 4096);
   if (auto f = args.Get("--distance-factor")) {
     options.distance_factor = capgrasp::ParseDouble(*f, "--distance-factor");
   }
-  if (auto j = args.Get("--jobs")) options.jobs = Integer(*j, "--jobs", 0, 4096);
+  if (auto j = args.Get("--jobs")) options.jobs = capgrasp::IntArg(*j, "--jobs", 0, 4096);
   options.Validate();
 
   const capgrasp::Mesh mesh = LoadArgsMesh(args);

@@ -1,0 +1,34 @@
+// Flag parsing shared by the command-line tools: "--flag value" and "--switch" arguments into
+// a map, with UsageError for a repeated, unknown or value-less flag (tools exit 2 on it).
+#pragma once
+
+#include <map>
+#include <optional>
+#include <string>
+#include <vector>
+
+namespace capgrasp {
+
+struct UsageError {
+  std::string message;
+};
+
+struct CliArgs {
+  std::map<std::string, std::string> values;  // flag -> value ("" for switches)
+  bool Has(const std::string& flag) const { return values.count(flag) > 0; }
+  std::optional<std::string> Get(const std::string& flag) const;
+  std::string Required(const std::string& flag) const;  // UsageError "<flag> is required"
+};
+
+// `gather`: flags whose value may be spread over several arguments ("a,b" or "a b ..."): the
+// following non-flag arguments are joined with commas until `count` items are collected
+// (capgrasp-render's 16-number --pose).
+CliArgs ParseCliArgs(const std::vector<std::string>& argv,
+                     const std::vector<std::string>& valued,
+                     const std::vector<std::string>& switches,
+                     const std::map<std::string, int>& gather = {});
+
+// An integer flag value in [lo, hi]; UsageError otherwise.
+int IntArg(const std::string& text, const std::string& flag, long long lo, long long hi);
+
+}  // namespace capgrasp
