@@ -217,6 +217,44 @@ void Swell(double core_distance,
     result->on_primitive = on_triangle;
 }
 
+// Squared lower bounds on the distance from a primitive to anything inside a node's box: the
+// largest of (1) the box against the primitive's mesh-frame bounds, (2) against its bounding
+// sphere and, for a box primitive, (3) the node box's bounds in the box frame against the box
+// (tight when the box is turned, where (1) is loose).
+class NodeBound {
+ public:
+  NodeBound(const Primitive& primitive, const Eigen::AlignedBox3d& query)
+      : query_(query),
+        centre_(primitive.pose.translation()),
+        sphere_(primitive.MaxDistanceFrom(centre_)),
+        is_box_(primitive.kind == Primitive::Kind::kBox),
+        rotation_t_(primitive.pose.linear().transpose()),
+        abs_rotation_t_(rotation_t_.cwiseAbs()),
+        half_(primitive.half_size) {}
+
+  double operator()(const Eigen::AlignedBox3d& box) const {
+    double best = BoxBoxSquaredDistance(box, query_);
+    const double to_centre = std::sqrt(box.squaredExteriorDistance(centre_));
+    const double s = std::max(0.0, to_centre - sphere_);
+    best = std::max(best, s * s);
+    if (is_box_) {
+      const Vec3 c = rotation_t_ * (box.center() - centre_);
+      const Vec3 e = abs_rotation_t_ * (0.5 * box.sizes());
+      const Vec3 gap = (c.cwiseAbs() - e - half_).cwiseMax(0.0);
+      best = std::max(best, gap.squaredNorm());
+    }
+    return best;
+  }
+
+ private:
+  Eigen::AlignedBox3d query_;
+  Vec3 centre_;
+  double sphere_;
+  bool is_box_;
+  Eigen::Matrix3d rotation_t_, abs_rotation_t_;
+  Vec3 half_;
+};
+
 }  // namespace
 
 Primitive Primitive::FromShape(const CollisionShape& shape, const Eigen::Isometry3d& shape_to_mesh) {
@@ -410,15 +448,7 @@ template <typename Visit>
 void MeshCollider::Traverse(const Primitive& primitive, const double& bound, Visit&& visit) const {
   const Eigen::AlignedBox3d query = primitive.Bounds();
   const Eigen::Isometry3d to_box = primitive.pose.inverse();
-  // A second lower bound, tighter for turned boxes: the bounding sphere against the node box.
-  const Eigen::Vector3d centre = primitive.pose.translation();
-  const double sphere = primitive.MaxDistanceFrom(centre);
-  auto lower2 = [&](const Eigen::AlignedBox3d& box) {
-    const double aabb = BoxBoxSquaredDistance(box, query);
-    const double to_centre = std::sqrt(box.squaredExteriorDistance(centre));
-    const double s = std::max(0.0, to_centre - sphere);
-    return std::max(aabb, s * s);
-  };
+  const NodeBound lower2(primitive, query);
   struct Entry {
     int node;
     double lower2;
@@ -477,6 +507,37 @@ Proximity MeshCollider::Closest(std::span<const Primitive> primitives, double ma
   }
   if (!best.found()) best.distance = std::numeric_limits<double>::infinity();
   return best;
+}
+
+double MeshCollider::LowerBound(std::span<const Primitive> primitives, double max_distance) const {
+  double best = max_distance;
+  for (const Primitive& primitive : primitives) {
+    const NodeBound lower2(primitive, primitive.Bounds());
+    std::array<int, 128> stack;
+    int top = 0;
+    stack[top++] = 0;
+    while (top > 0) {
+      const Node& node = nodes_[stack[--top]];
+      const double d2 = lower2(node.box);
+      if (d2 >= best * best) continue;
+      if (node.count > 0) {
+        best = std::sqrt(d2);
+        if (best <= 0) return 0;
+        continue;
+      }
+      CAPGRASP_CHECK(top + 2 <= static_cast<int>(stack.size()), "BVH deeper than the stack");
+      const int left = static_cast<int>(&node - nodes_.data()) + 1;
+      const double dl = lower2(nodes_[left].box), dr = lower2(nodes_[node.first].box);
+      if (dl <= dr) {
+        stack[top++] = node.first;
+        stack[top++] = left;
+      } else {
+        stack[top++] = left;
+        stack[top++] = node.first;
+      }
+    }
+  }
+  return best < max_distance ? best : std::numeric_limits<double>::infinity();
 }
 
 bool MeshCollider::Collides(std::span<const Primitive> primitives) const {

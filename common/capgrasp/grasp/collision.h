@@ -64,6 +64,11 @@ class MeshCollider {
   // queries cheap). Stops early at the first overlap (distance 0).
   Proximity Closest(std::span<const Primitive> primitives,
                     double max_distance = std::numeric_limits<double>::infinity()) const;
+  // A cheap lower bound on the distance from the primitives to the mesh (from the BVH's leaf
+  // boxes, no triangle tests): within a leaf box's size of the true distance. Infinity when
+  // it is not below max_distance.
+  double LowerBound(std::span<const Primitive> primitives,
+                    double max_distance = std::numeric_limits<double>::infinity()) const;
   // True when some primitive overlaps (or touches) the mesh surface.
   bool Collides(std::span<const Primitive> primitives) const;
   // Every (primitive, triangle) pair closer than `tolerance`, with its closest points, appended
