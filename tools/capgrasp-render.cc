@@ -2,9 +2,11 @@
 //
 //   capgrasp-render --mesh FILE ... --out depth.png     one 16-bit millimetre depth PNG + JSON
 //   capgrasp-render views --mesh FILE --out-dir DIR     the 60 8-bit views and a contact sheet
+//   capgrasp-render grasp --grasps FILE.json --out F.png a shaded picture of a planned grasp
 //   capgrasp-render --help
 //
-// Exit status: 0 on success, 2 for bad input or usage (stderr says what), 1 for other failures.
+// Exit status: 0 on success, 2 for bad input or usage (stderr says what), 1 for other failures;
+// `grasp` exits 2 for usage errors only and 1 for bad input files.
 #include <Eigen/Core>
 #include <Eigen/Geometry>
 #include <algorithm>
@@ -24,6 +26,7 @@
 #include "capgrasp/geometry/load.h"
 #include "capgrasp/geometry/stats.h"
 #include "capgrasp/geometry/units.h"
+#include "capgrasp/hand/hand_model.h"
 #include "capgrasp/store/release_store.h"
 #include "capgrasp/util/cli_args.h"
 #include "capgrasp/util/error.h"
@@ -32,6 +35,8 @@
 #include "capgrasp/views/contact_sheet.h"
 #include "capgrasp/views/depth_render.h"
 #include "capgrasp/views/embree_scene.h"
+#include "capgrasp/views/grasp_file.h"
+#include "capgrasp/views/grasp_render.h"
 #include "capgrasp/views/model_views.h"
 #include "capgrasp/views/sensor.h"
 
@@ -44,6 +49,8 @@ constexpr const char* kUsage = R"(usage:
                   [--noise] [--seed N] [--jobs N] --out depth.png [--pose-out pose.json]
   capgrasp-render views (--mesh FILE [--units ..] | --db RELEASE --model NAME|ID) --out-dir DIR
                   [--resolution N] [--distance-factor F] [--jobs N]
+  capgrasp-render grasp --grasps FILE.json [--rank N] [--pregrasp] [--view X,Y,Z] [--up X,Y,Z]
+                  [--size WxH] [--jobs N] --out FILE.png
   capgrasp-render --help
 
 Sensor image: renders the mesh with a pinhole camera (OpenCV axes: x right, y down, z forward)
@@ -66,6 +73,19 @@ frames them: looking at the bounding sphere's centre from --distance-factor (def
 its radius, each
 --resolution (default 256) pixels square. Writes DIR/view_00.png .. view_59.png (8-bit: near
 255, far 1, background 0) and DIR/contact_sheet.png.
+
+Grasp: a shaded colour picture of one grasp of a grasp file written by capgrasp-plan: the
+object mesh (grey, in metres after the file's units and scale), the hand's collision geometry
+at the grasp's final DOF values (--pregrasp: its pre-grasp DOFs) and palm pose (palm blue,
+fingers orange, green, purple), the contacts as red dots with short lines along their outward
+normals.
+  --rank      the grasp's rank in the file (default 0, the best)
+  --view      direction from the object toward the camera, object frame (default: from the
+              side of the approach axis, slightly above); the camera fits hand and object
+  --up        image up, object frame (default 0,0,1)
+  --size      image size in pixels (default 800x600)
+Bad input (a missing field, a wrong DOF count, an unreadable mesh, a rank not in the file)
+is named on stderr and exits 1.
 )";
 
 using capgrasp::UsageError;
@@ -275,6 +295,69 @@ int RunViews(const std::vector<std::string>& argv) {
   return 0;
 }
 
+
+int RunGrasp(const std::vector<std::string>& argv) {
+  const Args args = capgrasp::ParseCliArgs(
+      argv, {"--grasps", "--rank", "--view", "--up", "--size", "--jobs", "--out"}, {"--pregrasp"});
+  const std::filesystem::path file = args.Required("--grasps");
+  const std::filesystem::path out = args.Required("--out");
+  const int rank = args.Get("--rank") ? capgrasp::IntArg(*args.Get("--rank"), "--rank", 0, 1'000'000'000) : 0;
+  capgrasp::GraspRenderOptions options;
+  if (auto size = args.Get("--size")) {
+    const std::vector<std::string> wh = capgrasp::SplitString(*size, 'x');
+    if (wh.size() != 2) throw UsageError{"--size: expected WxH, got '" + *size + "'"};
+    options.width = capgrasp::IntArg(wh[0], "--size width", 16, 8192);
+    options.height = capgrasp::IntArg(wh[1], "--size height", 16, 8192);
+  }
+  for (const char* flag : {"--view", "--up"}) {
+    if (auto text = args.Get(flag)) {
+      const Eigen::Vector3d v = Vector3(*text, flag);
+      if (v.norm() == 0) throw UsageError{std::string(flag) + ": the direction is zero"};
+      (flag == std::string("--view") ? options.view_direction : options.up) = v;
+    }
+  }
+  if (auto j = args.Get("--jobs")) options.shade.jobs = capgrasp::IntArg(*j, "--jobs", 0, 4096);
+
+  try {
+    // The hand first: its DOF count checks the file.
+    const capgrasp::GraspFile probe = capgrasp::ReadGraspFile(file);
+    const capgrasp::HandModel hand = capgrasp::LoadHand(probe.hand);
+    const capgrasp::GraspFile grasps = capgrasp::ReadGraspFile(file, hand.num_dofs());
+    const capgrasp::GraspFileEntry& grasp = grasps.Rank(rank);
+    if (args.Has("--pregrasp") && grasp.pregrasp_dofs.size() == 0) {
+      throw capgrasp::Error(capgrasp::ErrorKind::kInvalidInput,
+                            file.string() + ": grasp of rank " + std::to_string(rank) +
+                                " has no pregrasp_dofs");
+    }
+    capgrasp::Mesh mesh = capgrasp::LoadMesh(grasps.mesh, {.units = grasps.units});
+    mesh.Scale(grasps.scale);
+
+    capgrasp::GraspDrawing drawing;
+    drawing.object = std::make_shared<const capgrasp::Mesh>(std::move(mesh));
+    drawing.palm_pose = grasp.palm_pose;
+    drawing.dofs = args.Has("--pregrasp") ? grasp.pregrasp_dofs : grasp.final_dofs;
+    if (!args.Has("--pregrasp")) {
+      drawing.breakaway_at = grasp.breakaway_at;
+      drawing.joint_values = grasp.final_joints;
+      for (const capgrasp::GraspFileContact& c : grasp.contacts)
+        drawing.contacts.push_back({.point = c.point, .normal = c.normal});
+    }
+    const capgrasp::GraspImage picture = capgrasp::RenderGrasp(hand, drawing, options);
+    capgrasp::WriteColourPng(out, picture.image.bgr);
+    const Eigen::Vector3d eye = picture.camera_to_object.translation();
+    std::cout << "wrote " << out.string() << " (" << options.width << "x" << options.height
+              << "): " << hand.name() << " grasp of rank " << rank << " on " << grasps.mesh.string()
+              << ", " << drawing.contacts.size() << " contacts, state '" << grasp.state << "'";
+    if (grasp.epsilon) std::cout << ", epsilon " << *grasp.epsilon;
+    std::cout << "; camera at " << eye.transpose() << " (object frame, m)\n";
+  } catch (const capgrasp::Error& e) {
+    // Bad input files are not usage errors here: exit 1, naming what is wrong.
+    std::cerr << "capgrasp-render: " << capgrasp::ErrorKindName(e.kind()) << ": " << e.what() << "\n";
+    return 1;
+  }
+  return 0;
+}
+
 }  // namespace
 
 int main(int argc, char** argv) {
@@ -288,6 +371,7 @@ int main(int argc, char** argv) {
   try {
     if (args.empty()) throw UsageError{"no arguments"};
     if (args[0] == "views") return RunViews({args.begin() + 1, args.end()});
+    if (args[0] == "grasp") return RunGrasp({args.begin() + 1, args.end()});
     return RunSensor(args);
   } catch (const UsageError& e) {
     std::cerr << "capgrasp-render: " << e.message << "\n(see capgrasp-render --help)\n";

@@ -89,6 +89,19 @@ TEST(ShadedRender, MarkerInFrontIsVisibleAndBehindIsHidden) {
   EXPECT_EQ(image.CountItem({Kind::kMarker, 1}), 0);
 }
 
+TEST(ShadedRender, MarkersShowThroughAThinLayerWhenAsked) {
+  ShadedScene scene = BoxScene();  // top face at z = 0.1
+  scene.markers.push_back({.position = {0.0, 0.0, 0.093}, .radius = 0.005});
+  scene.markers.push_back({.position = {0.05, 0.0, 0.07}, .radius = 0.005});
+  ShadeOptions options = LightFromAbove();
+  EXPECT_EQ(RenderShaded(scene, Intrinsics(), TopCamera(), options).CountItem({Kind::kMarker, 0}), 0);
+  options.overlay_see_through_m = 0.01;
+  const ShadedImage image = RenderShaded(scene, Intrinsics(), TopCamera(), options);
+  EXPECT_EQ(image.ItemAt(100, 80), (PixelItem{Kind::kMarker, 0}));  // 2-12 mm under the face
+  EXPECT_EQ(image.CountItem({Kind::kMarker, 1}), 0);                // 25-35 mm under: hidden
+  EXPECT_NEAR(image.depth.at<float>(80, 100), 1.0f - 0.097f, 2e-3f);  // the marker's depth
+}
+
 TEST(ShadedRender, PixelRadiusMarkersAndLinesKeepTheirScreenSize) {
   ShadedScene scene;
   scene.markers.push_back(

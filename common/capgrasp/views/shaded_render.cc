@@ -144,44 +144,56 @@ struct Sample {
   Eigen::Vector3f colour = Eigen::Vector3f::Zero();  // shaded, [0, 1]
 };
 
+// Geometry ids in the overlay scene.
+constexpr unsigned kMarkerGeometry = 0;
+constexpr unsigned kLineGeometry = 1;
+
 struct Tracer {
-  RTCScene scene;
+  RTCScene meshes;   // the meshes, geometry id = mesh index
+  RTCScene overlay;  // markers and lines, or null
   const ShadedScene* items;
   const ShadeOptions* options;
-  unsigned marker_geometry, line_geometry;
   Eigen::Vector3f origin, rx, ry, rz;
-  Eigen::Vector3f light;  // unit, toward the light, world; per-ray for a headlight is the same
+  Eigen::Vector3f light;  // unit, toward the light, world
   float fx_inv, fy_inv, cx, cy;  // supersampled image
+
+  static RTCRayHit Cast(RTCScene scene, const Eigen::Vector3f& o, const Eigen::Vector3f& d, float tfar) {
+    RTCIntersectContext context;
+    rtcInitIntersectContext(&context);
+    RTCRayHit rh{};  // hit fields zero, then the ray in RTCRay's field order
+    rh.ray = {o.x(), o.y(), o.z(), 0.0f, d.x(), d.y(), d.z(), 0.0f, tfar, 0xFFFFFFFFu, 0, 0};
+    rh.hit.geomID = RTC_INVALID_GEOMETRY_ID;
+    rh.hit.instID[0] = RTC_INVALID_GEOMETRY_ID;
+    rtcIntersect1(scene, &context, &rh);
+    return rh;
+  }
 
   Sample Trace(int su, int sv) const {
     const float x = (static_cast<float>(su) - cx) * fx_inv;
     const float y = (static_cast<float>(sv) - cy) * fy_inv;
     const Eigen::Vector3f dir = rz + rx * x + ry * y;  // camera z = 1: t is linear depth
-    RTCIntersectContext context;
-    rtcInitIntersectContext(&context);
-    RTCRayHit rh{};  // hit fields zero, then the ray in RTCRay's field order
-    rh.ray = {origin.x(), origin.y(), origin.z(), 0.0f, dir.x(), dir.y(), dir.z(), 0.0f,
-              std::numeric_limits<float>::infinity(), 0xFFFFFFFFu, 0, 0};
-    rh.hit.geomID = RTC_INVALID_GEOMETRY_ID;
-    rh.hit.instID[0] = RTC_INVALID_GEOMETRY_ID;
-    rtcIntersect1(scene, &context, &rh);
-
+    constexpr float kInf = std::numeric_limits<float>::infinity();
+    RTCRayHit rh = Cast(meshes, origin, dir, kInf);
     Sample s;
-    const Eigen::Vector3d& bg = options->background;
-    s.colour = bg.cast<float>();
-    if (rh.hit.geomID == RTC_INVALID_GEOMETRY_ID) return s;
-    const unsigned geom = rh.hit.geomID;
+    s.colour = options->background.cast<float>();
     Eigen::Vector3d base;
-    if (geom == marker_geometry) {
-      s.item = kMarkerBase + static_cast<std::int32_t>(rh.hit.primID);
-      base = items->markers[rh.hit.primID].colour;
-    } else if (geom == line_geometry) {
-      s.item = kLineBase + static_cast<std::int32_t>(rh.hit.primID);
-      base = items->lines[rh.hit.primID].colour;
-    } else {
-      s.item = static_cast<std::int32_t>(geom);
-      base = items->meshes[geom].colour;
+    if (rh.hit.geomID != RTC_INVALID_GEOMETRY_ID) {
+      s.item = static_cast<std::int32_t>(rh.hit.geomID);
+      base = items->meshes[rh.hit.geomID].colour;
     }
+    if (overlay) {
+      // Markers and lines up to overlay_see_through_m behind the first surface still show.
+      const float reach = s.item < 0 ? kInf
+                                     : rh.ray.tfar + static_cast<float>(options->overlay_see_through_m);
+      const RTCRayHit over = Cast(overlay, origin, dir, reach);
+      if (over.hit.geomID != RTC_INVALID_GEOMETRY_ID) {
+        rh = over;
+        const bool marker = over.hit.geomID == kMarkerGeometry;
+        s.item = (marker ? kMarkerBase : kLineBase) + static_cast<std::int32_t>(over.hit.primID);
+        base = marker ? items->markers[over.hit.primID].colour : items->lines[over.hit.primID].colour;
+      }
+    }
+    if (s.item < 0) return s;
     s.depth = rh.ray.tfar;
     Eigen::Vector3f n(rh.hit.Ng_x, rh.hit.Ng_y, rh.hit.Ng_z);
     const float len = n.norm();
@@ -286,6 +298,9 @@ void ShadeOptions::Validate() const {
   if (!(edge_crease_deg > 0 && edge_crease_deg <= 180)) {
     bad("edge_crease_deg", Num(edge_crease_deg), "(0, 180] degrees");
   }
+  if (!(overlay_see_through_m >= 0) || !std::isfinite(overlay_see_through_m)) {
+    bad("overlay_see_through_m", Num(overlay_see_through_m), "a finite distance >= 0");
+  }
   if (supersample < 1 || supersample > 8) bad("supersample", std::to_string(supersample), "1..8");
 }
 
@@ -331,20 +346,21 @@ ShadedImage RenderShaded(const EmbreeDevice& device,
   const Frame frame{camera_to_world.translation(), camera_to_world.linear(), intrinsics.fx};
   const std::uint64_t errors_before = device.error_count();
   rtcGetDeviceError(device.get());  // clear anything pending on this thread
-  SceneHandle handle{rtcNewScene(device.get())};
+  SceneHandle meshes{rtcNewScene(device.get())};
+  SceneHandle overlay{scene.markers.empty() && scene.lines.empty() ? nullptr
+                                                                   : rtcNewScene(device.get())};
   device.ThrowIfErrorSince(errors_before, "shaded render: rtcNewScene");
-  rtcSetSceneFlags(handle.scene, RTC_SCENE_FLAG_ROBUST);
-  const unsigned marker_geometry = static_cast<unsigned>(scene.meshes.size());
-  const unsigned line_geometry = marker_geometry + 1;
+  rtcSetSceneFlags(meshes.scene, RTC_SCENE_FLAG_ROBUST);
   for (std::size_t i = 0; i < scene.meshes.size(); ++i) {
-    AttachMesh(device, handle.scene, scene.meshes[i], static_cast<unsigned>(i));
+    AttachMesh(device, meshes.scene, scene.meshes[i], static_cast<unsigned>(i));
   }
+  rtcCommitScene(meshes.scene);
   if (!scene.markers.empty()) {
     std::vector<Eigen::Vector4f> xyzr;
     for (const PointMarker& m : scene.markers) {
       xyzr.push_back(Xyzr(m.position, frame.Metres(m.radius, m.radius_in_pixels, m.position)));
     }
-    AttachRound(device, handle.scene, RTC_GEOMETRY_TYPE_SPHERE_POINT, xyzr, marker_geometry);
+    AttachRound(device, overlay.scene, RTC_GEOMETRY_TYPE_SPHERE_POINT, xyzr, kMarkerGeometry);
   }
   if (!scene.lines.empty()) {
     std::vector<Eigen::Vector4f> xyzr;
@@ -352,18 +368,17 @@ ShadedImage RenderShaded(const EmbreeDevice& device,
       xyzr.push_back(Xyzr(l.a, frame.Metres(l.radius, l.radius_in_pixels, l.a)));
       xyzr.push_back(Xyzr(l.b, frame.Metres(l.radius, l.radius_in_pixels, l.b)));
     }
-    AttachRound(device, handle.scene, RTC_GEOMETRY_TYPE_ROUND_LINEAR_CURVE, xyzr, line_geometry);
+    AttachRound(device, overlay.scene, RTC_GEOMETRY_TYPE_ROUND_LINEAR_CURVE, xyzr, kLineGeometry);
   }
-  rtcCommitScene(handle.scene);
+  if (overlay.scene) rtcCommitScene(overlay.scene);
   device.ThrowIfErrorSince(errors_before, "shaded render: building the scene");
 
   const int ss = options.supersample;
   Tracer tracer;
-  tracer.scene = handle.scene;
+  tracer.meshes = meshes.scene;
+  tracer.overlay = overlay.scene;
   tracer.items = &scene;
   tracer.options = &options;
-  tracer.marker_geometry = marker_geometry;
-  tracer.line_geometry = line_geometry;
   tracer.origin = frame.origin.cast<float>();
   tracer.rx = frame.rotation.col(0).cast<float>();
   tracer.ry = frame.rotation.col(1).cast<float>();

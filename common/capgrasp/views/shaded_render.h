@@ -6,6 +6,7 @@
 // fixed to the camera or by a fixed world direction; no shadows. Optional edge darkening draws
 // silhouettes, boundaries between items, depth jumps and creases. Supersampling (default 3x3
 // rays per pixel) smooths the edges; depth and item ids come from each pixel's centre ray.
+// Markers and lines may optionally show through a thin layer of mesh (overlay_see_through_m).
 //
 // Usage:
 //   ShadedScene scene;
@@ -95,6 +96,9 @@ struct ShadeOptions {
   double edge_strength = 0.6;
   double edge_depth_ratio = 0.02;
   double edge_crease_deg = 35.0;
+  // Markers and lines at most this far (m) behind the first mesh surface along a ray are drawn
+  // anyway, over it (e.g. contacts under a fingertip that touches them); 0: plain depth test.
+  double overlay_see_through_m = 0.0;
   // Rays per pixel = supersample^2, in [1, 8]; odd values put a ray at every pixel centre.
   int supersample = 3;
   // Threads; <= 0 uses every hardware thread.
