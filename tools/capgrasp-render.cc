@@ -309,13 +309,13 @@ int RunGrasp(const std::vector<std::string>& argv) {
     options.width = capgrasp::IntArg(wh[0], "--size width", 16, 8192);
     options.height = capgrasp::IntArg(wh[1], "--size height", 16, 8192);
   }
-  for (const char* flag : {"--view", "--up"}) {
-    if (auto text = args.Get(flag)) {
-      const Eigen::Vector3d v = Vector3(*text, flag);
-      if (v.norm() == 0) throw UsageError{std::string(flag) + ": the direction is zero"};
-      (flag == std::string("--view") ? options.view_direction : options.up) = v;
-    }
-  }
+  auto direction = [&](const std::string& flag) {
+    const Eigen::Vector3d v = Vector3(*args.Get(flag), flag);
+    if (v.norm() == 0) throw UsageError{flag + ": the direction is zero"};
+    return v;
+  };
+  if (args.Has("--view")) options.view_direction = direction("--view");
+  if (args.Has("--up")) options.up = direction("--up");
   if (auto j = args.Get("--jobs")) options.shade.jobs = capgrasp::IntArg(*j, "--jobs", 0, 4096);
 
   try {

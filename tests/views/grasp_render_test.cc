@@ -258,6 +258,17 @@ TEST_F(GraspTool, DrawsTheGraspAsAColourPng) {
             0)
       << err;
   EXPECT_GT(cv::norm(cv::imread((dir / "p.png").string()), png, cv::NORM_L1), 1e5);
+  // --view alone moves the camera: the same as RenderGrasp from that direction.
+  ASSERT_EQ(RunTool("grasp --grasps " + file.string() + " --view 0.2,0.1,1 --size 400x300 --out " +
+                        (dir / "v.png").string(),
+                    &err),
+            0)
+      << err;
+  const GraspImage top = RenderGrasp(
+      hand(), BoxGrasp(), {.width = 400, .height = 300, .view_direction = Eigen::Vector3d(0.2, 0.1, 1)});
+  cv::absdiff(cv::imread((dir / "v.png").string()), top.image.bgr, diff);
+  EXPECT_LT(cv::countNonZero(diff.reshape(1) > 8), 200);
+  EXPECT_GT(cv::norm(top.image.bgr, expected.image.bgr, cv::NORM_L1), 1e5);
 }
 
 TEST_F(GraspTool, BadInputExitsOneAndUsageTwo) {
