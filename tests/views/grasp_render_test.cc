@@ -10,7 +10,10 @@
 #include <opencv2/imgcodecs.hpp>
 #include <sstream>
 
+#include "capgrasp/geometry/load.h"
+#include "capgrasp/grasp/collision.h"
 #include "capgrasp/util/error.h"
+#include "capgrasp/views/embree_scene.h"
 #include "capgrasp/views/grasp_file.h"
 #include "capgrasp/views/grasp_render.h"
 #include "test_support.h"
@@ -293,6 +296,79 @@ TEST_F(GraspTool, BadInputExitsOneAndUsageTwo) {
   EXPECT_NE(err.find("--out is required"), std::string::npos) << err;
   EXPECT_EQ(RunTool("grasp --grasps " + file.string() + " --size 400" + out, &err), 2);
   EXPECT_EQ(RunTool("grasp --grasps " + file.string() + " --view 0,0,0" + out, &err), 2);
+}
+
+// Surface crossings of a ray from `origin` (odd: the point is inside a closed mesh).
+int Crossings(const EmbreeScene& scene, const Eigen::Vector3f& origin) {
+  int crossings = 0;
+  float tnear = 0;
+  for (int k = 0; k < 10000; ++k) {
+    RTCIntersectContext context;
+    rtcInitIntersectContext(&context);
+    RTCRayHit rh{};
+    rh.ray = {origin.x(), origin.y(), origin.z(), tnear, 0.0123f, 0.0371f, 0.9992f, 0.0f,
+              std::numeric_limits<float>::infinity(), 0xFFFFFFFFu, 0, 0};
+    rh.hit.geomID = RTC_INVALID_GEOMETRY_ID;
+    rtcIntersect1(scene.get(), &context, &rh);
+    if (rh.hit.geomID == RTC_INVALID_GEOMETRY_ID) break;
+    ++crossings;
+    tnear = rh.ray.tfar + 1e-5f;
+  }
+  return crossings;
+}
+
+// capgrasp-plan and the renderer read the same file the same way: on the real mug, the hand
+// drawn from the file touches the object at every contact (within the auto-grasp's contact
+// tolerance plus float rounding) with the link the file names, and no drawn hand vertex is
+// inside the object.
+TEST(GraspRender, PlannedMugGraspIsDrawnTouchingAtItsContacts) {
+  CAPGRASP_REQUIRE_SHARED_DATA("ycb/025_mug/model.obj");
+  const auto planner = testing::BinaryDir() / "tools" / "capgrasp-plan";
+  if (!std::filesystem::exists(planner)) GTEST_SKIP() << "capgrasp-plan not built at " << planner;
+  const auto dir = testing::ScratchDir("planned_mug");
+  std::string out;
+  ASSERT_EQ(testing::RunCommand(planner.string() + " --mesh " +
+                                    (testing::SharedData() / "ycb/025_mug/model.obj").string() +
+                                    " --grasps 2 --trials 120 --out " + (dir / "mug.json").string(),
+                                &out),
+            0)
+      << out;
+  const GraspFile file = ReadGraspFile(dir / "mug.json", hand().num_dofs());
+  ASSERT_FALSE(file.grasps.empty());
+  const GraspFileEntry& best = file.Rank(0);
+  ASSERT_GE(best.contacts.size(), 3u);
+  const Mesh object = LoadMesh(file.mesh);
+  const GraspScene g = MakeGraspScene(
+      hand(),
+      LinkMeshes(hand()),
+      {.object = std::make_shared<const Mesh>(object),
+       .palm_pose = best.palm_pose,
+       .dofs = best.final_dofs,
+       .breakaway_at = best.breakaway_at,
+       .joint_values = best.final_joints});
+  const EmbreeScene object_scene(object);
+  std::vector<MeshCollider> links;
+  for (std::size_t m = 1; m < g.scene.meshes.size(); ++m) {
+    Mesh posed = *g.scene.meshes[m].mesh;
+    posed.Transform(Eigen::Affine3d(g.scene.meshes[m].pose.matrix()));
+    int inside = 0;
+    for (const Eigen::Vector3f& v : posed.vertices) inside += Crossings(object_scene, v) % 2;
+    EXPECT_EQ(inside, 0) << g.scene.meshes[m].name;
+    links.emplace_back(posed);
+  }
+  for (const GraspFileContact& c : best.contacts) {
+    Primitive point;
+    point.kind = Primitive::Kind::kSphere;
+    point.pose = Eigen::Translation3d(c.point) * Eigen::Isometry3d::Identity();
+    bool found = false;
+    for (std::size_t m = 1; m < g.scene.meshes.size(); ++m) {
+      if (g.scene.meshes[m].name != c.link) continue;
+      found = true;
+      EXPECT_LT(links[m - 1].Closest(std::span<const Primitive>(&point, 1)).distance, 3e-4)
+          << c.link << " at " << c.point.transpose();
+    }
+    EXPECT_TRUE(found) << c.link;
+  }
 }
 
 }  // namespace

@@ -47,7 +47,7 @@ struct GraspDrawing {
   // values themselves, which then win over both.
   std::vector<std::optional<double>> breakaway_at{};
   std::optional<Eigen::VectorXd> joint_values{};  // HandModel::joints() order
-  std::vector<GraspContactMark> contacts;
+  std::vector<GraspContactMark> contacts{};
 };
 
 struct GraspRenderOptions {
