@@ -48,6 +48,7 @@
 #include "capgrasp/views/embree_scene.h"
 #include "capgrasp/views/sensor.h"
 #include "capgrasp/views/viewpoints.h"
+#include "alignment_eval.h"
 
 namespace {
 
@@ -694,13 +695,14 @@ int main(int argc, char** argv) {
   std::vector<std::string> args(argv + 1, argv + argc);
   for (const std::string& a : args) {
     if (a == "--help" || a == "-h") {
-      std::cout << kUsage;
+      std::cout << kUsage << capgrasp::eval_cli::kAlignmentUsage;
       return 0;
     }
   }
   try {
     if (args.empty()) throw UsageError{"no arguments"};
     if (args[0] == "retrieval") return RunRetrieval({args.begin() + 1, args.end()});
+    if (args[0] == "alignment") return capgrasp::eval_cli::RunAlignment({args.begin() + 1, args.end()});
     throw UsageError{"unknown command '" + args[0] + "' (known: retrieval)"};
   } catch (const UsageError& e) {
     std::cerr << "capgrasp-eval: " << e.message << "\n(see capgrasp-eval --help)\n";

@@ -36,19 +36,24 @@ SolidAngle NearestStandardSolidAngle(double half_angle_rad) {
   return best;
 }
 
-std::vector<Eigen::Vector3d> BackProject(const DepthFrame& frame, int stride) {
-  const DepthImage depth = DepthImageFromMillimetres(frame.depth_mm);
+cv::Mat ObjectMask(const DepthImage& depth) {
   const cv::Mat d(depth.height, depth.width, CV_32F, const_cast<float*>(depth.depth.data()));
   cv::Mat labels, stats, centroids;
   const int n = cv::connectedComponentsWithStats(d > 0, labels, stats, centroids, 8, CV_32S);
   int best = 0, best_area = 0;
   for (int i = 1; i < n; ++i)
     if (stats.at<int>(i, cv::CC_STAT_AREA) > best_area) best_area = stats.at<int>(i, cv::CC_STAT_AREA), best = i;
+  if (best == 0) return cv::Mat::zeros(depth.height, depth.width, CV_8U);
+  return labels == best;
+}
+
+std::vector<Eigen::Vector3d> BackProject(const DepthFrame& frame, int stride) {
+  const DepthImage depth = DepthImageFromMillimetres(frame.depth_mm);
+  const cv::Mat mask = ObjectMask(depth);
   std::vector<Eigen::Vector3d> pts;
-  if (best == 0) return pts;
   for (int v = 0; v < depth.height; v += stride) {
     for (int u = 0; u < depth.width; u += stride) {
-      if (labels.at<int>(v, u) != best) continue;
+      if (!mask.at<std::uint8_t>(v, u)) continue;
       const double z = depth.at(u, v);
       pts.push_back(frame.camera_to_world * (frame.intrinsics.PixelRay(u, v) * z));
     }

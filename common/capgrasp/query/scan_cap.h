@@ -53,6 +53,10 @@ struct QueryCap {
   std::vector<Eigen::Vector3d> points;   // object points (world, metres), every 2nd pixel
 };
 
+// The object's pixels: CV_8UC1, 255 on the largest 8-connected component of valid depth, 0
+// elsewhere (all 0 when no pixel is valid).
+cv::Mat ObjectMask(const DepthImage& depth);
+
 // Back-projects the object pixels (largest connected component) of a frame to world points.
 std::vector<Eigen::Vector3d> BackProject(const DepthFrame& frame, int stride = 1);
 

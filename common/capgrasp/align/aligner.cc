@@ -1,0 +1,436 @@
+#include "capgrasp/align/aligner.h"
+
+#include <Eigen/Cholesky>
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+#include <numbers>
+#include <opencv2/imgproc.hpp>
+
+#include "capgrasp/util/error.h"
+#include "capgrasp/views/depth_render.h"
+#include "capgrasp/views/viewpoints.h"
+
+namespace capgrasp::align {
+namespace {
+
+using Clock = std::chrono::steady_clock;
+double Seconds(Clock::time_point a, Clock::time_point b) { return std::chrono::duration<double>(b - a).count(); }
+
+OrientedPoints ThinForIcp(const OrientedPoints& points, const SourceOptions& o) {
+  Eigen::Vector3d c;
+  double r = 0;
+  BoundingSphere(points.points, c, r);
+  OrientedPoints thin = VoxelDownsample(points, std::max(r, 1e-6) * o.voxel_radius_fraction);
+  return Subsample(thin, o.max_icp_points);
+}
+
+// A square occupancy grid of silhouette cells centred on the origin of its plane coordinates.
+struct Silhouette {
+  int n = 0;
+  double h = 0;
+  cv::Mat occ;  // CV_8U, 1 = occupied
+  int count = 0;
+  Eigen::Vector2d centroid = Eigen::Vector2d::Zero();  // area centroid, plane coordinates
+
+  bool Occupied(const Eigen::Vector2d& x) const {
+    const int i = static_cast<int>(std::floor(x.x() / h)) + n / 2;
+    const int j = static_cast<int>(std::floor(x.y() / h)) + n / 2;
+    return i >= 0 && j >= 0 && i < n && j < n && occ.at<std::uint8_t>(j, i);
+  }
+  Eigen::Vector2d CellCentre(int i, int j) const { return {(i - n / 2 + 0.5) * h, (j - n / 2 + 0.5) * h}; }
+};
+
+Silhouette Rasterise(std::span<const Eigen::Vector3d> points, const Eigen::Vector3d& origin,
+                     const Eigen::Vector3d& a, const Eigen::Vector3d& b, double h) {
+  double extent = 0;
+  for (const auto& p : points) {
+    const Eigen::Vector3d d = p - origin;
+    extent = std::max({extent, std::abs(d.dot(a)), std::abs(d.dot(b))});
+  }
+  Silhouette s;
+  s.h = h;
+  s.n = 2 * (static_cast<int>(std::ceil(extent / h)) + 3);
+  s.occ = cv::Mat::zeros(s.n, s.n, CV_8U);
+  for (const auto& p : points) {
+    const Eigen::Vector3d d = p - origin;
+    const int i = static_cast<int>(std::floor(d.dot(a) / h)) + s.n / 2;
+    const int j = static_cast<int>(std::floor(d.dot(b) / h)) + s.n / 2;
+    s.occ.at<std::uint8_t>(j, i) = 1;
+  }
+  // Closing by one cell: sparse points (thinned scans, samples) leave pinholes.
+  cv::morphologyEx(s.occ, s.occ, cv::MORPH_CLOSE, cv::getStructuringElement(cv::MORPH_RECT, {3, 3}));
+  for (int j = 0; j < s.n; ++j)
+    for (int i = 0; i < s.n; ++i)
+      if (s.occ.at<std::uint8_t>(j, i)) ++s.count, s.centroid += s.CellCentre(i, j);
+  if (s.count) s.centroid /= s.count;
+  return s;
+}
+
+Eigen::Vector2d Rot2(double t, const Eigen::Vector2d& x) {
+  const double c = std::cos(t), s = std::sin(t);
+  return {c * x.x() - s * x.y(), s * x.x() + c * x.y()};
+}
+
+// Centroid of the model surface that `cameras` (world poses, mapped by model_from_source) see,
+// rendered at a reduced, common pixel stride over each camera's crop of the model's sphere.
+std::optional<Eigen::Vector3d> VisibleCentroid(const AlignModel& model,
+                                               std::span<const ScanCamera> cameras,
+                                               const Eigen::Isometry3d& model_from_source) {
+  constexpr int kTargetPixels = 40;  // across the model's crop, central camera
+  Eigen::Vector3d sum = Eigen::Vector3d::Zero();
+  long count = 0;
+  int stride = 0;
+  const double r = model.radius_m * 1.1;
+  for (const ScanCamera& cam : cameras) {
+    const Eigen::Isometry3d cam_to_model = model_from_source * cam.camera_to_world;
+    const Eigen::Vector3d c = cam_to_model.inverse() * model.center_of_mass;
+    const PinholeIntrinsics& K = cam.intrinsics;
+    int u0 = 0, v0 = 0, u1 = K.width - 1, v1 = K.height - 1;
+    if (c.z() > r * 1.05) {
+      const Eigen::Vector2d px = K.Project(c);
+      const double rad = std::max(K.fx, K.fy) * r / (c.z() - r);
+      u0 = std::max(u0, static_cast<int>(std::floor(px.x() - rad)));
+      v0 = std::max(v0, static_cast<int>(std::floor(px.y() - rad)));
+      u1 = std::min(u1, static_cast<int>(std::ceil(px.x() + rad)));
+      v1 = std::min(v1, static_cast<int>(std::ceil(px.y() + rad)));
+      if (stride == 0) stride = std::max(1, static_cast<int>(2 * rad / kTargetPixels));
+    }
+    if (stride == 0) stride = std::max(1, K.width / kTargetPixels);
+    if (u1 < u0 || v1 < v0) continue;
+    PinholeIntrinsics crop = K;
+    crop.width = (u1 - u0) / stride + 1;
+    crop.height = (v1 - v0) / stride + 1;
+    crop.fx = K.fx / stride;
+    crop.fy = K.fy / stride;
+    crop.cx = (K.cx - u0) / stride;
+    crop.cy = (K.cy - v0) / stride;
+    const DepthImage d = RenderDepth(model.surface->scene(), crop, cam_to_model, RenderOptions{.jobs = 1});
+    for (int v = 0; v < d.height; ++v)
+      for (int u = 0; u < d.width; ++u)
+        if (const float z = d.at(u, v); z > 0) sum += cam_to_model * (crop.PixelRay(u, v) * z), ++count;
+  }
+  if (count == 0) return std::nullopt;
+  return Eigen::Vector3d(sum / static_cast<double>(count));
+}
+
+}  // namespace
+
+AlignModel PrepareModel(const EmbreeDevice& device, const Mesh& mesh, const MeshStats& stats,
+                        std::vector<Eigen::Vector3d> view_directions, std::vector<Bag> view_bags,
+                        const ModelPrepOptions& options) {
+  if (mesh.empty()) ThrowInvalid("alignment model: empty mesh");
+  if (view_directions.empty()) view_directions.assign(ViewDirections().begin(), ViewDirections().end());
+  if (view_directions.size() != kNumViews)
+    ThrowInvalid("alignment model: " + std::to_string(view_directions.size()) + " view directions, expected 60");
+  if (!view_bags.empty() && view_bags.size() != kNumViews)
+    ThrowInvalid("alignment model: " + std::to_string(view_bags.size()) + " view bags, expected 60 or none");
+  AlignModel m;
+  m.center_of_mass = stats.center_of_mass;
+  m.radius_m = stats.sphere_radius_m;
+  for (auto& d : view_directions) d.normalize();
+  m.view_directions = std::move(view_directions);
+  m.view_bags = std::move(view_bags);
+  m.samples = SampleSurface(mesh, options.samples, options.seed);
+  m.index = PointIndex(m.samples.points);
+  m.signed_normals = stats.closed;
+  m.principal_axes = PrincipalAxes(m.samples.points);
+  m.surface = std::make_shared<MeshSurface>(device, mesh);
+  return m;
+}
+
+AlignSource ScanSource(std::span<const DepthFrame> frames, const QueryCap& query,
+                       const SourceOptions& options) {
+  AlignSource s;
+  s.points = BackProjectOriented(frames, options.stride);
+  if (s.points.size() < 10) ThrowInvalid("scan source: fewer than 10 object points with normals");
+  s.icp_points = ThinForIcp(s.points, options);
+  s.centroid = query.centroid;
+  s.center_direction = query.center_direction.normalized();
+  s.cap = query.cap;
+  s.omega_sr = Steradians(query.omega);
+  for (const DepthFrame& f : frames) s.cameras.push_back({f.intrinsics, f.camera_to_world});
+  return s;
+}
+
+AlignSource WholeModelSource(const AlignModel& model, int view, double omega_sr,
+                             const SourceOptions& options) {
+  if (view < 0 || view >= static_cast<int>(model.view_directions.size()))
+    ThrowInvalid("whole-model source: bad view " + std::to_string(view));
+  AlignSource s;
+  s.points = Subsample(model.samples, 8000);
+  s.icp_points = ThinForIcp(model.samples, options);
+  s.centroid = model.center_of_mass;
+  s.center_direction = model.view_directions[view];
+  s.omega_sr = omega_sr;
+  if (!model.view_bags.empty()) s.cap = MakeCap(model.view_bags, view, omega_sr);
+  return s;
+}
+
+std::vector<std::pair<int, int>> RankViews(const AlignModel& model, const Bag& cap, double omega_sr) {
+  std::vector<std::pair<int, int>> ranked;  // (view, shared words)
+  for (int v = 0; v < kNumViews; ++v) {
+    int shared = 0;
+    if (!model.view_bags.empty() && cap.num_bits() == model.view_bags[0].num_bits())
+      shared = IntersectionCount(MakeCap(model.view_bags, v, omega_sr), cap);
+    ranked.push_back({v, shared});
+  }
+  std::stable_sort(ranked.begin(), ranked.end(), [](auto& a, auto& b) { return a.second > b.second; });
+  return ranked;
+}
+
+RoughCandidate RoughForView(const AlignSource& source, const AlignModel& model, int view,
+                            const RoughOptions& options) {
+  const Eigen::Vector3d ds = source.center_direction.normalized();
+  const Eigen::Vector3d dv = model.view_directions.at(view);
+  const Eigen::Matrix3d r0 = Eigen::Quaterniond::FromTwoVectors(ds, dv).toRotationMatrix();
+  const Eigen::Vector3d as = ds.unitOrthogonal(), bs = ds.cross(as);
+  const Eigen::Vector3d av = r0 * as, bv = r0 * bs;
+  const double h = model.radius_m / options.grid_cells_per_radius;
+  const Silhouette ms = Rasterise(model.samples.points, model.center_of_mass, av, bv, h);
+  const Silhouette ss = Rasterise(source.points.points, source.centroid, as, bs, h);
+  const Eigen::Vector2d s_off = options.visible_centroid ? ss.centroid : Eigen::Vector2d::Zero();
+  const Eigen::Vector2d m_off = options.visible_centroid ? ms.centroid : Eigen::Vector2d::Zero();
+  std::vector<Eigen::Vector2d> cells;
+  cells.reserve(ss.count);
+  for (int j = 0; j < ss.n; ++j)
+    for (int i = 0; i < ss.n; ++i)
+      if (ss.occ.at<std::uint8_t>(j, i)) cells.push_back(ss.CellCentre(i, j) - s_off);
+  auto iou = [&](double t) {
+    const double c = std::cos(t), s = std::sin(t);
+    int inter = 0;
+    for (const auto& x : cells)
+      inter += ms.Occupied({c * x.x() - s * x.y() + m_off.x(), s * x.x() + c * x.y() + m_off.y()});
+    const int uni = ss.count + ms.count - inter;
+    return uni > 0 ? static_cast<double>(inter) / uni : 0.0;
+  };
+  // Coarse over the circle, then the two best local maxima refined.
+  const double deg = std::numbers::pi / 180;
+  const int steps = std::max(4, static_cast<int>(std::lround(360 / options.coarse_step_deg)));
+  const double step = 2 * std::numbers::pi / steps;
+  std::vector<double> coarse(steps);
+  for (int k = 0; k < steps; ++k) coarse[k] = iou(k * step);
+  std::vector<int> peaks;
+  for (int k = 0; k < steps; ++k)
+    if (coarse[k] >= coarse[(k + steps - 1) % steps] && coarse[k] >= coarse[(k + 1) % steps]) peaks.push_back(k);
+  std::sort(peaks.begin(), peaks.end(), [&](int a, int b) { return coarse[a] > coarse[b]; });
+  if (peaks.size() > 2) peaks.resize(2);
+  double best_t = 0, best_v = -1;
+  for (int k : peaks) {
+    double t0 = k * step, v0 = coarse[k];
+    for (double fine : {1.0 * deg, 0.25 * deg}) {
+      const double span = fine == 1.0 * deg ? step : 1.0 * deg;
+      double bt = t0, bv = v0;
+      for (double t = t0 - span; t <= t0 + span + 1e-12; t += fine)
+        if (const double v = iou(t); v > bv) bv = v, bt = t;
+      t0 = bt, v0 = bv;
+    }
+    if (v0 > best_v) best_v = v0, best_t = t0;
+  }
+  RoughCandidate out;
+  out.view = view;
+  out.roll_rad = std::remainder(best_t, 2 * std::numbers::pi);
+  out.overlap = std::max(best_v, 0.0);
+  const Eigen::Matrix3d rot = Eigen::AngleAxisd(best_t, dv).toRotationMatrix() * r0;
+  Eigen::Isometry3d t = Eigen::Isometry3d::Identity();
+  t.linear() = rot;
+  // The paper: source centroid on the centre of mass. Else the silhouettes' area centroids meet.
+  const Eigen::Vector2d shift = m_off - Rot2(best_t, s_off);
+  t.translation() = model.center_of_mass + shift.x() * av + shift.y() * bv - rot * source.centroid;
+  out.transform = t;
+  return out;
+}
+
+void CorrectVisibleCentroid(const AlignSource& source, const AlignModel& model, RoughCandidate* c, int passes) {
+  if (source.cameras.empty() || !model.surface) return;
+  for (int pass = 0; pass < passes; ++pass) {
+    const auto vis = VisibleCentroid(model, source.cameras, c->transform);
+    if (!vis) break;
+    c->transform.translation() += *vis - c->transform * source.centroid;
+  }
+}
+
+std::vector<RoughCandidate> RoughCandidates(const AlignSource& source, const AlignModel& model,
+                                            const RoughOptions& options) {
+  const auto ranked = RankViews(model, source.cap, source.omega_sr);
+  std::vector<RoughCandidate> out;
+  const int k = std::clamp(options.candidate_views, 1, kNumViews);
+  for (int i = 0; i < k; ++i) {
+    out.push_back(RoughForView(source, model, ranked[i].first, options));
+    out.back().shared_words = ranked[i].second;
+  }
+  std::stable_sort(out.begin(), out.end(), [](const RoughCandidate& a, const RoughCandidate& b) { return a.overlap > b.overlap; });
+  return out;
+}
+
+RoughCandidate RoughAlign(const AlignSource& source, const AlignModel& model, const RoughOptions& options) {
+  RoughCandidate best = RoughCandidates(source, model, options).front();
+  if (options.visible_centroid) CorrectVisibleCentroid(source, model, &best, 2);
+  return best;
+}
+
+IcpResult Icp(const OrientedPoints& source, const AlignModel& model, const Eigen::Isometry3d& initial,
+              const IcpOptions& o) {
+  IcpResult res;
+  res.transform = initial;
+  const std::size_t n = source.size();
+  if (n == 0) return res;
+  const double cos_max = std::cos(o.normal_max_deg * std::numbers::pi / 180);
+  const double r = model.radius_m;
+  struct Pair { Eigen::Vector3d p, q, nq; double d2; };
+  std::vector<Pair> pairs;
+  pairs.reserve(n);
+  auto correspond = [&](const Eigen::Isometry3d& t) {
+    pairs.clear();
+    const Eigen::Matrix3d rot = t.linear();
+    for (std::size_t i = 0; i < n; ++i) {
+      const Eigen::Vector3d p = t * source.points[i];
+      Eigen::Vector3d q, nq;
+      double d2 = 0;
+      if (o.correspondence == Correspondence::kSamples || !model.surface) {
+        const int j = model.index.Nearest(p, &d2);
+        q = model.samples.points[j];
+        nq = model.samples.normals[j];
+      } else {
+        const SurfacePoint sp = model.surface->Closest(p);
+        q = sp.point, nq = sp.normal, d2 = sp.distance * sp.distance;
+      }
+      double dot = nq.dot(rot * source.normals[i]);
+      if (!model.signed_normals && dot < 0) dot = -dot, nq = -nq;
+      if (dot < cos_max) continue;
+      pairs.push_back({p, q, nq, d2});
+    }
+    const std::size_t keep = static_cast<std::size_t>(std::ceil(o.trim * pairs.size()));
+    if (keep < pairs.size()) {
+      std::nth_element(pairs.begin(), pairs.begin() + keep, pairs.end(),
+                       [](const Pair& a, const Pair& b) { return a.d2 < b.d2; });
+      pairs.resize(keep);
+    }
+  };
+  double best_rms = std::numeric_limits<double>::infinity();
+  int stalls = 0;
+  for (int it = 0; it < o.max_iterations; ++it) {
+    correspond(res.transform);
+    if (pairs.size() < 6) break;
+    Eigen::Matrix<double, 6, 6> hm = Eigen::Matrix<double, 6, 6>::Zero();
+    Eigen::Matrix<double, 6, 1> g = Eigen::Matrix<double, 6, 1>::Zero();
+    for (const Pair& pr : pairs) {
+      Eigen::Matrix<double, 6, 1> j;
+      j.head<3>() = pr.p.cross(pr.nq);
+      j.tail<3>() = pr.nq;
+      const double e = pr.nq.dot(pr.p - pr.q);
+      hm += j * j.transpose();
+      g += j * e;
+    }
+    hm.diagonal().array() += 1e-12 * hm.trace() + 1e-18;
+    const Eigen::Matrix<double, 6, 1> x = -hm.ldlt().solve(g);
+    if (!x.allFinite()) break;
+    const Eigen::Vector3d w = x.head<3>(), tau = x.tail<3>();
+    Eigen::Isometry3d delta = Eigen::Isometry3d::Identity();
+    if (w.norm() > 0) delta.linear() = Eigen::AngleAxisd(w.norm(), w.normalized()).toRotationMatrix();
+    delta.translation() = tau;
+    res.transform = delta * res.transform;
+    res.iterations = it + 1;
+    if (w.norm() < o.converge_rotation_rad && tau.norm() < o.converge_translation_fraction * r) break;
+    // Sliding along a symmetry moves the pose without changing the fit: stop when the residual
+    // has stopped falling.
+    double sse = 0;
+    for (const Pair& pr : pairs) sse += std::pow(pr.nq.dot(pr.p - pr.q), 2);
+    const double rms = std::sqrt(sse / pairs.size());
+    if (rms < (1 - o.converge_rms_fraction) * best_rms) {
+      best_rms = rms, stalls = 0;
+    } else if (++stalls >= 3) {
+      break;  // (the trimmed set changes, so one step up or flat is not yet convergence)
+    }
+  }
+  // Final figures at the result.
+  correspond(res.transform);
+  double sse = 0, sum = 0;
+  for (const Pair& pr : pairs) {
+    const double e = pr.nq.dot(pr.p - pr.q);
+    sse += e * e;
+    sum += std::sqrt(pr.d2);
+  }
+  res.rms_m = pairs.empty() ? 0 : std::sqrt(sse / pairs.size());
+  res.trimmed_mean_m = pairs.empty() ? std::numeric_limits<double>::infinity() : sum / pairs.size();
+  const double inlier2 = std::pow(o.inlier_radius_fraction * r, 2);
+  std::size_t inliers = 0;
+  for (const Pair& pr : pairs) inliers += pr.d2 < inlier2;
+  res.inlier_fraction = static_cast<double>(inliers) / n;
+  return res;
+}
+
+AlignResult Align(const AlignSource& source, const AlignModel& model, const AlignOptions& options) {
+  AlignResult out;
+  const auto t0 = Clock::now();
+  Eigen::Isometry3d start;
+  if (options.run_icp && options.select_by_icp && options.rough.candidate_views > 1) {
+    const OrientedPoints few = Subsample(source.icp_points, options.select_points);
+    IcpOptions quick = options.icp;
+    quick.max_iterations = options.select_iterations;
+    double best_score = std::numeric_limits<double>::infinity();
+    for (RoughCandidate& c : RoughCandidates(source, model, options.rough)) {
+      if (options.rough.visible_centroid) CorrectVisibleCentroid(source, model, &c, 1);
+      const IcpResult r = Icp(few, model, c.transform, quick);
+      if (r.trimmed_mean_m < best_score) best_score = r.trimmed_mean_m, out.best = c, start = r.transform;
+    }
+  } else {
+    out.best = RoughAlign(source, model, options.rough);
+    start = out.best.transform;
+  }
+  out.rough = out.transform = out.best.transform;
+  const auto t1 = Clock::now();
+  out.rough_seconds = Seconds(t0, t1);
+  if (options.run_icp) {
+    out.icp = Icp(source.icp_points, model, start, options.icp);
+    out.transform = out.icp.transform;
+    out.icp_seconds = Seconds(t1, Clock::now());
+  }
+  return out;
+}
+
+AlignResult AlignPrincipalAxes(const AlignSource& source, const AlignModel& model, const IcpOptions& icp) {
+  const auto t0 = Clock::now();
+  const Eigen::Matrix3d as = PrincipalAxes(source.points.points);
+  AlignResult best;
+  best.icp.trimmed_mean_m = std::numeric_limits<double>::infinity();
+  for (const Eigen::Vector3d& f : {Eigen::Vector3d(1, 1, 1), Eigen::Vector3d(1, -1, -1),
+                                  Eigen::Vector3d(-1, 1, -1), Eigen::Vector3d(-1, -1, 1)}) {
+    Eigen::Isometry3d t = Eigen::Isometry3d::Identity();
+    t.linear() = model.principal_axes * f.asDiagonal() * as.transpose();
+    t.translation() = model.center_of_mass - t.linear() * source.centroid;
+    const IcpResult r = Icp(source.icp_points, model, t, icp);
+    if (r.trimmed_mean_m < best.icp.trimmed_mean_m) {
+      best.icp = r;
+      best.rough = t;
+      best.transform = r.transform;
+    }
+  }
+  best.icp_seconds = Seconds(t0, Clock::now());
+  return best;
+}
+
+AlignResult AlignCentroid(const AlignSource& source, const AlignModel& model, const IcpOptions& icp) {
+  const auto t0 = Clock::now();
+  AlignResult out;
+  out.rough.translation() = model.center_of_mass - source.centroid;
+  out.icp = Icp(source.icp_points, model, out.rough, icp);
+  out.transform = out.icp.transform;
+  out.icp_seconds = Seconds(t0, Clock::now());
+  return out;
+}
+
+std::vector<Eigen::Matrix3d> AxisRotations() {
+  std::vector<Eigen::Matrix3d> out;
+  const int perms[6][3] = {{0, 1, 2}, {0, 2, 1}, {1, 0, 2}, {1, 2, 0}, {2, 0, 1}, {2, 1, 0}};
+  for (const auto& p : perms) {
+    for (int signs = 0; signs < 8; ++signs) {
+      Eigen::Matrix3d m = Eigen::Matrix3d::Zero();
+      for (int k = 0; k < 3; ++k) m(k, p[k]) = (signs >> k & 1) ? -1.0 : 1.0;
+      if (m.determinant() > 0) out.push_back(m);
+    }
+  }
+  return out;
+}
+
+}  // namespace capgrasp::align

@@ -1,0 +1,188 @@
+// Alignment of a partial scan, or of a whole model, to a database model (seed paper III-A):
+// a rough stage from the Cap descriptors, then trimmed point-to-plane ICP.
+//
+// One code path for both sources. An AlignSource is oriented points in its own frame (a scan:
+// world; a model: its mesh frame), their centroid, a centre view direction (centroid -> central
+// camera), a Cap bag, the solid angle it spans, and for a scan its cameras (what hides the rest
+// of the object). An AlignModel is a database model prepared once: dense surface samples with
+// normals in a k-d tree, an Embree scene, its 60 view directions and their bags.
+//
+// Rough stage (RoughAlign), for each of the `candidate_views` model views sharing most codewords
+// with the source's cap (eq. 4 ranks them; the paper keeps the first):
+//  1. rotate the source so its centre direction lies on the model view's ray (shortest arc);
+//  2. roll about that ray: silhouettes of both from the shared direction (orthographic
+//     projections of the source points and of the model samples on a grid of radius/32 cells,
+//     closed by one cell), IoU over roll angles every 10 deg, the best two peaks refined at 1
+//     deg and then 0.25 deg; the candidate with the best IoU wins;
+//  3. translate: the paper puts the source centroid on the model's centre of mass. A scan's
+//     centroid is of its visible surface, biased toward the cameras; with `visible_centroid`
+//     the silhouettes' area centroids are matched in the image plane, then the source centroid
+//     is put on the centroid of the model surface the source's cameras would see under the
+//     current estimate (rendered at reduced resolution, twice).
+// Fine stage (Icp): point-to-plane ICP on the voxel-thinned source points, correspondences by
+// the nearest surface sample (k-d tree) or the exact closest surface point (Embree), pairs
+// whose normals differ by more than 60 deg (signed for closed models) dropped, the `trim` share
+// of the nearest pairs kept (trimmed ICP: robust to partial overlap and to differing shapes).
+// Thread-safe: everything is per call; models and sources are only read.
+#pragma once
+
+#include <Eigen/Core>
+#include <Eigen/Geometry>
+#include <memory>
+#include <span>
+#include <vector>
+
+#include "capgrasp/align/oriented_points.h"
+#include "capgrasp/align/point_index.h"
+#include "capgrasp/align/surface_query.h"
+#include "capgrasp/features/bag.h"
+#include "capgrasp/geometry/mesh.h"
+#include "capgrasp/geometry/stats.h"
+#include "capgrasp/query/scan_cap.h"
+#include "capgrasp/views/camera.h"
+#include "capgrasp/views/embree_scene.h"
+
+namespace capgrasp::align {
+
+struct ModelPrepOptions {
+  int samples = 20000;      // dense surface samples (k-d tree correspondences, silhouettes)
+  std::uint64_t seed = 1;
+};
+
+struct AlignModel {
+  Eigen::Vector3d center_of_mass = Eigen::Vector3d::Zero();
+  double radius_m = 0;                          // bounding sphere
+  std::vector<Eigen::Vector3d> view_directions; // 60, as rendered by the builder
+  std::vector<Bag> view_bags;                   // 60, or empty (no cap search: view 0 only)
+  OrientedPoints samples;
+  PointIndex index;                             // over samples.points
+  bool signed_normals = false;                  // closed, consistently wound mesh
+  Eigen::Matrix3d principal_axes = Eigen::Matrix3d::Identity();  // of the samples
+  std::shared_ptr<const MeshSurface> surface;   // Embree scene and exact closest points
+};
+
+// `view_directions`: the release's 60 view directions of this model (ViewDirections() unless
+// the lattice was rotated); `view_bags`: their bags (may be empty). Throws for an empty mesh or
+// a wrong count of directions / bags.
+AlignModel PrepareModel(const EmbreeDevice& device, const Mesh& mesh, const MeshStats& stats,
+                        std::vector<Eigen::Vector3d> view_directions, std::vector<Bag> view_bags,
+                        const ModelPrepOptions& options = {});
+
+struct ScanCamera {
+  PinholeIntrinsics intrinsics;
+  Eigen::Isometry3d camera_to_world = Eigen::Isometry3d::Identity();
+};
+
+struct AlignSource {
+  OrientedPoints points;      // every back-projected point (silhouettes)
+  OrientedPoints icp_points;  // voxel-thinned (ICP)
+  Eigen::Vector3d centroid = Eigen::Vector3d::Zero();
+  Eigen::Vector3d center_direction = Eigen::Vector3d::UnitZ();
+  Bag cap;
+  double omega_sr = 0;
+  std::vector<ScanCamera> cameras;  // empty: a whole model, nothing hidden
+};
+
+struct SourceOptions {
+  int stride = 2;                      // back-projection pixel stride
+  double voxel_radius_fraction = 0.04; // ICP voxel, of the scan's bounding radius
+  std::size_t max_icp_points = 600;
+};
+
+// A scan: frames and the query cap built from them (BuildQueryCap: its centroid, centre
+// direction, cap and Omega). Throws Error(kInvalidInput) when no frame has object points.
+AlignSource ScanSource(std::span<const DepthFrame> frames, const QueryCap& query,
+                       const SourceOptions& options = {});
+// A whole model seen as a source, centred on its view `view`, with the cap of `omega_sr`.
+AlignSource WholeModelSource(const AlignModel& model, int view, double omega_sr,
+                             const SourceOptions& options = {});
+
+struct RoughOptions {
+  int candidate_views = 1;     // model views tried, by shared words (the paper: 1)
+  bool visible_centroid = true;  // correct the scan centroid's bias (false: the paper's)
+  int grid_cells_per_radius = 32;
+  double coarse_step_deg = 10;
+};
+
+enum class Correspondence { kSamples, kSurface };
+
+struct IcpOptions {
+  int max_iterations = 30;
+  double trim = 0.8;              // share of the normal-compatible pairs kept (the nearest)
+  double normal_max_deg = 60;
+  Correspondence correspondence = Correspondence::kSamples;
+  double converge_rotation_rad = 2e-4;
+  double converge_translation_fraction = 2e-4;  // of the model radius
+  double converge_rms_fraction = 0.002;         // or when the RMS falls by less than this share
+  double inlier_radius_fraction = 0.05;         // of the model radius (inlier share)
+};
+
+struct AlignOptions {
+  RoughOptions rough;
+  IcpOptions icp;
+  bool run_icp = true;
+  // With several candidate views: pick the one whose short ICP (select_iterations on
+  // select_points points) ends with the smallest trimmed distance, rather than by overlap.
+  bool select_by_icp = true;
+  int select_iterations = 8;
+  std::size_t select_points = 250;
+};
+
+struct IcpResult {
+  Eigen::Isometry3d transform = Eigen::Isometry3d::Identity();  // source -> model
+  double rms_m = 0;            // point-to-plane RMS over the kept pairs
+  double inlier_fraction = 0;  // share of ICP points within inlier_radius of the model surface
+  double trimmed_mean_m = 0;   // mean point-to-point distance of the kept pairs
+  int iterations = 0;
+};
+
+struct RoughCandidate {
+  int view = -1;
+  int shared_words = 0;
+  double roll_rad = 0;
+  double overlap = 0;  // silhouette IoU at the best roll
+  Eigen::Isometry3d transform = Eigen::Isometry3d::Identity();
+};
+
+struct AlignResult {
+  Eigen::Isometry3d transform = Eigen::Isometry3d::Identity();  // source -> model
+  Eigen::Isometry3d rough = Eigen::Isometry3d::Identity();
+  RoughCandidate best;               // the rough stage's winner
+  IcpResult icp;
+  double rough_seconds = 0, icp_seconds = 0;
+};
+
+// Model views ranked by shared words with `cap` at `omega_sr` (eq. 4 order: most shared, then
+// lower index); all 60 with 0 shared words when the model has no bags.
+std::vector<std::pair<int, int>> RankViews(const AlignModel& model, const Bag& cap, double omega_sr);
+
+// The rough stage for one model view.
+RoughCandidate RoughForView(const AlignSource& source, const AlignModel& model, int view,
+                            const RoughOptions& options);
+// The rough stage for each of the best candidate views, by decreasing overlap (no centroid
+// correction yet).
+std::vector<RoughCandidate> RoughCandidates(const AlignSource& source, const AlignModel& model,
+                                            const RoughOptions& options);
+// Step 3's correction of the scan centroid's bias (a no-op for sources without cameras).
+void CorrectVisibleCentroid(const AlignSource& source, const AlignModel& model, RoughCandidate* candidate,
+                            int passes = 2);
+// The rough stage over the best candidate views (the best overlap wins).
+RoughCandidate RoughAlign(const AlignSource& source, const AlignModel& model,
+                          const RoughOptions& options);
+
+IcpResult Icp(const OrientedPoints& source, const AlignModel& model,
+              const Eigen::Isometry3d& initial, const IcpOptions& options);
+
+// Rough + fine.
+AlignResult Align(const AlignSource& source, const AlignModel& model, const AlignOptions& options = {});
+
+// Baselines. Principal axes: the source's and the model's principal axes matched in order, the
+// 4 proper sign flips each refined by ICP, the best by trimmed distance kept; centroid: the
+// centroid on the centre of mass, rotation untouched, then ICP.
+AlignResult AlignPrincipalAxes(const AlignSource& source, const AlignModel& model, const IcpOptions& icp = {});
+AlignResult AlignCentroid(const AlignSource& source, const AlignModel& model, const IcpOptions& icp = {});
+
+// The 24 proper rotations that permute and flip the coordinate axes.
+std::vector<Eigen::Matrix3d> AxisRotations();
+
+}  // namespace capgrasp::align

@@ -1,0 +1,34 @@
+#include "capgrasp/query/scan_cameras.h"
+
+#include <cmath>
+#include <numbers>
+
+#include "capgrasp/util/error.h"
+
+namespace capgrasp {
+
+std::vector<Eigen::Vector3d> RingCameraDirections(const Eigen::Vector3d& center_in, SolidAngle omega) {
+  if (!(center_in.norm() > 0) || !center_in.allFinite()) ThrowInvalid("scan cameras: zero or non-finite centre direction");
+  const Eigen::Vector3d center = center_in.normalized();
+  std::vector<Eigen::Vector3d> dirs = {center};
+  if (omega == SolidAngle::k0) return dirs;
+  const double theta = omega == SolidAngle::k4Pi ? std::numbers::pi / 2 : CapHalfAngle(Steradians(omega));
+  const int ring = omega == SolidAngle::kPiOver3 ? 3 : 4;
+  const Eigen::Vector3d a = center.unitOrthogonal();
+  const Eigen::Vector3d b = center.cross(a);
+  for (int k = 0; k < ring; ++k) {
+    const double phi = 2 * std::numbers::pi * k / ring;
+    dirs.push_back(std::cos(theta) * center + std::sin(theta) * (std::cos(phi) * a + std::sin(phi) * b));
+  }
+  if (omega == SolidAngle::k4Pi) dirs.push_back(-center);
+  return dirs;
+}
+
+std::uint64_t MixSeed(std::uint64_t x) {
+  x += 0x9E3779B97F4A7C15ull;
+  x = (x ^ (x >> 30)) * 0xBF58476D1CE4E5B9ull;
+  x = (x ^ (x >> 27)) * 0x94D049BB133111EBull;
+  return x ^ (x >> 31);
+}
+
+}  // namespace capgrasp

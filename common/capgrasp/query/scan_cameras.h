@@ -1,0 +1,22 @@
+// Where simulated sensors stand for a scan query of a given solid angle: the camera at the
+// centre direction and a ring on the cap's boundary (3 cameras for pi/3, 4 for pi and 2pi; 4pi:
+// a ring of 4 at 90 degrees and the antipode), so the scan's estimated Omega is the nominal one
+// (the retrieval and alignment benchmarks' layout). Pure functions.
+#pragma once
+
+#include <Eigen/Core>
+#include <Eigen/Geometry>
+#include <cstdint>
+#include <vector>
+
+#include "capgrasp/views/viewpoints.h"
+
+namespace capgrasp {
+
+// Unit directions (object -> camera), the centre first. `center` must be non-zero.
+std::vector<Eigen::Vector3d> RingCameraDirections(const Eigen::Vector3d& center, SolidAngle omega);
+
+// SplitMix64 finaliser: well-mixed seeds from structured integers.
+std::uint64_t MixSeed(std::uint64_t x);
+
+}  // namespace capgrasp

@@ -1,0 +1,236 @@
+// Alignment (issue 5): k-d tree and closest points against brute force, the rough stage + ICP
+// recovering a known rigid transform of a real mesh (the YCB mug, else a generated asymmetric
+// mesh), ICP on a partial noisy sensor view, trimmed ICP with outliers, ADD-S on known answers,
+// the scan size estimate.
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <numbers>
+#include <random>
+
+#include "capgrasp/align/aligner.h"
+#include "capgrasp/align/measures.h"
+#include "capgrasp/geometry/load.h"
+#include "capgrasp/geometry/stats.h"
+#include "capgrasp/views/sensor.h"
+#include "capgrasp/views/viewpoints.h"
+#include "test_support.h"
+
+namespace capgrasp::align {
+namespace {
+
+constexpr double kDeg = std::numbers::pi / 180;
+
+// An asymmetric solid: a box with a smaller box stuck on one side, off-centre (an "L" + knob).
+Mesh AsymmetricMesh() {
+  Mesh m = MakeBox({0.12, 0.08, 0.05});
+  Mesh arm = MakeBox({0.04, 0.04, 0.09});
+  arm.Transform(Eigen::Affine3d(Eigen::Translation3d(0.04, 0.02, 0.06)));
+  Mesh knob = MakeBox({0.03, 0.05, 0.02});
+  knob.Transform(Eigen::Affine3d(Eigen::Translation3d(-0.07, -0.01, 0.0)));
+  m.Append(arm);
+  m.Append(knob);
+  return m;
+}
+
+// The YCB mug when the shared data is there, else the generated mesh.
+Mesh TestMesh(std::string* name) {
+  const auto path = testing::SharedData() / "ycb/025_mug/model.obj";
+  if (!testing::SharedData().empty() && std::filesystem::exists(path)) {
+    *name = "ycb mug";
+    return LoadMesh(path);
+  }
+  *name = "generated";
+  return AsymmetricMesh();
+}
+
+Eigen::Isometry3d Pose(double angle_deg, const Eigen::Vector3d& axis, const Eigen::Vector3d& t) {
+  Eigen::Isometry3d p = Eigen::Isometry3d::Identity();
+  p.linear() = Eigen::AngleAxisd(angle_deg * kDeg, axis.normalized()).toRotationMatrix();
+  p.translation() = t;
+  return p;
+}
+
+// Bags that identify each view of the lattice (bit v for view v): two models whose lattices
+// are the same up to a rotation then match view for view, as the real codebook would.
+std::vector<Bag> IndexBags() {
+  std::vector<Bag> bags;
+  for (int v = 0; v < kNumViews; ++v) {
+    Bag b(64);
+    b.Set(v);
+    bags.push_back(b);
+  }
+  return bags;
+}
+
+TEST(PointIndex, NearestMatchesBruteForce) {
+  std::mt19937_64 rng(3);
+  std::uniform_real_distribution<double> u(-1, 1);
+  std::vector<Eigen::Vector3d> pts(5000);
+  for (auto& p : pts) p = {u(rng), u(rng), u(rng)};
+  const PointIndex index(pts);
+  for (int q = 0; q < 300; ++q) {
+    const Eigen::Vector3d x(u(rng) * 1.3, u(rng) * 1.3, u(rng) * 1.3);
+    double best = 1e9;
+    for (const auto& p : pts) best = std::min(best, (p - x).squaredNorm());
+    double d2 = 0;
+    const int i = index.Nearest(x, &d2);
+    ASSERT_GE(i, 0);
+    EXPECT_NEAR(d2, best, 1e-6);
+    EXPECT_NEAR((pts[i] - x).squaredNorm(), best, 1e-6);
+  }
+  EXPECT_EQ(index.Nearest({5, 5, 5}, nullptr, 0.01), -1);  // nothing within the radius
+}
+
+TEST(MeshSurface, ClosestPointMatchesBruteForce) {
+  const Mesh mesh = AsymmetricMesh();
+  EmbreeDevice device;
+  const MeshSurface surface(device, mesh);
+  std::mt19937_64 rng(5);
+  std::uniform_real_distribution<double> u(-0.15, 0.15);
+  for (int q = 0; q < 200; ++q) {
+    const Eigen::Vector3d x(u(rng), u(rng), u(rng));
+    double best = 1e9;
+    for (const auto& t : mesh.triangles)
+      best = std::min(best, (ClosestPointOnTriangle(x, mesh.vertices[t[0]].cast<double>(), mesh.vertices[t[1]].cast<double>(),
+                                                    mesh.vertices[t[2]].cast<double>()) - x).norm());
+    EXPECT_NEAR(surface.Closest(x).distance, best, 1e-6);
+  }
+}
+
+TEST(Measures, AddSKnownAnswers) {
+  // A sphere of radius 0.1 shifted by d = 1 cm: each point's distance to the sphere is
+  // |x + t| - r ~ d |cos theta|, whose mean over the sphere is d / 2.
+  const Mesh sphere = MakeSphere(0.1, 128, 64);
+  EmbreeDevice device;
+  const AlignModel m = PrepareModel(device, sphere, ComputeMeshStats(sphere), {}, {}, {.samples = 40000});
+  EXPECT_LT(AddSError(m, Eigen::Isometry3d::Identity(), Eigen::Isometry3d::Identity()), 1e-6);
+  const Eigen::Isometry3d shift = Pose(0, Eigen::Vector3d::UnitZ(), {0.01, 0, 0});
+  EXPECT_NEAR(AddSError(m, shift, Eigen::Isometry3d::Identity()), 0.005, 0.0006);
+  // Any rotation about the centre leaves a sphere on itself: ADD-S ~ the sampling spacing.
+  EXPECT_LT(AddSError(m, Pose(70, {1, 2, 3}, Eigen::Vector3d::Zero()), Eigen::Isometry3d::Identity()), 0.0012);
+  EXPECT_TRUE(IsRotationallySymmetric(m, Diameter(m.samples.points)));
+  EXPECT_NEAR(Diameter(m.samples.points), 0.2, 0.002);
+  EXPECT_NEAR(RotationErrorRad(Pose(30, {0, 1, 1}, Eigen::Vector3d::Zero()).linear(), Eigen::Matrix3d::Identity()), 30 * kDeg, 1e-9);
+  const Mesh asym = AsymmetricMesh();
+  const AlignModel a = PrepareModel(device, asym, ComputeMeshStats(asym), {}, {});
+  EXPECT_FALSE(IsRotationallySymmetric(a, Diameter(a.samples.points)));
+}
+
+TEST(Align, WholeModelRoughAndIcpRecoverAKnownTransform) {
+  std::string name;
+  const Mesh mesh = TestMesh(&name);
+  EmbreeDevice device;
+  // Model B is model A moved by a known pose; its lattice moved with it (as a rotated release).
+  const Eigen::Isometry3d truth = Pose(117, {0.3, -0.8, 0.5}, {0.2, -0.1, 0.05});
+  Mesh moved = mesh;
+  moved.Transform(Eigen::Affine3d(truth.matrix()));
+  std::vector<Eigen::Vector3d> dirs;
+  for (const auto& d : ViewDirections()) dirs.push_back(truth.linear() * d);
+  const AlignModel a = PrepareModel(device, mesh, ComputeMeshStats(mesh), {}, IndexBags());
+  const AlignModel b = PrepareModel(device, moved, ComputeMeshStats(moved), dirs, IndexBags());
+  const AlignSource src = WholeModelSource(a, 7, 0.0);
+  const AlignResult r = Align(src, b);
+  EXPECT_EQ(r.best.view, 7) << name;
+  EXPECT_GT(r.best.overlap, 0.9) << name;
+  const double diameter = Diameter(a.samples.points);
+  EXPECT_LT(RotationErrorRad(r.transform.linear(), truth.linear()), 2 * kDeg) << name;
+  EXPECT_LT((r.transform.translation() - truth.translation()).norm(), 0.01 * diameter) << name;
+  EXPECT_LT(AddSError(b, r.transform, truth), 0.005 * diameter) << name;
+  EXPECT_GT(r.icp.inlier_fraction, 0.75) << name;  // the trimmed share (0.8), nearly all inliers
+}
+
+// A noisy sensor view of the mesh posed by `pose`, from `centre` at 0.7 m.
+std::vector<DepthFrame> SensorScan(const Mesh& mesh, const Eigen::Isometry3d& pose, const Eigen::Vector3d& centre) {
+  Mesh posed = mesh;
+  posed.Transform(Eigen::Affine3d(pose.matrix()));
+  const EmbreeScene scene(posed);
+  const MeshStats stats = ComputeMeshStats(posed);
+  const PinholeIntrinsics k;
+  const Eigen::Isometry3d cam = LookAt(stats.sphere_center + 0.7 * centre.normalized(), stats.sphere_center);
+  SensorNoise noise;
+  noise.enabled = true;
+  return {{RenderSensorView(scene, k, cam, noise, 1), k, cam}};
+}
+
+QueryCap CapOf(const std::vector<DepthFrame>& frames) {
+  QueryCap q;  // no codebook needed: the centroid and the centre direction
+  q.points = BackProject(frames[0], 2);
+  for (const auto& p : q.points) q.centroid += p;
+  q.centroid /= static_cast<double>(q.points.size());
+  q.center_direction = (frames[0].camera_to_world.translation() - q.centroid).normalized();
+  return q;
+}
+
+TEST(Align, IcpOnAPartialNoisyViewConverges) {
+  std::string name;
+  const Mesh mesh = TestMesh(&name);
+  EmbreeDevice device;
+  const AlignModel m = PrepareModel(device, mesh, ComputeMeshStats(mesh), {}, {});
+  const Eigen::Isometry3d pose = Pose(40, {1, 1, 0}, {0.3, 0.1, 0});  // model -> world
+  const auto frames = SensorScan(mesh, pose, {0.2, -1, 0.4});
+  const AlignSource src = ScanSource(frames, CapOf(frames));
+  const Eigen::Isometry3d truth = pose.inverse();
+  const double diameter = Diameter(m.samples.points);
+  // Start 8 degrees and 1 cm off.
+  const Eigen::Isometry3d start = Pose(8, {0.2, 1, -0.3}, {0.01, 0, 0}) * truth;
+  ASSERT_GT(AddSError(m, start, truth), 0.03 * diameter);
+  const IcpResult r = Icp(src.icp_points, m, start, {});
+  EXPECT_LT(AddSError(m, r.transform, truth), 0.01 * diameter) << name;
+  EXPECT_LT(r.rms_m, 0.002) << name;
+  // The scan's size: one view of an object sees its silhouette in full, its depth cut short.
+  const ScanSize size = EstimateScanSize(src.points.points, src.center_direction);
+  const double radius = m.radius_m;
+  EXPECT_GT(size.estimate_m, 0.6 * radius) << name;
+  EXPECT_LT(size.estimate_m, 1.05 * radius) << name;
+}
+
+TEST(Align, TrimmedIcpResistsOutliers) {
+  const Mesh mesh = AsymmetricMesh();
+  EmbreeDevice device;
+  const AlignModel m = PrepareModel(device, mesh, ComputeMeshStats(mesh), {}, {});
+  const Eigen::Isometry3d truth = Pose(25, {0, 0, 1}, {0.02, 0, 0});  // source -> model
+  // Source: model samples moved by truth^-1, plus 25% clutter points with random normals.
+  OrientedPoints src = Subsample(m.samples, 600).Transformed(truth.inverse());
+  std::mt19937_64 rng(9);
+  std::uniform_real_distribution<double> u(-0.15, 0.15);
+  std::normal_distribution<double> g;
+  for (int i = 0; i < 200; ++i) {
+    src.points.push_back(truth.inverse() * Eigen::Vector3d(u(rng), u(rng), 0.1 + std::abs(u(rng))));
+    src.normals.push_back(Eigen::Vector3d(g(rng), g(rng), g(rng)).normalized());
+  }
+  const Eigen::Isometry3d start = Pose(6, {1, 0, 0}, {0, 0.005, 0}) * truth;
+  const double diameter = Diameter(m.samples.points);
+  IcpOptions trimmed;
+  trimmed.trim = 0.7;
+  trimmed.max_iterations = 50;
+  IcpOptions plain = trimmed;
+  plain.trim = 1.0;
+  const IcpResult rt = Icp(src, m, start, trimmed);
+  const double e_trimmed = AddSError(m, rt.transform, truth);
+  const double e_plain = AddSError(m, Icp(src, m, start, plain).transform, truth);
+  EXPECT_LT(e_trimmed, 0.005 * diameter);
+  EXPECT_LT(e_trimmed, 0.5 * e_plain);
+}
+
+TEST(Align, BaselinesRunAndAxisRotationsAreTheCubeGroup) {
+  const auto rots = AxisRotations();
+  ASSERT_EQ(rots.size(), 24u);
+  for (std::size_t i = 0; i < rots.size(); ++i) {
+    EXPECT_NEAR(rots[i].determinant(), 1.0, 1e-12);
+    for (std::size_t j = 0; j < i; ++j) EXPECT_FALSE(rots[i].isApprox(rots[j]));
+  }
+  // Principal axes + 4 flips on the whole model recovers a rotation of an asymmetric shape.
+  const Mesh mesh = AsymmetricMesh();
+  EmbreeDevice device;
+  const Eigen::Isometry3d truth = Pose(100, {1, 2, -1}, {0.1, 0, 0});
+  Mesh moved = mesh;
+  moved.Transform(Eigen::Affine3d(truth.matrix()));
+  const AlignModel a = PrepareModel(device, mesh, ComputeMeshStats(mesh), {}, {});
+  const AlignModel b = PrepareModel(device, moved, ComputeMeshStats(moved), {}, {});
+  const AlignResult r = AlignPrincipalAxes(WholeModelSource(a, 0, 0.0), b);
+  EXPECT_LT(AddSError(b, r.transform, truth), 0.01 * Diameter(a.samples.points));
+}
+
+}  // namespace
+}  // namespace capgrasp::align
