@@ -44,7 +44,8 @@ namespace capgrasp::eval_cli {
 const char* const kAlignmentUsage = R"(
   capgrasp-eval alignment --db RELEASE --json OUT.json [--omega LIST] [--scans N]
                           [--models N] [--different N] [--open3d BIN] [--pictures DIR]
-                          [--candidates K] [--correspondence samples|surface] [--jobs N] [--quiet]
+                          [--different-targets N] [--candidates K] [--correspondence samples|surface]
+                          [--methods LIST] [--jobs N] [--quiet]
 
 Alignment benchmark (issue 5). Every model of the release (its stored metric mesh, its 60 view
 bags) is scanned N times per Omega (default 2; --omega default 0,pi) with a seeded random pose
@@ -56,7 +57,8 @@ paper (ours with one candidate view and the centroid on the centre of mass), pca
 open3d (FPFH + RANSAC + point-to-plane ICP). Reported: ADD-S (mean distance of model points under
 the estimated pose to the nearest under the true one), the share under 0.1 x diameter, rotation
 error of the models without rotational symmetry, time per alignment. --different N: the first N
-Omega = pi scans of each classified model aligned to every other model of its class: mean
+Omega = pi scans of each classified model aligned to the other models of its class (at most
+--different-targets of them, in release order): mean
 scan-to-model surface distance of ours against the best of an exhaustive search (ICP from the 24
 axis-aligned rotations and from ours), share within 10% of it, times. --pictures DIR: three
 overlays (scan points on the shaded model). --candidates: model views tried (default 3).
@@ -228,7 +230,7 @@ void WriteOverlay(const fs::path& path, const Entry& model, const AlignSource& s
 int RunAlignment(const std::vector<std::string>& argv) {
   const CliArgs args = ParseCliArgs(argv,
       {"--db", "--json", "--omega", "--scans", "--models", "--different", "--open3d", "--pictures",
-       "--candidates", "--correspondence", "--jobs", "--methods"},
+       "--candidates", "--correspondence", "--jobs", "--methods", "--different-targets"},
       {"--quiet"});
   const fs::path db_path = args.Required("--db");
   const fs::path json_path = args.Required("--json");
@@ -241,6 +243,7 @@ int RunAlignment(const std::vector<std::string>& argv) {
   const int scans_per = args.Has("--scans") ? IntArg(*args.Get("--scans"), "--scans", 1, 100) : 2;
   const int max_models = args.Has("--models") ? IntArg(*args.Get("--models"), "--models", 1, 1000000) : 1000000;
   const int different = args.Has("--different") ? IntArg(*args.Get("--different"), "--different", 0, 100) : 0;
+  const int different_targets = args.Has("--different-targets") ? IntArg(*args.Get("--different-targets"), "--different-targets", 1, 1000) : 1000;
   const int jobs = args.Has("--jobs") ? IntArg(*args.Get("--jobs"), "--jobs", 0, 4096) : 0;
   const bool quiet = args.Has("--quiet");
   align::AlignOptions ours;
@@ -497,8 +500,10 @@ int RunAlignment(const std::vector<std::string>& argv) {
       if (!scan_ok[k] || s.omega != SolidAngle::kPi || s.index >= different) continue;
       const std::string& cls = entries[s.entry].class_name;
       if (cls.empty()) continue;
-      for (std::size_t j = 0; j < entries.size(); ++j)
-        if (static_cast<int>(j) != s.entry && entries[j].class_name == cls) pairs.push_back({k, static_cast<int>(j), 0, 0, 0, 0, 0, 0, {}});
+      int targets = 0;
+      for (std::size_t j = 0; j < entries.size() && targets < different_targets; ++j)
+        if (static_cast<int>(j) != s.entry && entries[j].class_name == cls)
+          pairs.push_back({k, static_cast<int>(j), 0, 0, 0, 0, 0, 0, {}}), ++targets;
     }
     Progress progress("different models", pairs.size(), quiet);
     const auto rotations = align::AxisRotations();

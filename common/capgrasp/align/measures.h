@@ -1,10 +1,11 @@
 // How good an alignment is, and how big a scan is.
 //
 // ADD-S (symmetry-aware average distance, Hinterstoisser et al. 2012): the mean, over model
-// points x, of the distance from (estimated pose) x to the nearest model point under the true
-// pose; with poses as source->model transforms this is the mean of |E x - nearest sample| for
-// E = (estimated * true^-1)^-1 ... computed here from `error` = true_model_from_source *
-// estimated_model_from_source^-1, which is the identity for a perfect estimate.
+// points x, of the distance from x under the estimated pose to the nearest model point under the
+// true pose. With both poses given as source -> model transforms E and T, a model point x sits
+// at E^-1 x in the source frame and the truth maps that to T E^-1 x: ADD-S is the mean distance
+// from T E^-1 x to the nearest model sample (0 for a perfect estimate, and for any pose that
+// differs from the truth by a symmetry of the shape).
 // Surface distance: mean distance from source points to the model surface (exact, Embree).
 // Symmetry: a model counts as rotationally symmetric when some rotation of at least 30 deg
 // about its centre of mass (about a principal axis, or one of the 24 axis rotations in its
