@@ -175,6 +175,41 @@ void PreferenceSearchOptions::Validate() const {
   if (target_clusters < 1) bad("target_clusters", target_clusters, ">= 1");
   if (!(tolerance >= 0 && tolerance < 1)) bad("tolerance", tolerance, "in [0, 1)");
   if (max_runs < 1) bad("max_runs", max_runs, ">= 1");
+  if (probe_window < 0) bad("probe_window", probe_window, ">= 0");
+  if (!(subsample >= 0 && subsample < 1)) bad("subsample", subsample, "in [0, 1)");
+  if (subsample_points_per_cluster < 1)
+    bad("subsample_points_per_cluster", subsample_points_per_cluster, ">= 1");
+}
+
+SparseSimilarity InducedSubgraph(const SparseSimilarity& graph,
+                                 double fraction,
+                                 std::uint64_t seed,
+                                 std::vector<std::uint32_t>* kept) {
+  const std::size_t n = graph.n;
+  constexpr std::uint32_t kDropped = std::numeric_limits<std::uint32_t>::max();
+  std::vector<std::uint32_t> map(n, kDropped);
+  std::vector<std::uint32_t> keep;
+  const double threshold = std::clamp(fraction, 0.0, 1.0) * 0x1.0p64;
+  for (std::size_t i = 0; i < n; ++i) {
+    if (static_cast<double>(SplitMix(seed ^ SplitMix(i))) < threshold) {
+      map[i] = static_cast<std::uint32_t>(keep.size());
+      keep.push_back(static_cast<std::uint32_t>(i));
+    }
+  }
+  SparseSimilarity sub;
+  sub.n = keep.size();
+  sub.row_begin.reserve(sub.n + 1);
+  sub.row_begin.push_back(0);
+  for (std::uint32_t i : keep) {
+    for (std::uint64_t e = graph.row_begin[i]; e < graph.row_begin[i + 1]; ++e) {
+      if (map[graph.col[e]] == kDropped) continue;
+      sub.col.push_back(map[graph.col[e]]);
+      sub.sim.push_back(graph.sim[e]);
+    }
+    sub.row_begin.push_back(sub.col.size());
+  }
+  if (kept) *kept = std::move(keep);
+  return sub;
 }
 
 struct AffinityPropagation::PassStats {
@@ -303,9 +338,18 @@ AffinityPropagation::PassStats AffinityPropagation::Pass(double preference,
       const float r_arg = t.arg < len ? r[t.arg] : 0.f;
       kernels.responsibility(s, r, len, lam, mix, t.max1);
       if (t.arg < len) r[t.arg] = lam * r_arg + mix * (s[t.arg] - t.max2);
-      // Branch-free: the sign of r is unpredictable; adding 0 is cheaper than a mispredict.
-      for (std::size_t e = 0; e < len; ++e)
-        acc[col[e]] += static_cast<std::int64_t>(std::clamp(r[e], 0.f, fcap) * fscale);
+      // Few responsibilities are positive: skip blocks of 16 without one (a vectorised test);
+      // within a block, branch-free (adding 0 is cheaper than a mispredicted sign).
+      for (std::size_t e0 = 0; e0 < len; e0 += 16) {
+        const std::size_t e1 = std::min(len, e0 + 16);
+        if (e1 - e0 == 16) {
+          int positive = 0;
+          for (int t = 0; t < 16; ++t) positive |= r[e0 + t] > 0.f;
+          if (!positive) continue;
+        }
+        for (std::size_t e = e0; e < e1; ++e)
+          acc[col[e]] += static_cast<std::int64_t>(std::clamp(r[e], 0.f, fcap) * fscale);
+      }
       rdiag_[i] = lam * rdiag_[i] + mix * (p - (t.arg == len ? t.max2 : t.max1));
     }
   });
@@ -335,7 +379,8 @@ AffinityPropagation::PassStats AffinityPropagation::Pass(double preference,
 
 AffinityPropagationResult AffinityPropagation::Run(double preference,
                                                    Progress* progress,
-                                                   int probe_band) {
+                                                   int probe_band,
+                                                   int probe_window) {
   if (!std::isfinite(preference))
     ThrowInvalid("AffinityPropagation::Run: preference must be finite");
   const auto start = std::chrono::steady_clock::now();
@@ -367,7 +412,7 @@ AffinityPropagationResult AffinityPropagation::Run(double preference,
       out.converged = true;
       break;
     }
-    const int window = opt_.convergence_iterations;
+    const int window = probe_window > 0 ? probe_window : opt_.convergence_iterations;
     if (probe_band >= 0 && done >= window && st.exemplars > 0 && do_r) {
       const auto last = out.exemplar_counts.end();
       const auto [lo, hi] = std::minmax_element(last - window, last);
@@ -416,20 +461,16 @@ AffinityPropagationResult AffinityPropagation::Run(double preference,
   return out;
 }
 
-PreferenceSearchResult SearchPreference(SparseSimilarity graph,
-                                        const PreferenceSearchOptions& search,
-                                        const AffinityPropagationOptions& options,
-                                        Progress* progress) {
-  search.Validate();
-  AffinityPropagation ap(std::move(graph), options);
-  PreferenceSearchResult out;
+namespace {
+
+// The search on one message state from x = log(-p) = x0; slope0 (< 0) is the expected
+// d log(clusters) / dx for the first extrapolation.
+void SearchOn(AffinityPropagation& ap, const PreferenceSearchOptions& search, double x0,
+              double slope0, Progress* progress, PreferenceSearchResult* out) {
   const int target = search.target_clusters;
   const int tol = static_cast<int>(std::floor(target * search.tolerance));
   const double log_target = std::log(static_cast<double>(target));
-  // x = log(-p): larger x, more negative preference, fewer clusters.
-  const double median = ap.MedianSimilarity();
-  const double scale = std::max({-median, -ap.MinSimilarity() * 1e-3, 1e-12});
-  double x = std::log(scale);
+  double x = x0;
   struct Point {
     double x;
     double logc;
@@ -440,20 +481,20 @@ PreferenceSearchResult SearchPreference(SparseSimilarity graph,
   for (int run = 0; run < search.max_runs; ++run) {
     if (!search.warm_start) ap.Reset();
     const int band = search.probe_runs ? std::max(1, tol / 2) : -1;
-    AffinityPropagationResult res = ap.Run(-std::exp(x), progress, band);
-    out.runs.push_back({res.preference, static_cast<int>(res.exemplars.size()), res.iterations,
-                        res.converged, res.stopped_as_probe, res.seconds});
+    AffinityPropagationResult res = ap.Run(-std::exp(x), progress, band, search.probe_window);
+    out->runs.push_back({res.preference, static_cast<int>(res.exemplars.size()), res.iterations,
+                         res.converged, res.stopped_as_probe, res.seconds});
     if (res.stopped_as_probe && std::abs(static_cast<int>(res.exemplars.size()) - target) <= tol) {
       // Close enough: continue this run (same preference, its messages) to convergence.
       res = ap.Run(res.preference, progress);
-      out.runs.push_back({res.preference, static_cast<int>(res.exemplars.size()), res.iterations,
-                          res.converged, false, res.seconds});
+      out->runs.push_back({res.preference, static_cast<int>(res.exemplars.size()),
+                           res.iterations, res.converged, false, res.seconds});
     }
     const int clusters = static_cast<int>(res.exemplars.size());
     const std::size_t dev = static_cast<std::size_t>(std::abs(clusters - target));
     if (dev < best_dev) {
       best_dev = dev;
-      out.best = std::move(res);
+      out->best = std::move(res);
     }
     if (static_cast<int>(dev) <= tol) break;
     const Point pt{x, std::log(std::max(0.5, static_cast<double>(clusters)))};
@@ -467,8 +508,8 @@ PreferenceSearchResult SearchPreference(SparseSimilarity graph,
       if (few->logc < many->logc) t = (many->logc - log_target) / (many->logc - few->logc);
       next = lo + std::clamp(t, 0.1, 0.9) * (hi - lo);
     } else {
-      // Extrapolate with the slope of the last two runs (clusters ~ (-p)^slope), else -1.
-      double slope = -1.0;
+      // Extrapolate with the slope of the last two runs (clusters ~ (-p)^slope), else slope0.
+      double slope = slope0;
       // A count that no longer moves with the preference is a floor (every point's nearest
       // exemplar must be one of its k neighbours) or a ceiling: the target is out of reach.
       if (last && std::abs(pt.x - last->x) >= 0.5 &&
@@ -479,12 +520,70 @@ PreferenceSearchResult SearchPreference(SparseSimilarity graph,
         if (s < -0.05) slope = std::max(s, -20.0);
       }
       const double step = std::clamp((log_target - pt.logc) / slope, -4.0, 4.0);
-      next = x + (std::abs(step) < 0.05 ? std::copysign(0.05, step) : step);
+      next = x + (std::abs(step) < 0.01 ? std::copysign(0.01, step) : step);
     }
     last = pt;
     x = next;
   }
-  out.reached = best_dev <= static_cast<std::size_t>(tol);
+  out->reached = best_dev <= static_cast<std::size_t>(tol);
+}
+
+// d log(clusters) / d log(-p) from the two runs nearest the target on either side (or the
+// last two), clamped to [-20, -0.05]; fallback when there is no usable pair.
+double SlopeOf(const std::vector<PreferenceRun>& runs, int target, double fallback) {
+  const PreferenceRun* above = nullptr;
+  const PreferenceRun* below = nullptr;
+  for (const PreferenceRun& r : runs) {
+    if (r.clusters <= 0 || r.preference >= 0) continue;
+    if (r.clusters >= target && (!above || r.clusters < above->clusters)) above = &r;
+    if (r.clusters < target && (!below || r.clusters > below->clusters)) below = &r;
+  }
+  if (!above || !below) return fallback;
+  const double dx = std::log(-below->preference) - std::log(-above->preference);
+  if (std::abs(dx) < 1e-9) return fallback;
+  const double s = (std::log(below->clusters) - std::log(above->clusters)) / dx;
+  return s < -0.05 ? std::max(s, -20.0) : fallback;
+}
+
+}  // namespace
+
+PreferenceSearchResult SearchPreference(SparseSimilarity graph,
+                                        const PreferenceSearchOptions& search,
+                                        const AffinityPropagationOptions& options,
+                                        Progress* progress) {
+  search.Validate();
+  PreferenceSearchResult out;
+  const int target = search.target_clusters;
+  // Subsample: at least subsample_points_per_cluster points per cluster, at most half.
+  std::optional<double> start_x;
+  double slope0 = -1.0;
+  if (search.subsample > 0 && graph.n > 0) {
+    const double need = static_cast<double>(search.subsample_points_per_cluster) * target /
+                        static_cast<double>(graph.n);
+    const double f = std::max(search.subsample, need);
+    if (f <= 0.5) {
+      SparseSimilarity sub = InducedSubgraph(graph, f, search.subsample_seed);
+      // Exact fraction kept: the preference scales with it.
+      const double kept = static_cast<double>(sub.n) / static_cast<double>(graph.n);
+      PreferenceSearchOptions inner = search;
+      inner.subsample = 0;
+      PreferenceSearchResult placed = SearchPreference(std::move(sub), inner, options, progress);
+      out.subsample_fraction = kept;
+      out.subsample_points = placed.best.labels.size();
+      out.subsample_runs = placed.runs;
+      if (placed.best.preference < 0) {
+        start_x = std::log(-placed.best.preference / kept);
+        slope0 = SlopeOf(placed.runs, target, slope0);
+      }
+    }
+  }
+  AffinityPropagation ap(std::move(graph), options);
+  if (!start_x) {
+    // x = log(-p): larger x, more negative preference, fewer clusters.
+    const double median = ap.MedianSimilarity();
+    start_x = std::log(std::max({-median, -ap.MinSimilarity() * 1e-3, 1e-12}));
+  }
+  SearchOn(ap, search, *start_x, slope0, progress, &out);
   return out;
 }
 

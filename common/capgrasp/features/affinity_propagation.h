@@ -12,6 +12,9 @@
 // A tiny deterministic noise (Frey & Dueck's remedy for degeneracies such as duplicate
 // points) is added to the similarities. Rows without edges are their own exemplars.
 // Not converged (oscillation, max_iterations reached): reported, and the final exemplars used.
+// The preference search (SearchPreference) first places the preference on a subsample's
+// subgraph (about 1/16 of the edges per iteration), then refines it on the full graph with
+// short warm-started probes; only the accepted run is taken to convergence.
 // Not thread-safe per object (one run at a time); distinct objects are independent.
 #pragma once
 
@@ -80,9 +83,11 @@ class AffinityPropagation {
   // probe_band >= 0: also stop (stopped_as_probe) once the exemplar count has stayed within a
   // band of that width for convergence_iterations iterations: enough to place a preference
   // in the search, not a converged result.
+  // probe_window: iterations the band must hold (<= 0: convergence_iterations).
   AffinityPropagationResult Run(double preference,
                                 Progress* progress = nullptr,
-                                int probe_band = -1);
+                                int probe_band = -1,
+                                int probe_window = 0);
   void Reset();
   const SparseSimilarity& graph() const { return g_; }
   // Median and minimum edge similarity (after the noise), for choosing preferences.
@@ -110,8 +115,8 @@ struct PreferenceSearchOptions {
   // Number of clusters wanted, >= 1.
   int target_clusters = 1500;
   // Accepted relative deviation from the target, in [0, 1): stop when
-  // |clusters - target| <= floor(target * tolerance) (1500: +-7).
-  double tolerance = 0.005;
+  // |clusters - target| <= floor(target * tolerance) (1500: +-30).
+  double tolerance = 0.02;
   // Maximum AP runs (each up to max_iterations), >= 1.
   int max_runs = 10;
   // Start each run from the previous run's messages (much faster; a different, equally valid
@@ -121,6 +126,18 @@ struct PreferenceSearchOptions {
   // tolerance, at least 1); a probe within the tolerance is then continued to convergence
   // (or max_iterations more). Off: every run goes to convergence or max_iterations.
   bool probe_runs = true;
+  // Iterations a probe's count must stay within its band, >= 0 (0: convergence_iterations).
+  // Shorter probes are cheaper; the run finally accepted is always taken to convergence.
+  int probe_window = 50;
+  // Place the first preference with a search on a subsample (the graph induced on this
+  // fraction of the points, drawn by a seeded hash), in [0, 1); 0 = off. For the same number
+  // of clusters in the same region of feature space the preference scales with the number of
+  // points each exemplar serves, so the full graph starts from p_sub / fraction, with the
+  // subsample's slope of log clusters against log(-p). Skipped (fraction raised, up to 0.5)
+  // unless the subsample keeps >= subsample_points_per_cluster points per wanted cluster.
+  double subsample = 0.25;
+  int subsample_points_per_cluster = 25;
+  std::uint64_t subsample_seed = 1;
 
   void Validate() const;
 };
@@ -138,7 +155,18 @@ struct PreferenceSearchResult {
   AffinityPropagationResult best;  // the run closest to the target (first on ties)
   std::vector<PreferenceRun> runs;
   bool reached = false;            // best is within the tolerance
+  // The subsample search that placed the first preference (empty when not used).
+  double subsample_fraction = 0;
+  std::size_t subsample_points = 0;
+  std::vector<PreferenceRun> subsample_runs;
 };
+
+// The graph induced on the points kept by a seeded hash (about `fraction` of them): their
+// edges among themselves, renumbered in ascending order of the original index (`kept`).
+SparseSimilarity InducedSubgraph(const SparseSimilarity& graph,
+                                 double fraction,
+                                 std::uint64_t seed,
+                                 std::vector<std::uint32_t>* kept = nullptr);
 
 // Bisection (safeguarded interpolation of log clusters against log -p) over the preference.
 // progress (optional) advances once per AP iteration.

@@ -92,6 +92,9 @@ void CodebookOptions::Validate() const {
   if (convergence_iterations < 1) bad("convergence_iterations", convergence_iterations, ">= 1");
   if (!(tolerance >= 0 && tolerance < 1)) bad("tolerance", tolerance, "in [0, 1)");
   if (max_preference_runs < 1) bad("max_preference_runs", max_preference_runs, ">= 1");
+  if (probe_window < 0) bad("probe_window", probe_window, ">= 0");
+  if (!(preference_subsample >= 0 && preference_subsample < 1))
+    bad("preference_subsample", preference_subsample, "in [0, 1)");
   CodebookMethodName(method);
   TrainingSelectionName(training);
 }
@@ -112,6 +115,8 @@ std::string CodebookOptions::ToJson() const {
     j["tolerance"] = tolerance;
     j["max_preference_runs"] = max_preference_runs;
     j["warm_start"] = warm_start;
+    j["probe_window"] = probe_window;
+    j["preference_subsample"] = preference_subsample;
   } else {
     j["max_iterations"] = max_iterations;
     j["init"] = "kmeans++";
@@ -270,7 +275,10 @@ Codebook BuildCodebook(std::span<const std::uint8_t> descriptors,
                          {.target_clusters = options.target_words,
                           .tolerance = options.tolerance,
                           .max_runs = options.max_preference_runs,
-                          .warm_start = options.warm_start},
+                          .warm_start = options.warm_start,
+                          .probe_window = options.probe_window,
+                          .subsample = options.preference_subsample,
+                          .subsample_seed = options.seed},
                          {.damping = options.damping,
                           .max_iterations = options.max_iterations,
                           .convergence_iterations = options.convergence_iterations,
@@ -282,6 +290,7 @@ Codebook BuildCodebook(std::span<const std::uint8_t> descriptors,
     cb.stats.preference = res.best.preference;
     cb.stats.preference_runs = static_cast<int>(res.runs.size());
     cb.stats.unlabelled = res.best.unlabelled;
+    cb.search_log = {res.runs, res.subsample_runs, res.subsample_points};
     cb.words = ClusterMeans(points, &res.best.labels, res.best.exemplars, options.jobs);
   }
   cb.stats.seconds =

@@ -47,8 +47,8 @@ struct CodebookOptions {
   int max_iterations = 1000;
   // AP: converged after this many iterations with unchanged exemplars, >= 1.
   int convergence_iterations = 100;
-  // AP: accepted relative deviation from target_words, in [0, 1).
-  double tolerance = 0.005;
+  // AP: accepted relative deviation from target_words, in [0, 1) (0.02: 1500 +- 30).
+  double tolerance = 0.02;
   // AP: maximum runs of the preference search, >= 1.
   int max_preference_runs = 10;
   // AP: warm-start each preference run from the previous messages.
@@ -59,6 +59,12 @@ struct CodebookOptions {
   TrainingSelection training = TrainingSelection::kObbFaceViews;
   // Threads; <= 0 uses every hardware thread. Results do not depend on it.
   int jobs = 0;
+  // AP: iterations a search probe's word count must hold steady (0: convergence_iterations);
+  // the accepted run always goes to convergence.
+  int probe_window = 50;
+  // AP: fraction of the training features whose subgraph places the first preference
+  // (PreferenceSearchOptions::subsample), in [0, 1); 0 = off.
+  double preference_subsample = 0.25;
 
   // Throws Error(kInvalidInput) naming the bad field and value.
   void Validate() const;
@@ -77,11 +83,19 @@ struct CodebookStats {
   double seconds = 0;         // total build time
 };
 
+// AP diagnostics of a build (not stored): every preference run, and the subsample search's.
+struct CodebookSearchLog {
+  std::vector<PreferenceRun> runs;
+  std::vector<PreferenceRun> subsample_runs;
+  std::size_t subsample_points = 0;
+};
+
 struct Codebook {
   CodebookMethod method = CodebookMethod::kAffinityPropagation;
   std::string parameters_json;  // CodebookOptions::ToJson() of the build
   FloatRows words;              // K x dims, row-major
   CodebookStats stats;
+  CodebookSearchLog search_log;
 
   int size() const { return static_cast<int>(words.rows); }
   int dims() const { return words.cols; }

@@ -4,6 +4,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstring>
 #include <limits>
 #include <string>
 
@@ -156,6 +157,138 @@ void DistanceTile(const FloatRows& queries, const std::vector<float>& qnorm, std
   }
 }
 
+// Integer path of KNearest (AVX-512 VNNI): for rows of small non-negative integers (SIFT's
+// uint8 values) the dot products are exact int32 sums of int16 products, 32 per instruction
+// (four times the float kernel's rate here). Distances are the same exact integers the float
+// path computes, so both paths give identical lists.
+// Layout: query rows as int16 with an even column count; points in 16-row panels holding, per
+// column pair (c, c + 1), the 16 rows' (x_c, x_c+1) pairs (64 bytes: one zmm register), padded
+// to whole groups of kVnniPanels panels.
+constexpr int kVnniPanels = 4;  // panels per micro-kernel call (6 x 64 accumulators)
+
+bool SmallNonNegativeIntegers(const FloatRows& m) {
+  float top = 0.f;
+  for (float v : m.data) {
+    if (!(v >= 0.f && v <= 32767.f) || v != std::floor(v)) return false;
+    top = std::max(top, v);
+  }
+  // Every norm, dot product and distance below 2^24: exact in float and int32.
+  return static_cast<double>(m.cols) * top * top < std::ldexp(1.0, 24);
+}
+
+bool UseVnni() {
+#if defined(__x86_64__) || defined(__i386__)
+  static const bool has = __builtin_cpu_supports("avx512f") &&
+                          __builtin_cpu_supports("avx512bw") &&
+                          __builtin_cpu_supports("avx512vnni");
+  return has;
+#else
+  return false;
+#endif
+}
+
+struct Int16Rows {
+  int pairs = 0;                  // column pairs (cols rounded up to even, halved)
+  std::vector<std::int16_t> data; // rows x 2 * pairs
+};
+
+Int16Rows PackInt16Rows(const FloatRows& m) {
+  Int16Rows out;
+  out.pairs = (m.cols + 1) / 2;
+  out.data.assign(m.rows * 2 * out.pairs, 0);
+  for (std::size_t i = 0; i < m.rows; ++i)
+    for (int c = 0; c < m.cols; ++c)
+      out.data[i * 2 * out.pairs + c] = static_cast<std::int16_t>(m.row(i)[c]);
+  return out;
+}
+
+std::vector<std::int16_t> PackInt16Panels(const FloatRows& m, int pairs) {
+  std::size_t panels = (m.rows + kPanel - 1) / kPanel;
+  panels = (panels + kVnniPanels - 1) / kVnniPanels * kVnniPanels;
+  const std::size_t panel_size = static_cast<std::size_t>(pairs) * kPanel * 2;
+  std::vector<std::int16_t> out(panels * panel_size, 0);
+  for (std::size_t i = 0; i < m.rows; ++i) {
+    std::int16_t* dst = out.data() + (i / kPanel) * panel_size + (i % kPanel) * 2;
+    for (int c = 0; c < m.cols; ++c)
+      dst[static_cast<std::size_t>(c / 2) * kPanel * 2 + (c % 2)] =
+          static_cast<std::int16_t>(m.row(i)[c]);
+  }
+  return out;
+}
+
+#ifdef CAPGRASP_HAVE_AVX2_KERNEL
+// c[r][0..63] = dot products of query row r (< MR) with the 64 rows of kVnniPanels panels.
+template <int MR>
+__attribute__((target("avx512f,avx512bw,avx512vnni"))) void KernelVnni(
+    const std::int16_t* q, std::size_t ldq, const std::int16_t* panels, std::size_t panel_size,
+    int pairs, std::int32_t* c, std::size_t ldc) {
+  __m512i acc[MR][kVnniPanels];
+  for (int r = 0; r < MR; ++r)
+    for (int j = 0; j < kVnniPanels; ++j) acc[r][j] = _mm512_setzero_si512();
+  for (int dp = 0; dp < pairs; ++dp) {
+    __m512i b[kVnniPanels];
+    for (int j = 0; j < kVnniPanels; ++j)
+      b[j] = _mm512_loadu_si512(panels + j * panel_size + static_cast<std::size_t>(dp) * 32);
+    for (int r = 0; r < MR; ++r) {
+      std::int32_t pair;
+      std::memcpy(&pair, q + r * ldq + 2 * dp, sizeof pair);
+      const __m512i a = _mm512_set1_epi32(pair);
+      for (int j = 0; j < kVnniPanels; ++j) acc[r][j] = _mm512_dpwssd_epi32(acc[r][j], a, b[j]);
+    }
+  }
+  for (int r = 0; r < MR; ++r)
+    for (int j = 0; j < kVnniPanels; ++j)
+      _mm512_storeu_si512(c + r * ldc + j * kPanel, acc[r][j]);
+}
+
+void MicroKernelVnni(int rows, const std::int16_t* q, std::size_t ldq,
+                     const std::int16_t* panels, std::size_t panel_size, int pairs,
+                     std::int32_t* c, std::size_t ldc) {
+  switch (rows) {
+    case 6: return KernelVnni<6>(q, ldq, panels, panel_size, pairs, c, ldc);
+    case 5: return KernelVnni<5>(q, ldq, panels, panel_size, pairs, c, ldc);
+    case 4: return KernelVnni<4>(q, ldq, panels, panel_size, pairs, c, ldc);
+    case 3: return KernelVnni<3>(q, ldq, panels, panel_size, pairs, c, ldc);
+    case 2: return KernelVnni<2>(q, ldq, panels, panel_size, pairs, c, ldc);
+    default: return KernelVnni<1>(q, ldq, panels, panel_size, pairs, c, ldc);
+  }
+}
+#endif
+
+// As DistanceTile, for the integer path; `dots` is nq x ldt int32 scratch. p0 and p1 - p0
+// are multiples of kVnniPanels except at the end of the (padded) panel array.
+void DistanceTileInt(const Int16Rows& queries, const std::vector<float>& qnorm, std::size_t q0,
+                     int nq, const std::vector<std::int16_t>& panels,
+                     const std::vector<float>& pnorm, std::size_t num_points, std::size_t p0,
+                     std::size_t p1, std::int32_t* dots, float* tile, std::size_t ldt) {
+#ifdef CAPGRASP_HAVE_AVX2_KERNEL
+  const std::size_t ldq = static_cast<std::size_t>(queries.pairs) * 2;
+  const std::size_t panel_size = ldq * kPanel;
+  for (std::size_t p = p0; p < p1; p += kVnniPanels) {
+    const std::int16_t* group = panels.data() + p * panel_size;
+    for (int r = 0; r < nq; r += kMicroRows) {
+      const int rows = std::min(kMicroRows, nq - r);
+      MicroKernelVnni(rows, queries.data.data() + (q0 + r) * ldq, ldq, group, panel_size,
+                      queries.pairs, dots + r * ldt + (p - p0) * kPanel, ldt);
+    }
+  }
+#else
+  (void)queries; (void)q0; (void)panels; (void)dots;
+  CAPGRASP_CHECK(false, "KNearest: integer kernel without x86");
+#endif
+  const std::size_t width = (p1 - p0) * kPanel;
+  const std::size_t first = p0 * kPanel;
+  const std::size_t valid = num_points > first ? std::min(width, num_points - first) : 0;
+  for (int r = 0; r < nq; ++r) {
+    float* row = tile + r * ldt;
+    const std::int32_t* dot = dots + r * ldt;
+    const std::int32_t qn = static_cast<std::int32_t>(qnorm[q0 + r]);
+    for (std::size_t j = 0; j < valid; ++j)
+      row[j] = static_cast<float>(qn + static_cast<std::int32_t>(pnorm[first + j]) - 2 * dot[j]);
+    for (std::size_t j = valid; j < width; ++j) row[j] = std::numeric_limits<float>::infinity();
+  }
+}
+
 struct Candidate {
   float d;
   std::uint32_t j;
@@ -189,7 +322,11 @@ KnnLists KNearest(const FloatRows& points, int k, int jobs, Progress* progress) 
   const int kk = out.k;
   out.index.resize(n * kk);
   out.dist2.resize(n * kk);
-  const std::vector<float> panels = PackPanels(points);
+  const bool integer_path = UseVnni() && SmallNonNegativeIntegers(points);
+  const std::vector<float> panels = integer_path ? std::vector<float>() : PackPanels(points);
+  const Int16Rows rows16 = integer_path ? PackInt16Rows(points) : Int16Rows();
+  const std::vector<std::int16_t> panels16 =
+      integer_path ? PackInt16Panels(points, rows16.pairs) : std::vector<std::int16_t>();
   const std::vector<float> norms = RowNorms(points);
   const std::size_t num_panels = (n + kPanel - 1) / kPanel;
   const std::size_t blocks = (n + kQueryBlock - 1) / kQueryBlock;
@@ -198,6 +335,7 @@ KnnLists KNearest(const FloatRows& points, int k, int jobs, Progress* progress) 
   if (jobs <= 0) jobs = HardwareJobs();
   struct Scratch {
     std::vector<float> tile;
+    std::vector<std::int32_t> dots;
     std::vector<Candidate> cand;
     std::vector<std::size_t> size;
     std::vector<float> tau;
@@ -206,6 +344,7 @@ KnnLists KNearest(const FloatRows& points, int k, int jobs, Progress* progress) 
   ParallelForWorker(blocks, jobs, [&](std::size_t b, int w) {
     Scratch& s = scratch[static_cast<std::size_t>(w)];
     s.tile.resize(kQueryBlock * ldt);
+    if (integer_path) s.dots.resize(kQueryBlock * ldt);
     s.cand.resize(kQueryBlock * capacity);
     s.size.assign(kQueryBlock, 0);
     s.tau.assign(kQueryBlock, std::numeric_limits<float>::infinity());
@@ -213,7 +352,11 @@ KnnLists KNearest(const FloatRows& points, int k, int jobs, Progress* progress) 
     const int nq = static_cast<int>(std::min<std::size_t>(kQueryBlock, n - q0));
     for (std::size_t p0 = 0; p0 < num_panels; p0 += kTilePanels) {
       const std::size_t p1 = std::min(num_panels, p0 + kTilePanels);
-      DistanceTile(points, norms, q0, nq, panels, norms, n, p0, p1, s.tile.data(), ldt);
+      if (integer_path)
+        DistanceTileInt(rows16, norms, q0, nq, panels16, norms, n, p0, p1, s.dots.data(),
+                        s.tile.data(), ldt);
+      else
+        DistanceTile(points, norms, q0, nq, panels, norms, n, p0, p1, s.tile.data(), ldt);
       const std::size_t first = p0 * kPanel;
       const std::size_t width = std::min((p1 - p0) * kPanel, n - first);
       for (int r = 0; r < nq; ++r) {
@@ -224,6 +367,15 @@ KnnLists KNearest(const FloatRows& points, int k, int jobs, Progress* progress) 
         std::size_t size = s.size[r];
         float tau = s.tau[r];
         for (std::size_t j = 0; j < width; ++j) {
+          // Most of a long row is beyond tau: skip 16 at a time (a vectorised test).
+          if (j % 16 == 0 && j + 16 <= width) {
+            int below = 0;
+            for (int t = 0; t < 16; ++t) below |= row[j + t] < tau;
+            if (!below) {
+              j += 15;
+              continue;
+            }
+          }
           if (row[j] < tau) {
             cand[size++] = {row[j], static_cast<std::uint32_t>(first + j)};
             if (size == capacity) {

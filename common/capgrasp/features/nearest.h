@@ -6,11 +6,13 @@
 // library is built for baseline x86-64). For integer-valued inputs with 128 x 255^2 < 2^24
 // (SIFT descriptors as uint8) every sum is an exact integer in float, so distances and
 // rankings are exact; for other data NearestCentres rescores near-ties in double so its
-// answer is the exact nearest (ties to the lower index), and ExactKnn ranks by float
-// distances (rounding only).
-// Cost: KNearest is O(n^2 d) multiply-adds plus O(n k) memory (60,000 x 128-D, k = 500: 87 s
-// on this shared 2-core machine; 234,000: 15x that); NearestCentres is O(n m d). Both parallel over blocks of rows; results do
-// not depend on the number of jobs. All functions are pure and thread-safe.
+// answer is the exact nearest (ties to the lower index), and KNearest ranks by float
+// distances (rounding only). KNearest on such non-negative integer rows uses an int16 AVX-512
+// VNNI kernel when the CPU has one (about 4x the float kernel; the same exact distances, so
+// the same lists).
+// Cost: KNearest is O(n^2 d) multiply-adds plus O(n k) memory (234,000 x 128-D uint8 values,
+// k = 500: see bench/codebook_bench.cc); NearestCentres is O(n m d). Both parallel over blocks
+// of rows; results do not depend on the number of jobs. All functions are pure and thread-safe.
 #pragma once
 
 #include <cstddef>
