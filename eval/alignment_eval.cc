@@ -162,7 +162,7 @@ std::vector<DepthFrame> RenderScan(const EmbreeScene& scene, const Eigen::Vector
 }
 
 void Score(Outcome& o, const Scan& s, const Entry& e) {
-  o.adds = align::AddSError(e.model, o.transform, s.truth);
+  o.adds = align::AddSError(e.model, o.transform, s.truth, 8);
   o.adds_rel = o.adds / e.diameter;
   o.rot_deg = e.symmetric ? -1 : align::RotationErrorRad(o.transform.linear(), s.truth.linear()) * 180 / std::numbers::pi;
 }

@@ -51,15 +51,23 @@ double SymmetryScore(const AlignModel& model, double diameter) {
       rotations.push_back(Eigen::AngleAxisd(a * deg, model.principal_axes.col(k)).toRotationMatrix());
   for (const Eigen::Matrix3d& m : AxisRotations())
     if (!m.isIdentity()) rotations.push_back(model.principal_axes * m * model.principal_axes.transpose());
-  std::vector<Eigen::Vector3d> pts;
+  // Far-off points make slow nearest-point queries: every rotation is scored on 300 points,
+  // the three best again on 2500.
+  std::vector<Eigen::Vector3d> few, pts;
+  for (std::size_t i = 0; i < model.samples.size(); i += std::max<std::size_t>(1, model.samples.size() / 300))
+    few.push_back(model.samples.points[i]);
   for (std::size_t i = 0; i < model.samples.size(); i += 8) pts.push_back(model.samples.points[i]);
-  double best = std::numeric_limits<double>::infinity();
+  std::vector<std::pair<double, Eigen::Isometry3d>> scored;
   for (const Eigen::Matrix3d& r : rotations) {
     Eigen::Isometry3d t = Eigen::Isometry3d::Identity();
     t.linear() = r;
     t.translation() = model.center_of_mass - r * model.center_of_mass;
-    best = std::min(best, AddS(pts, model.index, t));
+    scored.push_back({AddS(few, model.index, t), t});
   }
+  std::sort(scored.begin(), scored.end(), [](const auto& a, const auto& b) { return a.first < b.first; });
+  double best = std::numeric_limits<double>::infinity();
+  for (std::size_t i = 0; i < std::min<std::size_t>(3, scored.size()); ++i)
+    best = std::min(best, AddS(pts, model.index, scored[i].second));
   return best / diameter;
 }
 
