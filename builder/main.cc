@@ -27,7 +27,7 @@ same --out skips every model already done and continues where the last run stopp
                     unitless (default unitless: rescaled to a toy size, bounding-sphere
                     radius 0.085 m, a coffee mug's)
   --stages LIST     comma-separated stages to run, or all (default):
-                    ingest,render,features,codebook,bags
+                    ingest,render,features,codebook,bags,grasps
   --jobs N          worker threads (default: all cores)
   --scales LIST     planning scales (default 0.75,1,1.25,1.5)
   --view-size N     depth view width and height in pixels (default 256)
@@ -39,6 +39,11 @@ same --out skips every model already done and continues where the last run stopp
   --codebook-words N    words wanted (default 1500)
   --codebook-knn N      affinity propagation: neighbours per feature (default 500)
   --sift-contrast X     SIFT contrast threshold (default 0.04)
+  --hand NAME       grasps stage: the hand, hands/NAME.json (default barrett)
+  --grasps-per-instance N   force-closure grasps planned per model instance (default 15)
+  --mu X            friction coefficient of the grasps (default 0.5)
+  --grasp-seed N    grasp planner seed (default 1)
+  --grasp-trials N  approach trials per instance (default 800)
   --dump-views DIR  write each model's 60 views as PNG and a contact sheet of them
   --quiet           no progress output
   --help, --version
@@ -97,6 +102,23 @@ int main(int argc, char** argv) {
         options.codebook.knn = static_cast<int>(capgrasp::ParseInt(value(), "--codebook-knn"));
       } else if (arg == "--sift-contrast") {
         options.sift.contrast_threshold = capgrasp::ParseDouble(value(), "--sift-contrast");
+      } else if (arg == "--hand") {
+        options.hand = value();
+      } else if (arg == "--grasps-per-instance") {
+        options.grasps_per_instance =
+            static_cast<int>(capgrasp::ParseInt(value(), "--grasps-per-instance"));
+        if (options.grasps_per_instance < 1)
+          capgrasp::ThrowInvalid("--grasps-per-instance must be at least 1");
+      } else if (arg == "--mu") {
+        options.mu = capgrasp::ParseDouble(value(), "--mu");
+        if (!(options.mu >= 0)) capgrasp::ThrowInvalid("--mu must be >= 0");
+      } else if (arg == "--grasp-seed") {
+        const long long seed = capgrasp::ParseInt(value(), "--grasp-seed");
+        if (seed < 0) capgrasp::ThrowInvalid("--grasp-seed must be >= 0");
+        options.grasp_seed = static_cast<std::uint64_t>(seed);
+      } else if (arg == "--grasp-trials") {
+        options.grasp_trials = static_cast<int>(capgrasp::ParseInt(value(), "--grasp-trials"));
+        if (options.grasp_trials < 1) capgrasp::ThrowInvalid("--grasp-trials must be at least 1");
       } else if (arg == "--dump-views") {
         options.dump_views = value();
       } else if (arg == "--quiet") {

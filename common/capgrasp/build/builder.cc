@@ -15,6 +15,9 @@
 #include "capgrasp/geometry/load.h"
 #include "capgrasp/geometry/scales.h"
 #include "capgrasp/geometry/stats.h"
+#include "capgrasp/grasp/planner.h"
+#include "capgrasp/hand/hand_model.h"
+#include "capgrasp/store/grasps_store.h"
 #include "capgrasp/util/error.h"
 #include "capgrasp/util/parallel.h"
 #include "capgrasp/util/progress.h"
@@ -268,6 +271,11 @@ std::string ParametersJson(const BuildOptions& options) {
                     {"min_pixels", canonical.min_pixels}};
   j["sift"] = nlohmann::json::parse(options.sift.ToJson());
   j["codebook"] = nlohmann::json::parse(options.codebook.ToJson());
+  j["grasps"] = {{"hand", options.hand},
+                 {"mu", options.mu},
+                 {"grasps_per_instance", options.grasps_per_instance},
+                 {"seed", options.grasp_seed},
+                 {"trials", options.grasp_trials}};
   return j.dump();
 }
 
@@ -532,6 +540,68 @@ BuildReport RunBuild(const BuildOptions& options) {
     }
     progress.Finish();
     report.timings.push_back({"bags", Seconds(start), done});
+  }
+
+  if (has("grasps")) {
+    const auto start = std::chrono::steady_clock::now();
+    const HandModel hand = LoadHand(options.hand);
+    PlannerOptions planner;
+    planner.max_grasps = options.grasps_per_instance;
+    planner.max_evaluations = std::max(planner.max_evaluations, 4 * options.grasps_per_instance);
+    planner.max_trials = options.grasp_trials;
+    planner.seed = options.grasp_seed;
+    planner.autograsp.quality.mu = options.mu;
+    planner.Check();
+    const auto ids = ModelsToDo(release, store::kGraspsStage);
+    Progress progress("grasps", ids.size(), options.quiet);
+    std::size_t done = 0;
+    const std::size_t batch = static_cast<std::size_t>(std::max(4, 2 * jobs));
+    for (std::size_t begin = 0; begin < ids.size(); begin += batch) {
+      const std::size_t end = std::min(ids.size(), begin + batch);
+      std::vector<Mesh> meshes;
+      std::vector<std::vector<store::InstanceRecord>> instances;
+      for (std::size_t i = begin; i < end; ++i) {
+        meshes.push_back(release.LoadMesh(ids[i]));
+        instances.push_back(release.Instances(ids[i]));
+      }
+      struct Result {
+        std::vector<store::StoredGrasp> grasps;
+        double seconds = 0;
+        std::string error;
+      };
+      OrderedBatches<Result>(
+          end - begin, jobs,
+          [&](std::size_t k) {
+            const auto t0 = std::chrono::steady_clock::now();
+            Result r;
+            try {
+              for (const auto& instance : instances[k]) {
+                Mesh scaled = meshes[k];
+                scaled.Scale(instance.scale);
+                const PlanResult plan = PlanGrasps(hand, GraspObject(scaled), planner);
+                for (std::size_t g = 0; g < plan.grasps.size(); ++g)
+                  r.grasps.push_back({instance.instance_id, static_cast<int>(g), plan.grasps[g]});
+              }
+            } catch (const std::exception& e) {
+              r.error = e.what();
+            }
+            r.seconds = Seconds(t0);
+            return r;
+          },
+          [&](std::size_t k, Result& r) {
+            const auto id = ids[begin + k];
+            if (r.error.empty()) {
+              store::InsertGrasps(release.db(), id, r.grasps, r.seconds);
+              ++done;
+            } else {
+              const auto m = release.Model(id);
+              release.InsertReject({m.source_path, m.name, store::kGraspsStage, r.error});
+            }
+            progress.Advance();
+          });
+    }
+    progress.Finish();
+    report.timings.push_back({"grasps", Seconds(start), done});
   }
 
   if (options.dump_views) DumpViews(release, *options.dump_views);

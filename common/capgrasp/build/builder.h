@@ -21,7 +21,7 @@ namespace capgrasp::build {
 // Stage names, in pipeline order.
 inline const std::vector<std::string>& AllStages() {
   static const std::vector<std::string> kStages = {"ingest", "render", "features", "codebook",
-                                                   "bags"};
+                                                   "bags", "grasps"};
   return kStages;
 }
 // Parses "ingest,render" or "all"; throws Error(kInvalidInput) naming an unknown stage.
@@ -56,6 +56,13 @@ struct BuildOptions {
   SiftOptions sift;
   // Codebook construction (jobs is taken from `jobs`).
   CodebookOptions codebook;
+  // The "grasps" stage (needs only ingest): hands/NAME.json, force-closure grasps wanted per
+  // model instance, the friction coefficient, the planner's seed and approach trials.
+  std::string hand = "barrett";
+  int grasps_per_instance = 15;
+  double mu = 0.5;
+  std::uint64_t grasp_seed = 1;
+  int grasp_trials = 800;
   // Where to write each model's view PNGs and contact sheet (none when empty).
   std::optional<std::filesystem::path> dump_views;
   // No progress output.

@@ -76,7 +76,9 @@ GraspSimulator::GraspSimulator(const HandModel& hand,
 double GraspSimulator::LinkDistance(int link,
                                     const Eigen::Isometry3d& link_to_object,
                                     double max_distance,
-                                    std::vector<Primitive>& scratch) const {
+                                    std::vector<Primitive>& scratch,
+                                    Eigen::Vector3d* closest_on_link) const {
+  if (closest_on_link) *closest_on_link = Eigen::Vector3d::Constant(std::nan(""));
   if (!hulls_[link]) return std::numeric_limits<double>::infinity();
   const Eigen::AlignedBox3d& hull = *hulls_[link];
   Primitive box;
@@ -88,7 +90,9 @@ double GraspSimulator::LinkDistance(int link,
   scratch.clear();
   for (const auto& shape : hand_.links()[link].collision)
     scratch.push_back(Primitive::FromShape(shape, link_to_object * shape.pose));
-  return object_.collider().Closest(scratch, max_distance).distance;
+  const Proximity p = object_.collider().Closest(scratch, max_distance);
+  if (closest_on_link && p.found()) *closest_on_link = p.on_primitive;
+  return p.distance;
 }
 
 void GraspSimulator::Primitives(const Eigen::Isometry3d& palm_pose,
@@ -180,8 +184,9 @@ void GraspSimulator::CloseDof(int dof,
     }
     const auto poses = hand_.LinkPosesFromJoints(joints);
     const auto axes = hand_.JointAxes(joints);
-    double step = range;
-    std::vector<int> touching;
+    double step = range;  // safe for every link: conservative advancement
+    double fast = range;  // near the surface: from the speed of each link's closest point
+    std::vector<int> touching, moving;
     for (int l = 0; l < num_links; ++l) {
       if (!hulls_[l]) continue;
       bool moves = false;
@@ -213,25 +218,59 @@ void GraspSimulator::CloseDof(int dof,
       }
       if (!(speed > 0)) continue;
       const double cutoff = std::max(step * speed, options_.stop_distance);
-      const double near = LinkDistance(l, link_to_object, cutoff, link_prims);
+      moving.push_back(l);
+      Eigen::Vector3d closest;
+      const double near = LinkDistance(l, link_to_object, cutoff, link_prims, &closest);
       if (!std::isfinite(near)) continue;
       if (near <= options_.stop_distance) {
         touching.push_back(l);
-      } else {
-        step = std::min(step, near / speed);
+        continue;
       }
+      // Aim at half the stop distance: the link stops with a small positive gap, whose
+      // direction is the contact normal.
+      const double safe = (near - 0.5 * options_.stop_distance) / speed;
+      step = std::min(step, safe);
+      double guess = safe;
+      if (closest.allFinite()) {
+        // How fast the closest point itself moves: usually far slower than the bound. A step
+        // from it is checked for overlap below; capped at 3x the safe step, so the link moves
+        // at most 3x its gap (< its own thickness: no tunnelling through a wall unnoticed).
+        double closest_speed = 0;
+        for (int j : chain)
+          if (Contains(active, j))
+            closest_speed += std::abs(hand_joints[j].ratio) *
+                             (hand_joints[j].type == JointType::kPrismatic
+                                  ? 1.0
+                                  : (closest - palm_pose * axes[j].point).norm());
+        if (closest_speed > 0)
+          guess = std::clamp((near - 0.5 * options_.stop_distance) / closest_speed, safe, 3 * safe);
+      }
+      fast = std::min(fast, guess);
     }
     if (!touching.empty()) {
       stop_links(touching);
       continue;
     }
     ++steps;
-    dofs(dof) = std::min(dofs(dof) + step, spec.max);
-    // Active joints have followed the DOF all along: no drift from summing steps.
-    for (int j : active) {
-      const auto& joint = hand_joints[j];
-      joints(j) = std::clamp(joint.ratio * dofs(dof) + joint.offset, joint.min, joint.max);
+    const double from = dofs(dof);
+    auto advance = [&](double by) {
+      dofs(dof) = std::min(from + by, spec.max);
+      // Active joints have followed the DOF all along: no drift from summing steps.
+      for (int j : active) {
+        const auto& joint = hand_joints[j];
+        joints(j) = std::clamp(joint.ratio * dofs(dof) + joint.offset, joint.min, joint.max);
+      }
+    };
+    if (fast > step) {
+      advance(fast);
+      const auto moved = hand_.LinkPosesFromJoints(joints);
+      link_prims.clear();
+      for (int l : moving)
+        for (const auto& shape : hand_.links()[l].collision)
+          link_prims.push_back(Primitive::FromShape(shape, palm_pose * moved[l] * shape.pose));
+      if (!object_.collider().Collides(link_prims)) continue;
     }
+    advance(step);
   }
 }
 
@@ -254,10 +293,17 @@ std::vector<HandContact> GraspSimulator::Contacts(const Eigen::Isometry3d& palm_
   };
   std::vector<Cluster> clusters;
   for (const Proximity& p : near) {
-    Eigen::Vector3d inward = -object_.collider().TriangleNormal(p.triangle);
-    if (inward.squaredNorm() == 0) continue;
+    // The direction of the closest pair (link to object) is normal to the surface that is
+    // touched, whether a face meets a face, an object edge meets a link face or a link edge
+    // meets an object face; with no gap to measure, the triangle's normal turned inward.
     const Eigen::Vector3d gap = p.on_mesh - p.on_primitive;
-    if (gap.norm() > 1e-7 && gap.dot(inward) < 0) inward = -inward;
+    Eigen::Vector3d inward;
+    if (gap.norm() > kMinGap) {
+      inward = gap.normalized();
+    } else {
+      inward = -object_.collider().TriangleNormal(p.triangle);
+      if (inward.squaredNorm() == 0) continue;
+    }
     const int link = prim_link[p.primitive];
     Cluster* into = nullptr;
     for (auto& c : clusters)

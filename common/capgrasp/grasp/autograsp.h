@@ -9,7 +9,9 @@
 // of DOF motion (sum over the moving joints of |ratio| times the joint axis point's largest
 // distance to the link, along the chain), the DOF may advance d / s without any point crossing
 // the surface, so a finger never tunnels through a thin wall and stops within stop_distance of
-// the surface, never inside it. Typically 5-15 steps per finger.
+// the surface, never inside it. Within 2 mm of the surface a bolder step from the speed of the
+// link's closest point (at most 3x the safe one) is tried and kept unless the link then
+// overlaps the object. About 10-20 steps per finger.
 // Stopping rules (per DOF, each DOF independently: links of different fingers never touch each
 // other here, self-collision is not modelled): a link that touches freezes the DOF's joints on
 // its chain and below it; with breakaway (Barrett TorqueSwitch) a touching link above the
@@ -17,10 +19,12 @@
 // distal) keep closing at their ratio until they touch or the DOF reaches its limit. Joints of
 // the same DOF on other branches (the parallel-jaw's two fingers) keep moving: the static model
 // of a gripper that centres itself on the object.
-// Contacts: every object triangle within contact_tolerance of a link gives the closest point on
-// it, with the triangle's normal turned to point into the object (away from the link, so
-// inconsistently oriented meshes still give inward normals) and the link; points of one link
-// closer than merge_distance merge into one (normals averaged).
+// Each link stops with a gap of stop_distance / 2 .. stop_distance. Contacts: every object
+// triangle within contact_tolerance of a link gives the closest point on it, its normal the
+// direction of the closest pair from the link to the object (normal to whichever surface is
+// touched, into the object whatever the mesh's orientation; the triangle's inward normal when
+// the gap is below 1 micron), and the link; points of one link closer than merge_distance merge
+// into one (normals averaged).
 //
 // GraspObject and GraspSimulator are immutable after construction and safe to share between
 // threads; each Run is independent. The simulator keeps references to the hand and the object,
@@ -132,11 +136,12 @@ class GraspSimulator {
                 int& steps) const;
   // The link's distance to the object below max_distance (else infinity): a lower bound
   // from the link's hull box when that is farther than kRefineDistance, else exact over its
-  // primitives.
+  // primitives (then *closest_on_link is the link's closest point, else NaN).
   double LinkDistance(int link,
                          const Eigen::Isometry3d& link_to_object,
                          double max_distance,
-                         std::vector<Primitive>& scratch) const;
+                         std::vector<Primitive>& scratch,
+                         Eigen::Vector3d* closest_on_link = nullptr) const;
   std::vector<HandContact> Contacts(const Eigen::Isometry3d& palm_pose,
                                     const Eigen::VectorXd& joints) const;
 
@@ -148,6 +153,7 @@ class GraspSimulator {
   std::vector<std::vector<int>> below_;       // per link: joints on its chain or below it
   std::vector<std::optional<Eigen::AlignedBox3d>> hulls_;  // per link: bounds of its shapes
   static constexpr double kRefineDistance = 2e-3;  // m: hull distances below this are refined
+  static constexpr double kMinGap = 1e-6;  // m: shorter closest-pair gaps give no direction
 };
 
 }  // namespace capgrasp

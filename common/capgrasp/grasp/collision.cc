@@ -144,13 +144,26 @@ bool BoxTriangle(const Vec3& h,
   for (int i = 0; i < 8; ++i)
     corners[i] = Vec3(i & 1 ? h(0) : -h(0), i & 2 ? h(1) : -h(1), i & 4 ? h(2) : -h(2));
   for (const Vec3& v : corners) consider(ClosestPointOnTriangle(v, a, b, c), v);
-  // The 12 box edges join corners differing in one bit.
+  // The 12 box edges join corners differing in one bit. A pair is skipped when the bounds of
+  // the triangle edge are already farther from the box edge than the best pair so far.
+  std::array<Vec3, 3> edge_min, edge_max;
+  for (int e = 0; e < 3; ++e) {
+    edge_min[e] = tri[e].cwiseMin(tri[(e + 1) % 3]);
+    edge_max[e] = tri[e].cwiseMax(tri[(e + 1) % 3]);
+  }
   for (int i = 0; i < 8; ++i) {
-    for (int bit = 1; bit < 8; bit <<= 1) {
+    for (int bit = 1, axis = 0; bit < 8; bit <<= 1, ++axis) {
       if (i & bit) continue;
       const Vec3& p = corners[i];
       const Vec3& q = corners[i | bit];
       for (int e = 0; e < 3; ++e) {
+        double lower = 0;
+        for (int k = 0; k < 3; ++k) {
+          const double lo = k == axis ? -h(k) : p(k), hi = k == axis ? h(k) : p(k);
+          const double g = std::max({0.0, edge_min[e](k) - hi, lo - edge_max[e](k)});
+          lower += g * g;
+        }
+        if (lower >= best) continue;
         Vec3 on_b, on_t;
         ClosestSegmentSegment(p, q, tri[e], tri[(e + 1) % 3], &on_b, &on_t);
         consider(on_t, on_b);
