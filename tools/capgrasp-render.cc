@@ -27,6 +27,8 @@
 #include "capgrasp/geometry/stats.h"
 #include "capgrasp/geometry/units.h"
 #include "capgrasp/hand/hand_model.h"
+#include "capgrasp/grasp/wrench_space.h"
+#include "capgrasp/store/grasps_store.h"
 #include "capgrasp/store/release_store.h"
 #include "capgrasp/util/cli_args.h"
 #include "capgrasp/util/error.h"
@@ -49,8 +51,9 @@ constexpr const char* kUsage = R"(usage:
                   [--noise] [--seed N] [--jobs N] --out depth.png [--pose-out pose.json]
   capgrasp-render views (--mesh FILE [--units ..] | --db RELEASE --model NAME|ID) --out-dir DIR
                   [--resolution N] [--distance-factor F] [--jobs N]
-  capgrasp-render grasp --grasps FILE.json [--rank N] [--pregrasp] [--view X,Y,Z] [--up X,Y,Z]
-                  [--size WxH] [--jobs N] --out FILE.png
+  capgrasp-render grasp (--grasps FILE.json | --db RELEASE --model NAME|ID [--scale S])
+                  [--rank N] [--pregrasp] [--view X,Y,Z] [--up X,Y,Z] [--size WxH] [--jobs N]
+                  --out FILE.png
   capgrasp-render --help
 
 Sensor image: renders the mesh with a pinhole camera (OpenCV axes: x right, y down, z forward)
@@ -74,8 +77,9 @@ its radius, each
 --resolution (default 256) pixels square. Writes DIR/view_00.png .. view_59.png (8-bit: near
 255, far 1, background 0) and DIR/contact_sheet.png.
 
-Grasp: a shaded colour picture of one grasp of a grasp file written by capgrasp-plan: the
-object mesh (grey, in metres after the file's units and scale), the hand's collision geometry
+Grasp: a shaded colour picture of one grasp of a grasp file written by capgrasp-plan, or of a
+release's model instance (--db, --model, --scale: default 1): the object mesh (grey, in metres
+after the file's units and scale, or the instance's scale), the hand's collision geometry
 at the grasp's final DOF values (--pregrasp: its pre-grasp DOFs) and palm pose (palm blue,
 fingers orange, green, purple), the contacts as red dots with short lines along their outward
 normals.
@@ -296,12 +300,110 @@ int RunViews(const std::vector<std::string>& argv) {
 }
 
 
+std::string Num(double v) {
+  std::ostringstream s;
+  s << v;
+  return s.str();
+}
+
+// One grasp to draw, from a grasp file or a release.
+struct GraspSource {
+  std::string hand;
+  capgrasp::Mesh mesh;  // metres, the grasp's object frame
+  std::string mesh_name;
+  capgrasp::GraspFileEntry grasp;
+};
+
+GraspSource GraspFromFile(const std::filesystem::path& file, int rank) {
+  // The hand first: its DOF count checks the file.
+  const capgrasp::HandModel hand = capgrasp::LoadHand(capgrasp::ReadGraspFile(file).hand);
+  const capgrasp::GraspFile grasps = capgrasp::ReadGraspFile(file, hand.num_dofs());
+  GraspSource out{.hand = grasps.hand, .mesh = {}, .mesh_name = grasps.mesh.string(), .grasp = grasps.Rank(rank)};
+  out.mesh = capgrasp::LoadMesh(grasps.mesh, {.units = grasps.units});
+  out.mesh.Scale(grasps.scale);
+  return out;
+}
+
+// The model instance (model x scale) of a release and its grasp of rank `rank`.
+GraspSource GraspFromRelease(const std::string& db, const std::string& model_name, double scale, int rank) {
+  auto release = capgrasp::store::ReleaseStore::OpenReadOnly(db);
+  std::optional<capgrasp::store::ModelRecord> model;
+  for (const auto& m : release.Models()) {
+    if (m.name == model_name || std::to_string(m.model_id) == model_name) model = m;
+  }
+  if (!model) {
+    throw capgrasp::Error(capgrasp::ErrorKind::kInvalidInput,
+                          "--model: no model named or numbered '" + model_name + "' in " + db);
+  }
+  std::optional<capgrasp::store::InstanceRecord> instance;
+  std::string scales;
+  for (const auto& i : release.Instances(model->model_id)) {
+    if (std::abs(i.scale - scale) <= 1e-9 * std::max(1.0, scale)) instance = i;
+    scales += (scales.empty() ? "" : ", ") + Num(i.scale);
+  }
+  if (!instance) {
+    throw capgrasp::Error(capgrasp::ErrorKind::kInvalidInput,
+                          db + ": model '" + model->name + "' has no instance at scale " +
+                              Num(scale) + " (scales: " + scales + ")");
+  }
+  const std::optional<std::string> parameters = release.ParametersJson();
+  const nlohmann::json p = parameters ? nlohmann::json::parse(*parameters) : nlohmann::json();
+  if (!p.contains("grasps") || !p["grasps"].contains("hand") || !p["grasps"]["hand"].is_string()) {
+    throw capgrasp::Error(capgrasp::ErrorKind::kInvalidInput,
+                          db + ": the release parameters name no grasp hand (grasps.hand)");
+  }
+  GraspSource out;
+  out.hand = p["grasps"]["hand"].get<std::string>();
+  const capgrasp::HandModel hand = capgrasp::LoadHand(out.hand);
+  std::string ranks;
+  for (const capgrasp::store::StoredGrasp& stored : capgrasp::store::LoadGrasps(release.db(), instance->instance_id)) {
+    ranks += (ranks.empty() ? "" : ", ") + std::to_string(stored.rank);
+    if (stored.rank != rank) continue;
+    const capgrasp::PlannedGrasp& g = stored.grasp;
+    capgrasp::GraspFileEntry& e = out.grasp;
+    e.rank = stored.rank;
+    e.palm_pose = g.palm_pose;
+    e.pregrasp_dofs = g.pregrasp_dofs;
+    e.final_dofs = g.result.final_dofs;
+    e.final_joints = g.result.final_joints;
+    e.breakaway_at = g.result.breakaway_at;
+    for (const capgrasp::HandContact& c : g.result.contacts) {
+      e.contacts.push_back({.point = c.contact.point,
+                            .normal = c.contact.normal,
+                            .link = c.link >= 0 && c.link < static_cast<int>(hand.links().size())
+                                        ? hand.links()[c.link].name
+                                        : std::string()});
+    }
+    e.state = std::string(capgrasp::ClosureStateName(g.result.quality.state));
+    e.epsilon = g.result.quality.epsilon;
+    e.volume = g.result.quality.volume;
+    out.mesh = release.LoadMesh(model->model_id);
+    out.mesh.Scale(instance->scale);
+    out.mesh_name = db + "#" + model->name + "@" + Num(instance->scale);
+    return out;
+  }
+  throw capgrasp::Error(capgrasp::ErrorKind::kInvalidInput,
+                        db + ": model '" + model->name + "' at scale " + Num(scale) +
+                            " has no grasp of rank " + std::to_string(rank) + " (ranks: " +
+                            (ranks.empty() ? "none" : ranks) + ")");
+}
+
 int RunGrasp(const std::vector<std::string>& argv) {
   const Args args = capgrasp::ParseCliArgs(
-      argv, {"--grasps", "--rank", "--view", "--up", "--size", "--jobs", "--out"}, {"--pregrasp"});
-  const std::filesystem::path file = args.Required("--grasps");
+      argv,
+      {"--grasps", "--db", "--model", "--scale", "--rank", "--view", "--up", "--size", "--jobs", "--out"},
+      {"--pregrasp"});
+  if (args.Has("--grasps") == (args.Has("--db") || args.Has("--model"))) {
+    throw UsageError{"give either --grasps FILE or --db RELEASE with --model NAME"};
+  }
+  if (args.Has("--scale") && args.Has("--grasps")) throw UsageError{"--scale goes with --db"};
   const std::filesystem::path out = args.Required("--out");
   const int rank = args.Get("--rank") ? capgrasp::IntArg(*args.Get("--rank"), "--rank", 0, 1'000'000'000) : 0;
+  double scale = 1.0;
+  if (auto s = args.Get("--scale")) {
+    scale = capgrasp::ParseDouble(*s, "--scale");
+    if (!(scale > 0) || !std::isfinite(scale)) throw UsageError{"--scale must be a number > 0"};
+  }
   capgrasp::GraspRenderOptions options;
   if (auto size = args.Get("--size")) {
     const std::vector<std::string> wh = capgrasp::SplitString(*size, 'x');
@@ -319,21 +421,18 @@ int RunGrasp(const std::vector<std::string>& argv) {
   if (auto j = args.Get("--jobs")) options.shade.jobs = capgrasp::IntArg(*j, "--jobs", 0, 4096);
 
   try {
-    // The hand first: its DOF count checks the file.
-    const capgrasp::GraspFile probe = capgrasp::ReadGraspFile(file);
-    const capgrasp::HandModel hand = capgrasp::LoadHand(probe.hand);
-    const capgrasp::GraspFile grasps = capgrasp::ReadGraspFile(file, hand.num_dofs());
-    const capgrasp::GraspFileEntry& grasp = grasps.Rank(rank);
+    GraspSource source = args.Has("--grasps")
+                             ? GraspFromFile(args.Required("--grasps"), rank)
+                             : GraspFromRelease(args.Required("--db"), args.Required("--model"), scale, rank);
+    const capgrasp::HandModel hand = capgrasp::LoadHand(source.hand);
+    const capgrasp::GraspFileEntry& grasp = source.grasp;
     if (args.Has("--pregrasp") && grasp.pregrasp_dofs.size() == 0) {
       throw capgrasp::Error(capgrasp::ErrorKind::kInvalidInput,
-                            file.string() + ": grasp of rank " + std::to_string(rank) +
+                            source.mesh_name + ": grasp of rank " + std::to_string(rank) +
                                 " has no pregrasp_dofs");
     }
-    capgrasp::Mesh mesh = capgrasp::LoadMesh(grasps.mesh, {.units = grasps.units});
-    mesh.Scale(grasps.scale);
-
     capgrasp::GraspDrawing drawing;
-    drawing.object = std::make_shared<const capgrasp::Mesh>(std::move(mesh));
+    drawing.object = std::make_shared<const capgrasp::Mesh>(std::move(source.mesh));
     drawing.palm_pose = grasp.palm_pose;
     drawing.dofs = args.Has("--pregrasp") ? grasp.pregrasp_dofs : grasp.final_dofs;
     if (!args.Has("--pregrasp")) {
@@ -346,7 +445,7 @@ int RunGrasp(const std::vector<std::string>& argv) {
     capgrasp::WriteColourPng(out, picture.image.bgr);
     const Eigen::Vector3d eye = picture.camera_to_object.translation();
     std::cout << "wrote " << out.string() << " (" << options.width << "x" << options.height
-              << "): " << hand.name() << " grasp of rank " << rank << " on " << grasps.mesh.string()
+              << "): " << hand.name() << " grasp of rank " << rank << " on " << source.mesh_name
               << ", " << drawing.contacts.size() << " contacts, state '" << grasp.state << "'";
     if (grasp.epsilon) std::cout << ", epsilon " << *grasp.epsilon;
     std::cout << "; camera at " << eye.transpose() << " (object frame, m)\n";

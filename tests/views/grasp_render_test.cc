@@ -11,7 +11,11 @@
 #include <sstream>
 
 #include "capgrasp/geometry/load.h"
+#include "capgrasp/geometry/stats.h"
 #include "capgrasp/grasp/collision.h"
+#include "capgrasp/grasp/planner.h"
+#include "capgrasp/store/grasps_store.h"
+#include "capgrasp/store/release_store.h"
 #include "capgrasp/util/error.h"
 #include "capgrasp/views/embree_scene.h"
 #include "capgrasp/views/grasp_file.h"
@@ -296,6 +300,56 @@ TEST_F(GraspTool, BadInputExitsOneAndUsageTwo) {
   EXPECT_NE(err.find("--out is required"), std::string::npos) << err;
   EXPECT_EQ(RunTool("grasp --grasps " + file.string() + " --size 400" + out, &err), 2);
   EXPECT_EQ(RunTool("grasp --grasps " + file.string() + " --view 0,0,0" + out, &err), 2);
+}
+
+// A release holding the box at scales 1 and 2 and the box grasp (rank 0) of the scale-1 instance.
+std::filesystem::path WriteRelease(const std::filesystem::path& dir) {
+  const Mesh box = MakeBox({0.06, 0.06, 0.12});
+  const auto path = dir / "release.db";
+  auto release = store::ReleaseStore::OpenForWriting(path);
+  release.InitRelease(R"({"grasps": {"hand": "barrett", "mu": 0.5}})", "[]");
+  store::ModelRecord model;
+  model.name = "box";
+  model.source_path = "/data/box.off";
+  model.stats = ComputeMeshStats(box);
+  const std::int64_t id = release.InsertModel(model, box, {1.0, 2.0}, 0);
+  PlannedGrasp planned;
+  planned.palm_pose = BoxPalmPose();
+  planned.pregrasp_dofs = Eigen::VectorXd::Zero(4);
+  planned.result.final_dofs = kFinalDofs;
+  planned.result.final_joints = hand().JointValues(kFinalDofs);
+  planned.result.breakaway_at.assign(4, std::nullopt);
+  for (const GraspContactMark& c : BoxContacts()) {
+    planned.result.contacts.push_back({.contact = {.point = c.point, .normal = c.normal},
+                                       .link = hand().FindLink("f1_distal")});
+  }
+  planned.result.quality = {.state = ClosureState::kClosed, .epsilon = 0.1, .volume = 0.01};
+  store::InsertGrasps(release.db(), id, {{release.Instances(id)[0].instance_id, 0, planned}}, 0.1);
+  return path;
+}
+
+TEST_F(GraspTool, DrawsAGraspOfARelease) {
+  const auto dir = testing::ScratchDir("grasp_tool_db");
+  const std::string db = WriteRelease(dir).string();
+  std::string err;
+  ASSERT_EQ(RunTool("grasp --db " + db + " --model box --size 400x300 --out " + (dir / "g.png").string(), &err), 0)
+      << err;
+  const GraspImage expected = RenderGrasp(hand(), BoxGrasp(), {.width = 400, .height = 300});
+  cv::Mat diff;
+  cv::absdiff(cv::imread((dir / "g.png").string()), expected.image.bgr, diff);
+  EXPECT_LT(cv::countNonZero(diff.reshape(1) > 8), 200);
+  const std::string out = " --out " + (dir / "x.png").string();
+  EXPECT_EQ(RunTool("grasp --db " + db + " --model box --scale 3" + out, &err), 1);
+  EXPECT_NE(err.find("no instance at scale 3 (scales: 1, 2)"), std::string::npos) << err;
+  EXPECT_EQ(RunTool("grasp --db " + db + " --model box --scale 2" + out, &err), 1);
+  EXPECT_NE(err.find("has no grasp of rank 0 (ranks: none)"), std::string::npos) << err;
+  EXPECT_EQ(RunTool("grasp --db " + db + " --model box --rank 4" + out, &err), 1);
+  EXPECT_NE(err.find("no grasp of rank 4 (ranks: 0)"), std::string::npos) << err;
+  EXPECT_EQ(RunTool("grasp --db " + db + " --model cup" + out, &err), 1);
+  EXPECT_NE(err.find("no model named or numbered 'cup'"), std::string::npos) << err;
+  EXPECT_FALSE(std::filesystem::exists(dir / "x.png"));
+  EXPECT_EQ(RunTool("grasp --db " + db + out, &err), 2);  // no --model
+  EXPECT_EQ(RunTool("grasp --db " + db + " --model box --grasps g.json" + out, &err), 2);
 }
 
 // Surface crossings of a ray from `origin` (odd: the point is inside a closed mesh).
