@@ -20,6 +20,7 @@
 #include <memory>
 #include <mutex>
 #include <nlohmann/json.hpp>
+#include <opencv2/imgcodecs.hpp>
 #include <numbers>
 #include <optional>
 #include <set>
@@ -60,7 +61,8 @@ constexpr const char* kUsage = R"(usage:
   capgrasp-eval retrieval --db RELEASE --classes FILE.cla --mode capset|scan|baselines
                           --json OUT.json --plot OUT.png
                           [--omega LIST] [--keep-own-model] [--baselines zernike,d2|none]
-                          [--scan-centres N] [--framing sphere|silhouette] [--jobs N] [--quiet]
+                          [--scan-centres N] [--scan-cameras ring|cap] [--scan-noise on|off]
+                          [--framing sphere|silhouette] [--variants LIST] [--jobs N] [--quiet]
   capgrasp-eval --help
 
 Shape-retrieval benchmark of the seed paper's Figure 2 on a classified collection: nearest
@@ -91,6 +93,18 @@ the queries (macro in the JSON too). Classes of 2 or fewer members give no queri
   --scan-cameras  scan mode: ring (default: the centre and 3-4 cameras on the cap's boundary)
                 or cap (as many cameras as the database cap has views, in its layout, turned
                 onto the centre direction)
+  --scan-noise  scan mode: on (default) or off (a diagnostic: an ideal sensor)
+  --variants    CapSet variants beyond the paper, measured beside it in the same run (the
+                paper's method always runs first, variant "paper"): a comma-separated list of
+                tokens joined by '+': stopF (words in more than a share F of the database's
+                view bags are dropped from the bags of both sides), minvM (a cap keeps only
+                the words of at least M of its views), minfF (... of at least a share F of
+                its views, rounded up: 0.05 keeps words of 3 of a 4pi cap's 60 views, 2 of a
+                2pi cap's 30, every word of smaller caps), siftN (at most N SIFT keypoints per
+                view, strongest first, both sides; database views re-extracted from the stored
+                images and quantised on the release's codebook), medianK (scan mode: masked
+                K x K median of the sensor depth before the canonical view; fills dropouts).
+                Example: stop0.05,sift24,sift24+stop0.05,median5
   --framing     scan mode: canonical framing of the release's views, when its parameters do
                 not record it (default: from the release, else silhouette)
   --jobs        threads (default: all)
@@ -170,7 +184,65 @@ struct Record {
   std::string omega;   // 0, pi/3, pi, 2pi, 4pi
   RetrievalResult result;
   std::string note;
+  std::string variant = "paper";  // CapSet variant (--variants); "paper" = the seed paper's
 };
+
+// ---------------------------------------------------------------------------------------------
+// Variants of the CapSet method beyond the paper (--variants), measured in the same run.
+// A variant is tokens joined by '+': paper (none), stopF (stopwords: words in more than a share
+// F of the database's view bags are masked out on both sides), minvM (a cap keeps the words of
+// at least M of its views), minfF (... of at least a share F of its views, rounded up), siftN (at most N SIFT keypoints per view, strongest first, both
+// sides, quantised on the release's codebook), medianK (scan queries: masked K x K median of
+// the sensor depth before the canonical view).
+
+struct Variant {
+  std::string name = "paper";
+  double stop_fraction = 0;  // 0: no stopwords
+  int min_views = 1;
+  double min_view_fraction = 0;
+  int sift_max = 0;          // 0: the release's features
+  int median_px = 0;
+  // Views a word must be seen in, for a cap of `members` views.
+  int MinViews(std::size_t members) const {
+    const int by_fraction = static_cast<int>(std::ceil(min_view_fraction * static_cast<double>(members) - 1e-9));
+    return std::max({1, min_views, by_fraction});
+  }
+};
+
+Variant ParseVariant(const std::string& text) {
+  Variant v;
+  v.name = text;
+  auto number = [&](const std::string& tok, std::size_t prefix) {
+    const std::string rest = tok.substr(prefix);
+    char* end = nullptr;
+    const double x = std::strtod(rest.c_str(), &end);
+    if (rest.empty() || *end != '\0') throw UsageError{"--variants: bad number in '" + tok + "'"};
+    return x;
+  };
+  for (const std::string& tok : capgrasp::SplitString(text, '+')) {
+    if (tok == "paper") continue;
+    if (tok.rfind("stop", 0) == 0) {
+      v.stop_fraction = number(tok, 4);
+      if (!(v.stop_fraction > 0 && v.stop_fraction <= 1)) throw UsageError{"--variants: " + tok + ": F in (0, 1]"};
+    } else if (tok.rfind("minv", 0) == 0) {
+      v.min_views = static_cast<int>(number(tok, 4));
+      if (v.min_views < 1 || v.min_views > capgrasp::kNumViews) throw UsageError{"--variants: " + tok + ": M in [1, 60]"};
+    } else if (tok.rfind("minf", 0) == 0) {
+      v.min_view_fraction = number(tok, 4);
+      if (!(v.min_view_fraction > 0 && v.min_view_fraction <= 1)) throw UsageError{"--variants: " + tok + ": F in (0, 1]"};
+    } else if (tok.rfind("sift", 0) == 0) {
+      v.sift_max = static_cast<int>(number(tok, 4));
+      if (v.sift_max < 1) throw UsageError{"--variants: " + tok + ": N >= 1"};
+    } else if (tok.rfind("median", 0) == 0) {
+      v.median_px = static_cast<int>(number(tok, 6));
+      if (v.median_px < 3 || v.median_px % 2 == 0 || v.median_px > 15)
+        throw UsageError{"--variants: " + tok + ": K odd in [3, 15]"};
+    } else {
+      throw UsageError{"--variants: unknown token '" + tok + "' (paper, stopF, minvM, minfF, siftN, medianK)"};
+    }
+  }
+  return v;
+}
 
 nlohmann::json ScoresJson(const capgrasp::eval::Scores& s) {
   return {{"nn", s.nn},
@@ -238,13 +310,95 @@ std::vector<std::vector<capgrasp::Bag>> LoadItemBags(capgrasp::store::ReleaseSto
 }
 
 std::vector<capgrasp::CapSet> MakeCapSets(const std::vector<std::vector<capgrasp::Bag>>& bags,
-                                          SolidAngle omega, int jobs) {
+                                          SolidAngle omega, int jobs, int min_views = 1) {
   std::vector<capgrasp::CapSet> sets(bags.size());
   capgrasp::ParallelFor(bags.size(), jobs, [&](std::size_t i) {
-    sets[i] = capgrasp::MakeCapSet(bags[i], omega);
+    sets[i] = capgrasp::MakeCapSet(bags[i], omega, min_views);
   });
   return sets;
 }
+
+// The items' view bags from SIFT re-extracted on the release's stored canonical views with
+// `sift` (a variant's keypoint cap), quantised on the release's codebook.
+std::vector<std::vector<capgrasp::Bag>> ReextractedViewBags(
+    capgrasp::store::ReleaseStore& release, const std::vector<Item>& items,
+    const capgrasp::Quantiser& quantiser, const capgrasp::SiftOptions& sift, int jobs, bool quiet) {
+  std::vector<std::vector<capgrasp::Bag>> out(items.size());
+  capgrasp::Progress progress("sift max " + std::to_string(sift.max_features), items.size(), quiet);
+  for (std::size_t i = 0; i < items.size(); ++i) {
+    const auto views = release.Views(items[i].model_id);  // the database: one thread
+    if (views.size() != static_cast<std::size_t>(capgrasp::kNumViews))
+      throw capgrasp::Error(capgrasp::ErrorKind::kInvalidInput,
+                            "model '" + items[i].model_name + "' has " + std::to_string(views.size()) + " views, not 60");
+    out[i].assign(capgrasp::kNumViews, capgrasp::Bag(quantiser.size()));
+    capgrasp::ParallelFor(views.size(), jobs, [&](std::size_t k) {
+      const cv::Mat img = cv::imdecode(views[k].image_png, cv::IMREAD_UNCHANGED);
+      if (img.empty() || img.type() != CV_8UC1)
+        throw capgrasp::Error(capgrasp::ErrorKind::kDatabase,
+                              "model '" + items[i].model_name + "' view " + std::to_string(views[k].view_index) +
+                                  ": stored image is not an 8-bit PNG");
+      const capgrasp::ViewFeatures f = capgrasp::ExtractSift(img, sift);
+      out[i][views[k].view_index] =
+          capgrasp::Bag::FromCodewords(quantiser.size(), quantiser.Nearest(f.descriptors));
+    });
+    progress.Advance();
+  }
+  progress.Finish();
+  return out;
+}
+
+// Database side of the variants: view bags per keypoint cap (computed once each) and the
+// stopword keep-mask of each (keypoint cap, fraction), from all the items' view bags.
+class VariantBags {
+ public:
+  VariantBags(capgrasp::store::ReleaseStore& release, const std::vector<Item>& items,
+              std::vector<std::vector<capgrasp::Bag>> paper, int jobs, bool quiet)
+      : release_(release), items_(items), jobs_(jobs), quiet_(quiet) {
+    bags_[0] = std::move(paper);
+  }
+  const std::vector<std::vector<capgrasp::Bag>>& Paper() { return bags_.at(0); }
+  // View bags of a variant (stopwords removed).
+  std::vector<std::vector<capgrasp::Bag>> ViewBags(const Variant& v, const capgrasp::Quantiser* quantiser,
+                                                   const capgrasp::SiftOptions& release_sift) {
+    std::vector<std::vector<capgrasp::Bag>> bags = Base(v.sift_max, quantiser, release_sift);
+    if (v.stop_fraction > 0) {
+      const capgrasp::Bag keep = Mask(v);
+      for (auto& model : bags)
+        for (auto& b : model) b &= keep;
+    }
+    return bags;
+  }
+  // The stopword keep-mask of a variant (all words when it has none).
+  capgrasp::Bag Mask(const Variant& v) {
+    const auto& base = bags_.at(v.sift_max);
+    const int bits = base.front().front().num_bits();
+    if (v.stop_fraction <= 0) {
+      capgrasp::Bag all(bits);
+      for (int w = 0; w < bits; ++w) all.Set(w);
+      return all;
+    }
+    std::vector<capgrasp::Bag> flat;
+    for (const auto& model : base) flat.insert(flat.end(), model.begin(), model.end());
+    return capgrasp::StopwordFreeMask(flat, v.stop_fraction);
+  }
+
+ private:
+  const std::vector<std::vector<capgrasp::Bag>>& Base(int sift_max, const capgrasp::Quantiser* quantiser,
+                                                      const capgrasp::SiftOptions& release_sift) {
+    if (auto it = bags_.find(sift_max); it != bags_.end()) return it->second;
+    if (!quantiser)
+      throw capgrasp::Error(capgrasp::ErrorKind::kInvalidInput, "siftN variants need the release's codebook");
+    capgrasp::SiftOptions sift = release_sift;
+    sift.max_features = sift_max;
+    return bags_[sift_max] = ReextractedViewBags(release_, items_, *quantiser, sift, jobs_, quiet_);
+  }
+
+  capgrasp::store::ReleaseStore& release_;
+  const std::vector<Item>& items_;
+  int jobs_;
+  bool quiet_;
+  std::map<int, std::vector<std::vector<capgrasp::Bag>>> bags_;  // by sift_max (0: stored)
+};
 
 capgrasp::CapIndex MakeIndex(const std::vector<capgrasp::CapSet>& sets) {
   capgrasp::CapIndex index(sets.front().caps.front().num_bits());
@@ -255,9 +409,16 @@ capgrasp::CapIndex MakeIndex(const std::vector<capgrasp::CapSet>& sets) {
 RetrievalResult CapSetRetrieval(const capgrasp::eval::Labels& labels,
                                 const std::vector<std::vector<capgrasp::Bag>>& bags,
                                 SolidAngle omega, const capgrasp::eval::RetrievalOptions& options,
-                                int jobs, bool quiet) {
-  const std::vector<capgrasp::CapSet> sets = MakeCapSets(bags, omega, jobs);
+                                int jobs, bool quiet, int min_views = 1,
+                                double* words_per_cap = nullptr) {
+  const std::vector<capgrasp::CapSet> sets = MakeCapSets(bags, omega, jobs, min_views);
   const capgrasp::CapIndex index = MakeIndex(sets);
+  if (words_per_cap) {
+    double total = 0, caps = 0;
+    for (const auto& set : sets)
+      for (const auto& cap : set.caps) total += cap.Count(), caps += 1;
+    *words_per_cap = total / caps;
+  }
   const std::size_t n = sets.size();
   std::vector<double> matrix(n * n);
   capgrasp::Progress progress("capset " + std::string(capgrasp::SolidAngleName(omega)), n, quiet);
@@ -373,24 +534,26 @@ std::vector<Eigen::Vector3d> CameraDirections(const Eigen::Vector3d& center, Sol
 }
 
 struct ScanSetup {
-  capgrasp::QueryCapOptions query;
   int centres = 6;
   // Cameras per query: a centre plus a ring of 3-4 on the cap's boundary (false), or the
   // database cap's own layout (true). On psb-subset at pi the ring scored NN 0.574 and the
   // 12-camera layout 0.432: more noisy sensor features only widen the query's bag.
   bool cap_cameras = false;
+  // Sensor noise on (the benchmark) or off (a diagnostic: what the noise costs).
+  bool noise = true;
   bool quiet = false;
   int jobs = 0;
 };
 
-// Query caps of every item at one Omega: items x centres, in that order.
-std::vector<capgrasp::QueryCap> ScanQueries(const std::vector<capgrasp::Mesh>& meshes,
-                                            const capgrasp::Quantiser& quantiser,
-                                            SolidAngle omega, const ScanSetup& setup,
-                                            std::atomic<int>* omega_mismatches) {
+// Query caps of every item at one Omega: items x centres, in that order, for each of `configs`
+// (query options of the variants) from the same rendered frames: out[config][query].
+std::vector<std::vector<capgrasp::QueryCap>> ScanQueries(
+    const std::vector<capgrasp::Mesh>& meshes, const capgrasp::Quantiser& quantiser,
+    SolidAngle omega, const ScanSetup& setup, const std::vector<capgrasp::QueryCapOptions>& configs,
+    std::atomic<int>* omega_mismatches) {
   const std::size_t n = meshes.size();
   const int c = setup.centres;
-  std::vector<capgrasp::QueryCap> caps(n * c);
+  std::vector<std::vector<capgrasp::QueryCap>> caps(configs.size(), std::vector<capgrasp::QueryCap>(n * c));
   capgrasp::EmbreeDevice device("threads=1");
   capgrasp::Progress progress("scan " + std::string(capgrasp::SolidAngleName(omega)), n,
                               setup.quiet);
@@ -417,25 +580,28 @@ std::vector<capgrasp::QueryCap> ScanQueries(const std::vector<capgrasp::Mesh>& m
         const Eigen::Isometry3d pose =
             capgrasp::LookAt(target + distance * dirs[f].normalized(), target);
         capgrasp::SensorNoise noise;
-        noise.enabled = true;
+        noise.enabled = setup.noise;
         noise.seed = h;
         frames.push_back({capgrasp::RenderSensorView(scene, intrinsics, pose, noise, 1),
                           intrinsics, pose});
       }
-      capgrasp::QueryCap q;
-      try {
-        q = capgrasp::BuildQueryCap(frames, quantiser, setup.query);
-      } catch (const capgrasp::Error& e) {
-        // A view that sees nothing (a flat model edge-on) is a failed query, not a failed run:
-        // its empty cap ranks every model at distance 1.
-        if (e.kind() != capgrasp::ErrorKind::kInvalidInput) throw;
-        q.cap = capgrasp::Bag(quantiser.size());
-        q.omega = omega;
+      for (std::size_t cfg = 0; cfg < configs.size(); ++cfg) {
+        capgrasp::QueryCap q;
+        try {
+          q = capgrasp::BuildQueryCap(frames, quantiser, configs[cfg]);
+        } catch (const capgrasp::Error& e) {
+          // A view that sees nothing (a flat model edge-on) is a failed query, not a failed
+          // run: its empty cap ranks every model at distance 1.
+          if (e.kind() != capgrasp::ErrorKind::kInvalidInput) throw;
+          q.cap = capgrasp::Bag(quantiser.size());
+          q.frame_bags.assign(1, q.cap);
+          q.omega = omega;
+        }
+        if (cfg == 0 && q.omega != omega) ++*omega_mismatches;
+        q.canonical_views.clear();
+        q.points.clear();
+        caps[cfg][i * c + k] = std::move(q);
       }
-      if (q.omega != omega) ++*omega_mismatches;
-      q.canonical_views.clear();
-      q.points.clear();
-      caps[i * c + k] = std::move(q);
     }
     progress.Advance();
   });
@@ -481,13 +647,15 @@ std::string CurveLabel(const Record& r) {
   if (r.method == "zernike") return "3D Zernike (full model)";
   if (r.method == "d2") return "D2 shape distribution (full model)";
   std::string omega = r.omega == "0" ? "0" : r.omega;
-  return std::string(r.mode == "scan" ? "scan cap" : "CapSet") + ", Omega = " + omega;
+  return std::string(r.mode == "scan" ? "scan cap" : "CapSet") + ", Omega = " + omega +
+         (r.variant == "paper" ? "" : ", " + r.variant);
 }
 
 int RunRetrieval(const std::vector<std::string>& argv) {
   const Args args = capgrasp::ParseCliArgs(argv,
                               {"--db", "--classes", "--mode", "--json", "--plot", "--omega",
-                               "--baselines", "--jobs", "--scan-centres", "--scan-cameras", "--framing"},
+                               "--baselines", "--jobs", "--scan-centres", "--scan-cameras", "--framing",
+                               "--variants", "--scan-noise"},
                               {"--keep-own-model", "--quiet"});
   const fs::path db_path = args.Required("--db");
   const fs::path cla_path = args.Required("--classes");
@@ -527,7 +695,20 @@ int RunRetrieval(const std::vector<std::string>& argv) {
     if (*c != "cap" && *c != "ring") throw UsageError{"--scan-cameras: expected cap or ring, got '" + *c + "'"};
     scan.cap_cameras = *c == "cap";
   }
+  if (auto c = args.Get("--scan-noise")) {
+    if (*c != "on" && *c != "off") throw UsageError{"--scan-noise: expected on or off, got '" + *c + "'"};
+    scan.noise = *c == "on";
+  }
   if (auto f = args.Get("--framing")) capgrasp::ParseFraming(*f);  // checked before any work
+  // The paper's method always runs first; variants are measured beside it.
+  std::vector<Variant> variants = {Variant{}};
+  if (auto list = args.Get("--variants")) {
+    for (const std::string& item : capgrasp::SplitString(*list, ',')) {
+      Variant v = ParseVariant(item);
+      if (v.median_px > 0 && mode != "scan") throw UsageError{"--variants: " + item + ": medianK is for --mode scan"};
+      if (item != "paper") variants.push_back(v);
+    }
+  }
   // Output paths are checked before hours of work.
   for (const fs::path& p : {json_path, plot_path}) {
     const fs::path dir = p.has_parent_path() ? p.parent_path() : fs::path(".");
@@ -558,8 +739,21 @@ int RunRetrieval(const std::vector<std::string>& argv) {
 
   std::vector<Record> records;
   std::vector<std::string> notes;
-  std::vector<std::vector<capgrasp::Bag>> bags;
-  if (mode != "baselines") bags = LoadItemBags(release, items);
+  std::optional<VariantBags> bags;
+  if (mode != "baselines") bags.emplace(release, items, LoadItemBags(release, items), jobs, quiet);
+  std::optional<capgrasp::Codebook> codebook;
+  std::optional<capgrasp::Quantiser> quantiser;
+  if (mode == "scan" || std::any_of(variants.begin(), variants.end(), [](const Variant& v) { return v.sift_max > 0; })) {
+    codebook = capgrasp::store::LoadCodebook(release.db());
+    if (!codebook)
+      throw capgrasp::Error(capgrasp::ErrorKind::kInvalidInput,
+                            "the release has no codebook: run capgrasp-build --stages features,codebook,bags first");
+    quantiser.emplace(*codebook);
+  }
+  std::string query_note;
+  const capgrasp::QueryCapOptions release_query =
+      mode == "baselines" ? capgrasp::QueryCapOptions{}
+                          : QueryOptionsFromRelease(release, args.Get("--framing"), &query_note);
 
   std::vector<capgrasp::Mesh> meshes;
   if (mode == "scan" || zernike || d2) {
@@ -571,41 +765,73 @@ int RunRetrieval(const std::vector<std::string>& argv) {
   }
 
   if (mode == "capset") {
-    for (SolidAngle omega : omegas) {
-      records.push_back({"capset", "capset", std::string(capgrasp::SolidAngleName(omega)),
-                         CapSetRetrieval(labels, bags, omega, options, jobs, quiet), ""});
+    for (const Variant& v : variants) {
+      const auto vbags = bags->ViewBags(v, quantiser ? &*quantiser : nullptr, release_query.sift);
+      for (SolidAngle omega : omegas) {
+        const int min_views = v.MinViews(capgrasp::CapMembers(0, omega).size());
+        double words = 0;
+        RetrievalResult result = CapSetRetrieval(labels, vbags, omega, options, jobs, quiet, min_views, &words);
+        records.push_back({"capset", "capset", std::string(capgrasp::SolidAngleName(omega)),
+                           std::move(result),
+                           Fixed(words, 1) + " words per database cap (of " +
+                               std::to_string(vbags.front().front().num_bits()) + "), words kept when in >= " +
+                               std::to_string(min_views) + " of the cap's views",
+                           v.name});
+      }
     }
   } else if (mode == "scan") {
-    const std::optional<capgrasp::Codebook> codebook = capgrasp::store::LoadCodebook(release.db());
-    if (!codebook)
-      throw capgrasp::Error(capgrasp::ErrorKind::kInvalidInput,
-                            "the release has no codebook: run capgrasp-build --stages features,codebook,bags first");
-    const capgrasp::Quantiser quantiser(*codebook);
-    std::string note;
-    scan.query = QueryOptionsFromRelease(release, args.Get("--framing"), &note);
-    notes.push_back(note);
+    notes.push_back(query_note + (scan.noise ? "" : "; sensor noise OFF (diagnostic)"));
+    // Distinct query-side options (keypoint cap, median) of the variants: one cap build each.
+    std::vector<capgrasp::QueryCapOptions> configs;
+    std::vector<std::size_t> config_of;
+    std::vector<std::pair<int, int>> keys;
+    for (const Variant& v : variants) {
+      const std::pair<int, int> key{v.sift_max, v.median_px};
+      auto it = std::find(keys.begin(), keys.end(), key);
+      if (it == keys.end()) {
+        capgrasp::QueryCapOptions o = release_query;
+        if (v.sift_max > 0) o.sift.max_features = v.sift_max;
+        o.depth_median_px = v.median_px;
+        configs.push_back(o);
+        keys.push_back(key);
+        it = keys.end() - 1;
+      }
+      config_of.push_back(static_cast<std::size_t>(it - keys.begin()));
+    }
+    std::vector<std::vector<std::vector<capgrasp::Bag>>> vbags;
+    std::vector<capgrasp::Bag> masks;
+    for (const Variant& v : variants) {
+      vbags.push_back(bags->ViewBags(v, &*quantiser, release_query.sift));
+      masks.push_back(bags->Mask(v));
+    }
     for (SolidAngle omega : omegas) {
       std::atomic<int> mismatches{0};
-      const std::vector<capgrasp::QueryCap> caps = ScanQueries(meshes, quantiser, omega, scan, &mismatches);
-      const std::vector<capgrasp::CapSet> sets = MakeCapSets(bags, omega, jobs);
-      const capgrasp::CapIndex index = MakeIndex(sets);
-      std::vector<capgrasp::eval::QueryRanking> rankings(caps.size());
-      std::atomic<long long> features{0}, empty{0};
-      capgrasp::ParallelFor(caps.size(), jobs, [&](std::size_t q) {
-        features += caps[q].features;
-        if (caps[q].cap.Empty()) ++empty;
-        rankings[q].query_item = static_cast<int>(q / scan.centres);
-        for (const auto& m : index.MatchAll(caps[q].cap))
-          rankings[q].results.push_back({m.model, m.distance});
-      });
+      const auto caps = ScanQueries(meshes, *quantiser, omega, scan, configs, &mismatches);
       const std::string name(capgrasp::SolidAngleName(omega));
-      std::string rec_note = std::to_string(caps.size()) + " queries, " +
-                             Fixed(static_cast<double>(features) / caps.size(), 1) +
-                             " features per query, " + std::to_string(empty.load()) +
-                             " empty caps, " + std::to_string(mismatches.load()) +
-                             " with an estimated Omega other than " + name;
-      records.push_back({"capset", "scan", name,
-                         capgrasp::eval::EvaluateRankings(labels, rankings, options), rec_note});
+      for (std::size_t vi = 0; vi < variants.size(); ++vi) {
+        const Variant& v = variants[vi];
+        const auto& vcaps = caps[config_of[vi]];
+        const capgrasp::CapIndex index =
+            MakeIndex(MakeCapSets(vbags[vi], omega, jobs, v.MinViews(capgrasp::CapMembers(0, omega).size())));
+        std::vector<capgrasp::eval::QueryRanking> rankings(vcaps.size());
+        std::atomic<long long> features{0}, empty{0}, words{0};
+        capgrasp::ParallelFor(vcaps.size(), jobs, [&](std::size_t q) {
+          capgrasp::Bag cap = capgrasp::WordsInAtLeast(vcaps[q].frame_bags, v.MinViews(vcaps[q].frame_bags.size()));
+          cap &= masks[vi];
+          features += vcaps[q].features;
+          words += cap.Count();
+          if (cap.Empty()) ++empty;
+          rankings[q].query_item = static_cast<int>(q / scan.centres);
+          for (const auto& m : index.MatchAll(cap)) rankings[q].results.push_back({m.model, m.distance});
+        });
+        std::string rec_note = std::to_string(vcaps.size()) + " queries, " +
+                               Fixed(static_cast<double>(features) / vcaps.size(), 1) +
+                               " features and " + Fixed(static_cast<double>(words) / vcaps.size(), 1) +
+                               " words per query, " + std::to_string(empty.load()) + " empty caps, " +
+                               std::to_string(mismatches.load()) + " with an estimated Omega other than " + name;
+        records.push_back({"capset", "scan", name,
+                           capgrasp::eval::EvaluateRankings(labels, rankings, options), rec_note, v.name});
+      }
     }
   }
   if (zernike) {
@@ -629,20 +855,23 @@ int RunRetrieval(const std::vector<std::string>& argv) {
   std::cout << "retrieval on " << items.size() << " models, " << labels.class_names.size()
             << " classes (" << cla_path.filename().string() << "), query's own model " << own << "\n";
   for (const std::string& n : notes) std::cout << n << "\n";
-  std::cout << std::left << std::setw(9) << "method" << std::setw(12) << "mode" << std::setw(7)
+  std::cout << std::left << std::setw(9) << "method" << std::setw(20) << "variant" << std::setw(12) << "mode" << std::setw(7)
             << "omega" << std::right << std::setw(8) << "queries" << std::setw(7) << "nn"
             << std::setw(7) << "ft" << std::setw(7) << "st" << std::setw(7) << "e" << std::setw(7)
             << "dcg" << std::setw(9) << "P@0.05" << "\n";
   for (const Record& r : records) {
     const auto& s = r.result.micro;
-    std::cout << std::left << std::setw(9) << r.method << std::setw(12) << r.mode << std::setw(7)
+    std::cout << std::left << std::setw(9) << r.method << std::setw(20) << (r.method == "capset" ? r.variant : "-")
+              << std::setw(12) << r.mode << std::setw(7)
               << r.omega << std::right << std::setw(8) << r.result.queries.size() << std::setw(7)
               << Fixed(s.nn) << std::setw(7) << Fixed(s.first_tier) << std::setw(7)
               << Fixed(s.second_tier) << std::setw(7) << Fixed(s.e_measure) << std::setw(7)
               << Fixed(s.dcg) << std::setw(9) << Fixed(s.precision_at_recall[0]) << "\n";
   }
   for (const Record& r : records) {
-    if (!r.note.empty()) std::cout << "  " << r.method << " " << r.mode << " " << r.omega << ": " << r.note << "\n";
+    if (!r.note.empty())
+      std::cout << "  " << r.method << " " << (r.method == "capset" ? r.variant + " " : "") << r.mode << " "
+                << r.omega << ": " << r.note << "\n";
   }
 
   // JSON.
@@ -654,6 +883,7 @@ int RunRetrieval(const std::vector<std::string>& argv) {
     j["mode"] = r.mode;
     j["omega"] = r.omega;
     j["own_model"] = own;
+    if (r.method == "capset") j["variant"] = r.variant;
     j["queries"] = r.result.queries.size();
     j["macro"] = ScoresJson(r.result.macro);
     if (!r.note.empty()) j["note"] = r.note;

@@ -127,6 +127,11 @@ TEST_F(EvalTool, HelpAndArgumentErrors) {
   EXPECT_NE(err.find("unknown baseline"), std::string::npos);
   EXPECT_EQ(RunTool(base + " --mode capset --jobs -3", dir, &err), 2);
   EXPECT_EQ(RunTool(base + " --mode capset --bogus", dir, &err), 2);
+  EXPECT_EQ(RunTool(base + " --mode capset --variants frob", dir, &err), 2);
+  EXPECT_NE(err.find("unknown token 'frob'"), std::string::npos);
+  EXPECT_EQ(RunTool(base + " --mode capset --variants stop2", dir, &err), 2);
+  EXPECT_EQ(RunTool(base + " --mode capset --variants median5", dir, &err), 2);  // scan only
+  EXPECT_NE(err.find("--mode scan"), std::string::npos);
   EXPECT_EQ(RunTool(base + " --mode capset", dir, &err), 2);  // missing release
   EXPECT_NE(err.find("no such release file"), std::string::npos);
 }
@@ -191,6 +196,35 @@ TEST_F(EvalTool, CapSetModeOnSyntheticBags) {
     EXPECT_DOUBLE_EQ(r["dcg"].get<double>(), 1.0);
   }
   EXPECT_NE(out.find("capset"), std::string::npos);
+}
+
+TEST_F(EvalTool, VariantsAreMeasuredBesideThePaper) {
+  // Every view has its class's 6 words and one word of its own: a cap keeping only words seen
+  // in >= 2 of its views (minv2) holds just the class words, so it retrieves perfectly at
+  // every Omega; stopwords above 1/3 of the views keep the class words too (stop0.5).
+  const auto dir = testing::ScratchDir("eval_variants");
+  MakeRelease(dir, true);
+  std::string err, out;
+  const std::string cmd = "retrieval --db " + (dir / "r.db").string() + " --classes " +
+                          (dir / "c.cla").string() +
+                          " --mode capset --omega pi,4pi --baselines none --quiet"
+                          " --variants minv2,stop0.5,paper --json " + (dir / "o.json").string() +
+                          " --plot " + (dir / "o.png").string();
+  ASSERT_EQ(RunTool(cmd, dir, &err, &out), 0) << err;
+  std::ifstream f(dir / "o.json");
+  const nlohmann::json j = nlohmann::json::parse(f);
+  ASSERT_EQ(j["records"].size(), 6u);  // paper once, first
+  const char* variants[3] = {"paper", "minv2", "stop0.5"};
+  for (int i = 0; i < 6; ++i) {
+    const auto& r = j["records"][i];
+    EXPECT_EQ(r["variant"], variants[i / 2]);
+    EXPECT_EQ(r["omega"], i % 2 ? "4pi" : "pi");
+    EXPECT_DOUBLE_EQ(r["nn"].get<double>(), 1.0);
+    EXPECT_DOUBLE_EQ(r["first_tier"].get<double>(), 1.0);
+  }
+  // The minv2 4pi cap: the 6 class words only; the paper's: 6 + all 60 per-view words.
+  EXPECT_NE(j["records"][3]["note"].get<std::string>().find("6.0 words per database cap"), std::string::npos);
+  EXPECT_NE(j["records"][1]["note"].get<std::string>().find("66.0 words per database cap"), std::string::npos);
 }
 
 TEST_F(EvalTool, ScanModeRunsEndToEnd) {

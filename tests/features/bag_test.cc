@@ -94,6 +94,47 @@ TEST(CapSet, DistancesAreMinimaAndBestViewMostShared) {
   EXPECT_DOUBLE_EQ(Distance(b, a), 0.25);
 }
 
+TEST(Bag, WordsInAtLeastCountsPresenceAcrossBags) {
+  const std::vector<Bag> bags = {BagOf(70, {1, 2, 65}), BagOf(70, {2, 3, 65}), BagOf(70, {2, 4})};
+  EXPECT_EQ(WordsInAtLeast(bags, 1), BagOf(70, {1, 2, 3, 4, 65}));  // the OR
+  EXPECT_EQ(WordsInAtLeast(bags, 2), BagOf(70, {2, 65}));
+  EXPECT_EQ(WordsInAtLeast(bags, 3), BagOf(70, {2}));
+  // More than there are bags: every bag must have it.
+  EXPECT_EQ(WordsInAtLeast(bags, 9), BagOf(70, {2}));
+  EXPECT_THROW(WordsInAtLeast(bags, 0), Error);
+  EXPECT_THROW(WordsInAtLeast({}, 1), Error);
+  Bag a = BagOf(70, {1, 2, 65});
+  a &= BagOf(70, {2, 65, 66});
+  EXPECT_EQ(a, BagOf(70, {2, 65}));
+  EXPECT_THROW(a &= Bag(71), Error);
+}
+
+TEST(Bag, StopwordFreeMaskDropsWordsOfMostBags) {
+  // Word 0 in 4 of 4 bags, word 1 in 2, word 2 in 1, word 3 in none.
+  const std::vector<Bag> bags = {BagOf(4, {0, 1}), BagOf(4, {0, 1}), BagOf(4, {0, 2}), BagOf(4, {0})};
+  EXPECT_EQ(StopwordFreeMask(bags, 0.5), BagOf(4, {1, 2, 3}));  // at most 2 of 4
+  EXPECT_EQ(StopwordFreeMask(bags, 0.25), BagOf(4, {2, 3}));
+  EXPECT_EQ(StopwordFreeMask(bags, 1.0), BagOf(4, {0, 1, 2, 3}));
+  EXPECT_THROW(StopwordFreeMask(bags, 0.0), Error);
+  EXPECT_THROW(StopwordFreeMask(bags, 1.5), Error);
+}
+
+TEST(Cap, MinViewsKeepsWordsSeenInSeveralMembers) {
+  // Every view has word 0; view v also has word 1 + v % 2 and its own word 3 + v.
+  std::vector<Bag> bags;
+  for (int v = 0; v < kNumViews; ++v) bags.push_back(BagOf(64, {0, 1 + v % 2, 3 + v}));
+  const Bag all = MakeCap(bags, 0, 4 * std::numbers::pi);
+  EXPECT_EQ(all.Count(), 63);  // 0, 1, 2 and 60 own words
+  const Bag two = MakeCap(bags, 0, 4 * std::numbers::pi, 2);
+  EXPECT_EQ(two, BagOf(64, {0, 1, 2}));  // own words are seen once
+  EXPECT_EQ(MakeCap(bags, 0, 4 * std::numbers::pi, 31), BagOf(64, {0}));  // 30 views each have 1, 2
+  // A one-view cap keeps its words whatever min_views is.
+  EXPECT_EQ(MakeCap(bags, 7, 0.0, 3), bags[7]);
+  const CapSet set = MakeCapSet(bags, SolidAngle::k4Pi, 2);
+  ASSERT_EQ(set.caps.size(), 1u);
+  EXPECT_EQ(set.caps[0], two);
+}
+
 // A naive reference for CapIndex.
 std::vector<CapMatch> Naive(const std::vector<CapSet>& sets, const Bag& q, int k, int exclude) {
   std::vector<CapMatch> all;

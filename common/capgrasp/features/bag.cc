@@ -101,6 +101,12 @@ Bag& Bag::operator|=(const Bag& other) {
   return *this;
 }
 
+Bag& Bag::operator&=(const Bag& other) {
+  CheckSame(*this, other, "Bag &=");
+  for (std::size_t w = 0; w < words_.size(); ++w) words_[w] &= other.words_[w];
+  return *this;
+}
+
 int IntersectionCount(const Bag& a, const Bag& b) {
   CheckSame(a, b, "IntersectionCount");
   return PopcountAndGeneric(a.words().data(), b.words().data(), static_cast<int>(a.words().size()));
@@ -117,26 +123,68 @@ double JaccardDistance(const Bag& a, const Bag& b) {
   return JaccardFromCounts(IntersectionCount(a, b), UnionCount(a, b));
 }
 
-Bag MakeCap(std::span<const Bag> view_bags, int center_view, double omega_sr) {
+namespace {
+// Per word, in how many of `bags` it is present.
+std::vector<int> WordCounts(std::span<const Bag> bags, const char* what) {
+  if (bags.empty()) ThrowInvalid(std::string(what) + ": no bags");
+  std::vector<int> counts(static_cast<std::size_t>(bags[0].num_bits()), 0);
+  for (const Bag& b : bags) {
+    CheckSame(bags[0], b, what);
+    for (std::size_t w = 0; w < b.words().size(); ++w) {
+      for (std::uint64_t x = b.words()[w]; x; x &= x - 1)
+        ++counts[w * 64 + static_cast<std::size_t>(std::countr_zero(x))];
+    }
+  }
+  return counts;
+}
+}  // namespace
+
+Bag WordsInAtLeast(std::span<const Bag> bags, int min_count) {
+  if (min_count < 1) ThrowInvalid("WordsInAtLeast: min_count " + std::to_string(min_count) + " < 1");
+  if (bags.empty()) ThrowInvalid("WordsInAtLeast: no bags");
+  Bag out(bags[0].num_bits());
+  if (min_count == 1) {
+    for (const Bag& b : bags) out |= b;
+    return out;
+  }
+  const int need = std::min<int>(min_count, static_cast<int>(bags.size()));
+  const std::vector<int> counts = WordCounts(bags, "WordsInAtLeast");
+  for (std::size_t w = 0; w < counts.size(); ++w)
+    if (counts[w] >= need) out.Set(static_cast<int>(w));
+  return out;
+}
+
+Bag StopwordFreeMask(std::span<const Bag> bags, double max_fraction) {
+  if (!(max_fraction > 0 && max_fraction <= 1))
+    ThrowInvalid("StopwordFreeMask: max_fraction must be in (0, 1]");
+  const std::vector<int> counts = WordCounts(bags, "StopwordFreeMask");
+  Bag keep(bags[0].num_bits());
+  const double limit = max_fraction * static_cast<double>(bags.size());
+  for (std::size_t w = 0; w < counts.size(); ++w)
+    if (counts[w] <= limit) keep.Set(static_cast<int>(w));
+  return keep;
+}
+
+Bag MakeCap(std::span<const Bag> view_bags, int center_view, double omega_sr, int min_views) {
   if (view_bags.size() != static_cast<std::size_t>(kNumViews))
     ThrowInvalid("MakeCap: need the bags of all " + std::to_string(kNumViews) + " views, got " +
                  std::to_string(view_bags.size()));
-  Bag cap(view_bags[0].num_bits());
-  for (int m : CapMembers(center_view, omega_sr)) cap |= view_bags[m];
-  return cap;
+  std::vector<Bag> members;
+  for (int m : CapMembers(center_view, omega_sr)) members.push_back(view_bags[m]);
+  return WordsInAtLeast(members, min_views);
 }
 
-CapSet MakeCapSet(std::span<const Bag> view_bags, double omega_sr) {
+CapSet MakeCapSet(std::span<const Bag> view_bags, double omega_sr, int min_views) {
   CapSet set;
   set.omega_sr = omega_sr;
   const bool whole_sphere = CapMembers(0, omega_sr).size() == static_cast<std::size_t>(kNumViews);
   const int centres = whole_sphere ? 1 : kNumViews;
-  for (int v = 0; v < centres; ++v) set.caps.push_back(MakeCap(view_bags, v, omega_sr));
+  for (int v = 0; v < centres; ++v) set.caps.push_back(MakeCap(view_bags, v, omega_sr, min_views));
   return set;
 }
 
-CapSet MakeCapSet(std::span<const Bag> view_bags, SolidAngle omega) {
-  return MakeCapSet(view_bags, Steradians(omega));
+CapSet MakeCapSet(std::span<const Bag> view_bags, SolidAngle omega, int min_views) {
+  return MakeCapSet(view_bags, Steradians(omega), min_views);
 }
 
 double Distance(const CapSet& set, const Bag& query) {

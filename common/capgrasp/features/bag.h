@@ -12,6 +12,10 @@
 // of AND + popcount over all caps (|A u B| = |A| + |B| - |A n B|), O(caps x words), using the
 // popcnt instruction when the CPU has it (runtime check; the library is built for baseline
 // x86-64). Bags, CapSets and a built CapIndex are values; concurrent const calls are safe.
+// Options beyond the paper (measured against it, never the default): stopwords (words present
+// in more than a given share of the database's views carry little information and are masked
+// out of the bags of both sides, as text retrieval does) and caps that keep only the words seen
+// in at least `min_views` of their member views (a 4pi cap ORs 60 views and saturates).
 #pragma once
 
 #include <cstdint>
@@ -38,6 +42,7 @@ class Bag {
   int Count() const;  // number of codewords present
   bool Empty() const { return Count() == 0; }
   Bag& operator|=(const Bag& other);  // both of the same num_bits
+  Bag& operator&=(const Bag& other);  // both of the same num_bits
   bool operator==(const Bag& other) const = default;
 
  private:
@@ -55,8 +60,17 @@ inline double JaccardFromCounts(int intersection, int union_count) {
                           : static_cast<double>(union_count - intersection) / union_count;
 }
 
-// OR of view_bags[m] for m in CapMembers(center, omega_sr). view_bags: the 60 views' bags.
-Bag MakeCap(std::span<const Bag> view_bags, int center_view, double omega_sr);
+// The words present in at least min(min_count, bags.size()) of `bags` (min_count 1: the OR).
+// Throws for min_count < 1, no bags, or bags of different sizes.
+Bag WordsInAtLeast(std::span<const Bag> bags, int min_count);
+
+// Keep-mask without stopwords: the words present in at most `max_fraction` of `bags` (the
+// database's view bags). max_fraction in (0, 1]; 1 keeps every word.
+Bag StopwordFreeMask(std::span<const Bag> bags, double max_fraction);
+
+// The words of view_bags[m] for m in CapMembers(center, omega_sr) present in at least
+// min(min_views, members) of them (1: the paper's OR). view_bags: the 60 views' bags.
+Bag MakeCap(std::span<const Bag> view_bags, int center_view, double omega_sr, int min_views = 1);
 
 struct CapSet {
   double omega_sr = 0;
@@ -64,8 +78,8 @@ struct CapSet {
   // Centre view of caps[i] (i for 60 caps; 0 for the single 4pi cap).
   int CenterView(int i) const { return caps.size() == 1 ? 0 : i; }
 };
-CapSet MakeCapSet(std::span<const Bag> view_bags, double omega_sr);
-CapSet MakeCapSet(std::span<const Bag> view_bags, SolidAngle omega);
+CapSet MakeCapSet(std::span<const Bag> view_bags, double omega_sr, int min_views = 1);
+CapSet MakeCapSet(std::span<const Bag> view_bags, SolidAngle omega, int min_views = 1);
 
 // Eq. 1: min over the set of JaccardDistance(cap, query).
 double Distance(const CapSet& set, const Bag& query);

@@ -1,6 +1,8 @@
 #include "capgrasp/query/scan_cap.h"
 
+#include <algorithm>
 #include <cmath>
+#include <cstdint>
 #include <numbers>
 #include <opencv2/imgproc.hpp>
 
@@ -25,6 +27,45 @@ void CheckFrame(const DepthFrame& f, std::size_t i) {
 }
 
 }  // namespace
+
+void QueryCapOptions::Validate() const {
+  canonical.Validate();
+  sift.Validate();
+  if (!(sphere_distance_factor > 1)) ThrowInvalid("QueryCapOptions.sphere_distance_factor must be > 1");
+  if (depth_median_px != 0 && (depth_median_px < 3 || depth_median_px % 2 == 0 || depth_median_px > 15))
+    ThrowInvalid("QueryCapOptions.depth_median_px = " + std::to_string(depth_median_px) +
+                 ": must be 0 (off) or odd in [3, 15]");
+}
+
+cv::Mat MedianFilterDepth(const cv::Mat& depth_mm, int window) {
+  if (depth_mm.empty() || depth_mm.type() != CV_16UC1)
+    ThrowInvalid("MedianFilterDepth: depth must be a 16-bit single-channel image");
+  if (window < 3 || window % 2 == 0) ThrowInvalid("MedianFilterDepth: window " + std::to_string(window) + " must be odd and >= 3");
+  const int h = window / 2;
+  const int area = window * window;
+  cv::Mat out = cv::Mat::zeros(depth_mm.size(), CV_16UC1);
+  std::vector<std::uint16_t> vals;
+  vals.reserve(static_cast<std::size_t>(area));
+  for (int v = 0; v < depth_mm.rows; ++v) {
+    for (int u = 0; u < depth_mm.cols; ++u) {
+      vals.clear();
+      for (int dv = -h; dv <= h; ++dv) {
+        const int y = v + dv;
+        if (y < 0 || y >= depth_mm.rows) continue;
+        const std::uint16_t* row = depth_mm.ptr<std::uint16_t>(y);
+        for (int du = -h; du <= h; ++du) {
+          const int x = u + du;
+          if (x >= 0 && x < depth_mm.cols && row[x] != 0) vals.push_back(row[x]);
+        }
+      }
+      const bool valid = depth_mm.at<std::uint16_t>(v, u) != 0;
+      if (vals.empty() || (!valid && 2 * static_cast<int>(vals.size()) < area)) continue;
+      std::nth_element(vals.begin(), vals.begin() + vals.size() / 2, vals.end());
+      out.at<std::uint16_t>(v, u) = vals[vals.size() / 2];
+    }
+  }
+  return out;
+}
 
 SolidAngle NearestStandardSolidAngle(double half_angle_rad) {
   SolidAngle best = SolidAngle::k0;
@@ -64,6 +105,7 @@ std::vector<Eigen::Vector3d> BackProject(const DepthFrame& frame, int stride) {
 QueryCap BuildQueryCap(std::span<const DepthFrame> frames,
                        const Quantiser& quantiser,
                        const QueryCapOptions& options) {
+  options.Validate();
   if (frames.empty()) ThrowInvalid("scan: no depth frames");
   for (std::size_t i = 0; i < frames.size(); ++i) CheckFrame(frames[i], i);
   QueryCap q;
@@ -109,7 +151,10 @@ QueryCap BuildQueryCap(std::span<const DepthFrame> frames,
   }
 
   for (std::size_t i = 0; i < frames.size(); ++i) {
-    const DepthImage depth = DepthImageFromMillimetres(frames[i].depth_mm);
+    q.frame_bags.emplace_back(quantiser.size());
+    const DepthImage depth = DepthImageFromMillimetres(
+        options.depth_median_px > 0 ? MedianFilterDepth(frames[i].depth_mm, options.depth_median_px)
+                                    : frames[i].depth_mm);
     CanonicalView view;
     if (options.framing == Framing::kSilhouette) {
       view = MakeSilhouetteView(depth, frames[i].intrinsics, options.canonical);
@@ -124,7 +169,8 @@ QueryCap BuildQueryCap(std::span<const DepthFrame> frames,
     q.features += f.count();
     if (f.count() == 0) continue;
     const std::vector<int> words = quantiser.Nearest(f.descriptors);
-    q.cap |= Bag::FromCodewords(quantiser.size(), words);
+    q.frame_bags.back() = Bag::FromCodewords(quantiser.size(), words);
+    q.cap |= q.frame_bags.back();
   }
   return q;
 }

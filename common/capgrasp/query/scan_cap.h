@@ -38,6 +38,12 @@ struct QueryCapOptions {
   double sphere_distance_factor = 3.0;
   // Must equal the release's SIFT options.
   SiftOptions sift;
+  // Beyond the paper (0 = off, the paper's): a masked median of the metric depth over a
+  // window of this odd size before the canonical view, over valid pixels only; a missing pixel with at least half of its window valid gets the median too, so
+  // dropout holes (which SIFT sees as strong blobs) are filled without growing the silhouette.
+  int depth_median_px = 0;
+  // Throws Error(kInvalidInput) naming the bad field.
+  void Validate() const;
 };
 
 struct QueryCap {
@@ -49,9 +55,14 @@ struct QueryCap {
   double omega_sr = 0;              // 2 pi (1 - cos half_angle)
   SolidAngle omega = SolidAngle::k0;  // the standard solid angle whose cap half-angle is nearest
   int features = 0;                 // SIFT features over all frames
+  std::vector<Bag> frame_bags;      // per frame (empty bag for a frame without features)
   std::vector<cv::Mat> canonical_views;  // per frame, CV_8UC1 (for pictures and debugging)
   std::vector<Eigen::Vector3d> points;   // object points (world, metres), every 2nd pixel
 };
+
+// The masked median of QueryCapOptions::depth_median_px on a CV_16UC1 millimetre image
+// (window: odd, >= 3; 0 and missing pixels never enter a median).
+cv::Mat MedianFilterDepth(const cv::Mat& depth_mm, int window);
 
 // The object's pixels: CV_8UC1, 255 on the largest 8-connected component of valid depth, 0
 // elsewhere (all 0 when no pixel is valid).
