@@ -23,7 +23,8 @@ for f in "$sh3f"/*.sh3f; do
 done
 "$bin/tools/capgrasp-sh3f" "${catalogs[@]}" --max-size-cm 30 --out "$demo/manifest.csv"
 "$bin/builder/capgrasp-build" --input "$demo/manifest.csv" --out "$demo/release.db" \
-  --dump-views "$demo/views" --codebook-words 500 --codebook-knn 100
+  --dump-views "$demo/views" --codebook-words 500 --codebook-knn 100 \
+  --grasp-trials 200
 # A query as a sensor sees it: a coffee mug of the release, seen by a Kinect-like camera
 # (640 x 480, f = 525 px) from 0.6 m, with sensor noise. Sweet Home 3D models are y-up.
 mug=$(sqlite3 "$demo/release.db" "SELECT model_id FROM models WHERE name LIKE 'Coffee mug%' ORDER BY model_id LIMIT 1")
@@ -34,7 +35,9 @@ if [ -n "$mug" ]; then
     --noise --out "$demo/query_depth.png"
   "$bin/tools/capgrasp-render" views --db "$demo/release.db" --model "$mug" --out-dir "$demo/mug_views"
   echo "demo: sensor view of the coffee mug: $demo/query_depth.png (+ .json); its 60 views: $demo/mug_views"
+  "$bin/tools/capgrasp-render" grasp --db "$demo/release.db" --model "$mug" --out "$demo/mug_grasp.png"
+  echo "demo: the mug's best planned Barrett grasp: $demo/mug_grasp.png"
 fi
 echo "demo: release $demo/release.db"
-sqlite3 "$demo/release.db" "SELECT COUNT(*) || ' models, ' || (SELECT COUNT(*) FROM views) || ' views, ' || (SELECT COUNT(*) FROM rejects) || ' rejected' FROM models"
+sqlite3 "$demo/release.db" "SELECT COUNT(*) || ' models, ' || (SELECT COUNT(*) FROM views) || ' views, ' || (SELECT COUNT(*) FROM grasps) || ' grasps, ' || (SELECT COUNT(*) FROM rejects) || ' rejected' FROM models"
 echo "demo: contact sheets in $demo/views/*/contact_sheet.png"

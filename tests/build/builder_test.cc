@@ -243,7 +243,8 @@ TEST(Builder, ShapeMatchingStagesAndAStaleCodebookIsRefused) {
   const auto db = testing::ScratchDir("out") / "r.db";
   const std::string base = BuildBinary() + " --input " + dir.string() + " --out " + db.string() +
                            " --units m --view-size 128 --codebook-method kmeans"
-                           " --codebook-words 16 --quiet";
+                           " --codebook-words 16 --quiet"
+                           " --stages ingest,render,features,codebook,bags";
   std::string out;
   ASSERT_EQ(testing::RunCommand(base, &out), 0) << out;
   {
