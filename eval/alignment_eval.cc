@@ -45,7 +45,7 @@ const char* const kAlignmentUsage = R"(
   capgrasp-eval alignment --db RELEASE --json OUT.json [--omega LIST] [--scans N]
                           [--models N] [--different N] [--open3d BIN] [--pictures DIR]
                           [--different-targets N] [--candidates K] [--correspondence samples|surface]
-                          [--methods LIST] [--jobs N] [--quiet]
+                          [--roll-peaks] [--methods LIST] [--jobs N] [--quiet]
 
 Alignment benchmark (issue 5). Every model of the release (its stored metric mesh, its 60 view
 bags) is scanned N times per Omega (default 2; --omega default 0,pi) with a seeded random pose
@@ -61,7 +61,8 @@ Omega = pi scans of each classified model aligned to the other models of its cla
 --different-targets of them, in release order): mean
 scan-to-model surface distance of ours against the best of an exhaustive search (ICP from the 24
 axis-aligned rotations and from ours), share within 10% of it, times. --pictures DIR: three
-overlays (scan points on the shaded model). --candidates: model views tried (default 3).
+overlays (scan points on the shaded model). --candidates: model views tried (default 3);
+--roll-peaks: both roll peaks of each view are candidates for the short-ICP selection.
 )";
 
 namespace {
@@ -231,7 +232,7 @@ int RunAlignment(const std::vector<std::string>& argv) {
   const CliArgs args = ParseCliArgs(argv,
       {"--db", "--json", "--omega", "--scans", "--models", "--different", "--open3d", "--pictures",
        "--candidates", "--correspondence", "--jobs", "--methods", "--different-targets"},
-      {"--quiet"});
+      {"--quiet", "--roll-peaks"});
   const fs::path db_path = args.Required("--db");
   const fs::path json_path = args.Required("--json");
   std::vector<SolidAngle> omegas = {SolidAngle::k0, SolidAngle::kPi};
@@ -252,7 +253,9 @@ int RunAlignment(const std::vector<std::string>& argv) {
     if (*c == "surface") ours.icp.correspondence = align::Correspondence::kSurface;
     else if (*c != "samples") throw UsageError{"--correspondence: expected samples or surface, got '" + *c + "'"};
   }
+  if (args.Has("--roll-peaks")) ours.rough.roll_peaks_as_candidates = true;
   align::AlignOptions paper = ours;
+  paper.rough.roll_peaks_as_candidates = false;
   paper.rough.candidate_views = 1;
   paper.rough.visible_centroid = false;
   std::vector<std::string> methods = {"ours", "paper", "pca", "centroid"};

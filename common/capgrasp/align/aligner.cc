@@ -179,8 +179,8 @@ std::vector<std::pair<int, int>> RankViews(const AlignModel& model, const Bag& c
   return ranked;
 }
 
-RoughCandidate RoughForView(const AlignSource& source, const AlignModel& model, int view,
-                            const RoughOptions& options) {
+std::vector<RoughCandidate> RoughForViewPeaks(const AlignSource& source, const AlignModel& model, int view,
+                                              const RoughOptions& options) {
   const Eigen::Vector3d ds = source.center_direction.normalized();
   const Eigen::Vector3d dv = model.view_directions.at(view);
   const Eigen::Matrix3d r0 = Eigen::Quaterniond::FromTwoVectors(ds, dv).toRotationMatrix();
@@ -215,7 +215,7 @@ RoughCandidate RoughForView(const AlignSource& source, const AlignModel& model, 
     if (coarse[k] >= coarse[(k + steps - 1) % steps] && coarse[k] >= coarse[(k + 1) % steps]) peaks.push_back(k);
   std::sort(peaks.begin(), peaks.end(), [&](int a, int b) { return coarse[a] > coarse[b]; });
   if (peaks.size() > 2) peaks.resize(2);
-  double best_t = 0, best_v = -1;
+  std::vector<RoughCandidate> out;
   for (int k : peaks) {
     double t0 = k * step, v0 = coarse[k];
     for (double fine : {1.0 * deg, 0.25 * deg}) {
@@ -225,20 +225,26 @@ RoughCandidate RoughForView(const AlignSource& source, const AlignModel& model, 
         if (const double v = iou(t); v > bv) bv = v, bt = t;
       t0 = bt, v0 = bv;
     }
-    if (v0 > best_v) best_v = v0, best_t = t0;
+    RoughCandidate c;
+    c.view = view;
+    c.roll_rad = std::remainder(t0, 2 * std::numbers::pi);
+    c.overlap = std::max(v0, 0.0);
+    const Eigen::Matrix3d rot = Eigen::AngleAxisd(t0, dv).toRotationMatrix() * r0;
+    Eigen::Isometry3d t = Eigen::Isometry3d::Identity();
+    t.linear() = rot;
+    // The paper: source centroid on the centre of mass. Else the silhouettes' area centroids meet.
+    const Eigen::Vector2d shift = m_off - Rot2(t0, s_off);
+    t.translation() = model.center_of_mass + shift.x() * av + shift.y() * bv - rot * source.centroid;
+    c.transform = t;
+    out.push_back(c);
   }
-  RoughCandidate out;
-  out.view = view;
-  out.roll_rad = std::remainder(best_t, 2 * std::numbers::pi);
-  out.overlap = std::max(best_v, 0.0);
-  const Eigen::Matrix3d rot = Eigen::AngleAxisd(best_t, dv).toRotationMatrix() * r0;
-  Eigen::Isometry3d t = Eigen::Isometry3d::Identity();
-  t.linear() = rot;
-  // The paper: source centroid on the centre of mass. Else the silhouettes' area centroids meet.
-  const Eigen::Vector2d shift = m_off - Rot2(best_t, s_off);
-  t.translation() = model.center_of_mass + shift.x() * av + shift.y() * bv - rot * source.centroid;
-  out.transform = t;
+  std::stable_sort(out.begin(), out.end(), [](const RoughCandidate& a, const RoughCandidate& b) { return a.overlap > b.overlap; });
   return out;
+}
+
+RoughCandidate RoughForView(const AlignSource& source, const AlignModel& model, int view,
+                            const RoughOptions& options) {
+  return RoughForViewPeaks(source, model, view, options).front();
 }
 
 void CorrectVisibleCentroid(const AlignSource& source, const AlignModel& model, RoughCandidate* c, int passes) {
@@ -256,8 +262,12 @@ std::vector<RoughCandidate> RoughCandidates(const AlignSource& source, const Ali
   std::vector<RoughCandidate> out;
   const int k = std::clamp(options.candidate_views, 1, kNumViews);
   for (int i = 0; i < k; ++i) {
-    out.push_back(RoughForView(source, model, ranked[i].first, options));
-    out.back().shared_words = ranked[i].second;
+    auto peaks = RoughForViewPeaks(source, model, ranked[i].first, options);
+    if (!options.roll_peaks_as_candidates) peaks.resize(1);
+    for (RoughCandidate& c : peaks) {
+      c.shared_words = ranked[i].second;
+      out.push_back(c);
+    }
   }
   std::stable_sort(out.begin(), out.end(), [](const RoughCandidate& a, const RoughCandidate& b) { return a.overlap > b.overlap; });
   return out;

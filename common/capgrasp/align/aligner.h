@@ -102,6 +102,8 @@ struct RoughOptions {
   bool visible_centroid = true;  // correct the scan centroid's bias (false: the paper's)
   int grid_cells_per_radius = 32;
   double coarse_step_deg = 10;
+  // Both refined roll peaks of each view become candidates (for the short-ICP selection).
+  bool roll_peaks_as_candidates = false;
 };
 
 enum class Correspondence { kSamples, kSurface };
@@ -156,7 +158,9 @@ struct AlignResult {
 // lower index); all 60 with 0 shared words when the model has no bags.
 std::vector<std::pair<int, int>> RankViews(const AlignModel& model, const Bag& cap, double omega_sr);
 
-// The rough stage for one model view.
+// The rough stage for one model view: the best roll, and both refined roll peaks by overlap.
+std::vector<RoughCandidate> RoughForViewPeaks(const AlignSource& source, const AlignModel& model, int view,
+                                              const RoughOptions& options);
 RoughCandidate RoughForView(const AlignSource& source, const AlignModel& model, int view,
                             const RoughOptions& options);
 // The rough stage for each of the best candidate views, by decreasing overlap (no centroid
