@@ -9,6 +9,7 @@
 #include <limits>
 #include <memory>
 
+#include "capgrasp/geometry/closest_point.h"
 #include "capgrasp/geometry/mesh.h"
 #include "capgrasp/views/embree_scene.h"
 
@@ -33,9 +34,5 @@ class MeshSurface {
   Mesh mesh_;
   std::unique_ptr<EmbreeScene> scene_;
 };
-
-// Closest point to p on triangle (a, b, c).
-Eigen::Vector3d ClosestPointOnTriangle(const Eigen::Vector3d& p, const Eigen::Vector3d& a,
-                                       const Eigen::Vector3d& b, const Eigen::Vector3d& c);
 
 }  // namespace capgrasp::align

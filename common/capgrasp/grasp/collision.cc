@@ -5,6 +5,7 @@
 #include <cmath>
 #include <string>
 
+#include "capgrasp/geometry/closest_point.h"
 #include "capgrasp/util/error.h"
 
 namespace capgrasp {
@@ -12,29 +13,6 @@ namespace capgrasp {
 namespace {
 
 using Vec3 = Eigen::Vector3d;
-
-// Ericson, Real-Time Collision Detection 5.1.5 (Voronoi regions of the triangle).
-Vec3 ClosestPointOnTriangle(const Vec3& p, const Vec3& a, const Vec3& b, const Vec3& c) {
-  const Vec3 ab = b - a, ac = c - a, ap = p - a;
-  const double d1 = ab.dot(ap), d2 = ac.dot(ap);
-  if (d1 <= 0 && d2 <= 0) return a;
-  const Vec3 bp = p - b;
-  const double d3 = ab.dot(bp), d4 = ac.dot(bp);
-  if (d3 >= 0 && d4 <= d3) return b;
-  const double vc = d1 * d4 - d3 * d2;
-  if (vc <= 0 && d1 >= 0 && d3 <= 0) return a + (d1 / (d1 - d3)) * ab;
-  const Vec3 cp = p - c;
-  const double d5 = ab.dot(cp), d6 = ac.dot(cp);
-  if (d6 >= 0 && d5 <= d6) return c;
-  const double vb = d5 * d2 - d1 * d6;
-  if (vb <= 0 && d2 >= 0 && d6 <= 0) return a + (d2 / (d2 - d6)) * ac;
-  const double va = d3 * d6 - d5 * d4;
-  if (va <= 0 && (d4 - d3) >= 0 && (d5 - d6) >= 0)
-    return b + ((d4 - d3) / ((d4 - d3) + (d5 - d6))) * (c - b);
-  const double sum = va + vb + vc;
-  if (!(sum > 0)) return a;  // degenerate (zero-area) triangle: its edges are tested elsewhere
-  return a + ab * (vb / sum) + ac * (vc / sum);
-}
 
 // Ericson 5.1.9: closest points c1 on [p1, q1] and c2 on [p2, q2]; returns squared distance.
 double ClosestSegmentSegment(const Vec3& p1,
