@@ -2,11 +2,12 @@
 // and the collision queries it is made of.
 //
 // StaticAnalysis/exact: pre-grasp -> collision check -> closing every finger (conservative
-// advancement, breakaway) -> contacts -> exact Ferrari-Canny epsilon (qhull). The pre-grasps
-// are the 15 the planner keeps for the mug (seed 1), cycled; contacts_per_grasp and
-// steps_per_grasp say how much work each was. StaticAnalysis/closing is the same without the
-// epsilon, StaticAnalysis/screened adds the planner's cheap epsilon upper bound instead of
-// qhull: the qhull hull of 6-D wrenches dominates the exact variant.
+// advancement, breakaway) -> contacts -> exact Ferrari-Canny epsilon by the expanding polytope
+// (no volume). The pre-grasps are the 15 the planner keeps for the mug (seed 1), cycled;
+// contacts_per_grasp and steps_per_grasp say how much work each was. Baselines in the same run:
+// StaticAnalysis/exact_qhull computes the same epsilon from qhull's whole hull (and its volume),
+// StaticAnalysis/closing stops at the contacts, StaticAnalysis/screened adds the planner's cheap
+// epsilon upper bound.
 // Collision rows: one distal link (9 boxes) moved 5 mm off the mug's surface: exact distance
 // (BVH), the BVH lower bound used for far links, the overlap test, and the brute-force
 // baseline (every triangle, no BVH) in the same run.
@@ -14,7 +15,9 @@
 // Needs ../shared/data (or $CAPGRASP_SHARED_DATA); skips with a message when it is absent.
 #include <benchmark/benchmark.h>
 
+#include <algorithm>
 #include <cstdlib>
+#include <ctime>
 #include <filesystem>
 #include <optional>
 #include <string>
@@ -23,6 +26,7 @@
 #include "capgrasp/geometry/load.h"
 #include "capgrasp/grasp/autograsp.h"
 #include "capgrasp/grasp/collision.h"
+#include "capgrasp/grasp/expanding_polytope.h"
 #include "capgrasp/grasp/planner.h"
 #include "capgrasp/hand/hand_model.h"
 
@@ -42,6 +46,13 @@ struct Setup {
   std::vector<capgrasp::Primitive> distal;  // a distal link's boxes near the surface
   std::string skip;
 };
+
+// This thread's CPU time: the machine is shared, wall time is not the analysis's.
+double ThreadCpuMs() {
+  timespec t{};
+  clock_gettime(CLOCK_THREAD_CPUTIME_ID, &t);
+  return 1e3 * static_cast<double>(t.tv_sec) + 1e-6 * static_cast<double>(t.tv_nsec);
+}
 
 const Setup& Get() {
   static const Setup setup = [] {
@@ -73,7 +84,7 @@ const Setup& Get() {
   return setup;
 }
 
-void StaticAnalysis(benchmark::State& state, bool exact, bool screen) {
+void StaticAnalysis(benchmark::State& state, bool exact, bool whole_hull, bool screen) {
   const Setup& s = Get();
   if (!s.skip.empty()) {
     state.SkipWithError(s.skip.c_str());
@@ -81,11 +92,14 @@ void StaticAnalysis(benchmark::State& state, bool exact, bool screen) {
   }
   capgrasp::AutoGraspOptions options;
   options.evaluate_quality = exact;
+  options.quality.compute_volume = whole_hull;
   const capgrasp::GraspSimulator sim(*s.hand, *s.mug, options);
   std::size_t i = 0;
-  double contacts = 0, steps = 0, closed = 0;
+  double contacts = 0, steps = 0, closed = 0, facets = 0;
+  std::vector<double> cpu_ms;  // per analysis: the target is the median
   for (auto _ : state) {
     const auto& g = s.pregrasps[i++ % s.pregrasps.size()];
+    const double start = ThreadCpuMs();
     capgrasp::AutoGraspResult r = sim.Run(g.palm_pose, g.pregrasp_dofs);
     if (screen) {
       std::vector<capgrasp::GraspContact> c;
@@ -94,16 +108,68 @@ void StaticAnalysis(benchmark::State& state, bool exact, bool screen) {
           c, s.mug->center_of_mass(), s.mug->torque_radius(), options.quality));
       benchmark::DoNotOptimize(bound);
     }
+    cpu_ms.push_back(ThreadCpuMs() - start);
     contacts += static_cast<double>(r.contacts.size());
     steps += r.steps;
     closed += r.quality.state == capgrasp::ClosureState::kClosed;
+    facets += r.quality.num_facets;
     benchmark::DoNotOptimize(r);
   }
   const double n = static_cast<double>(state.iterations());
+  std::sort(cpu_ms.begin(), cpu_ms.end());
+  state.counters["median_cpu_ms"] = cpu_ms[cpu_ms.size() / 2];
+  state.counters["p90_cpu_ms"] = cpu_ms[cpu_ms.size() * 9 / 10];
   state.counters["contacts_per_grasp"] = contacts / n;
   state.counters["steps_per_grasp"] = steps / n;
-  if (exact) state.counters["closed_share"] = closed / n;
+  if (exact) {
+    state.counters["closed_share"] = closed / n;
+    state.counters["facets_per_grasp"] = facets / n;
+  }
   state.counters["triangles"] = static_cast<double>(s.mug->collider().num_triangles());
+}
+
+// Epsilon alone on the contacts of the planner's 15 mug grasps, cycled: the expanding polytope
+// against qhull's whole hull (with and without its volume), same wrenches, same run.
+void Epsilon(benchmark::State& state, int method) {
+  const Setup& s = Get();
+  if (!s.skip.empty()) {
+    state.SkipWithError(s.skip.c_str());
+    return;
+  }
+  std::vector<std::vector<capgrasp::Wrench>> sets;
+  for (const auto& g : s.pregrasps) {
+    std::vector<capgrasp::GraspContact> c;
+    for (const auto& hc : g.result.contacts) c.push_back(hc.contact);
+    sets.push_back(capgrasp::ContactWrenches(c, s.mug->center_of_mass(), s.mug->torque_radius()));
+  }
+  std::size_t i = 0;
+  double facets = 0, wrenches = 0, built = 0, used = 0, iterations = 0, failed = 0;
+  for (auto _ : state) {
+    const auto& w = sets[i++ % sets.size()];
+    wrenches += static_cast<double>(w.size());
+    if (method == 0) {
+      const auto e = capgrasp::ExpandingPolytopeEpsilon(w);
+      facets += e.facets;
+      built += e.facets_built;
+      used += e.wrenches_used;
+      iterations += e.iterations;
+      failed += e.status == capgrasp::ExpandingPolytopeResult::Status::kFailed;
+      benchmark::DoNotOptimize(e);
+    } else {
+      const auto q = capgrasp::EvaluateWrenchSet(w, {.compute_volume = method == 2});
+      facets += q.num_facets;
+      benchmark::DoNotOptimize(q);
+    }
+  }
+  const double n = static_cast<double>(state.iterations());
+  state.counters["wrenches"] = wrenches / n;
+  state.counters["facets"] = facets / n;
+  if (method == 0) {
+    state.counters["facets_built"] = built / n;
+    state.counters["wrenches_used"] = used / n;
+    state.counters["support_queries"] = iterations / n;
+    state.counters["failed_share"] = failed / n;  // these would go to qhull
+  }
 }
 
 void CollisionQuery(benchmark::State& state, int kind) {
@@ -143,9 +209,12 @@ void CollisionQuery(benchmark::State& state, int kind) {
   state.counters["boxes"] = static_cast<double>(s.distal.size());
 }
 
-BENCHMARK_CAPTURE(StaticAnalysis, exact, true, false)->Unit(benchmark::kMillisecond);
-BENCHMARK_CAPTURE(StaticAnalysis, closing, false, false)->Unit(benchmark::kMillisecond);
-BENCHMARK_CAPTURE(StaticAnalysis, screened, false, true)->Unit(benchmark::kMillisecond);
+BENCHMARK_CAPTURE(StaticAnalysis, exact, true, false, false)->Unit(benchmark::kMillisecond);
+BENCHMARK_CAPTURE(StaticAnalysis, exact_qhull, true, true, false)->Unit(benchmark::kMillisecond);
+BENCHMARK_CAPTURE(StaticAnalysis, closing, false, false, false)->Unit(benchmark::kMillisecond);
+BENCHMARK_CAPTURE(StaticAnalysis, screened, false, false, true)->Unit(benchmark::kMillisecond);
+BENCHMARK_CAPTURE(Epsilon, expanding_polytope, 0)->Unit(benchmark::kMicrosecond);
+BENCHMARK_CAPTURE(Epsilon, qhull_with_volume, 2)->Unit(benchmark::kMicrosecond);
 BENCHMARK_CAPTURE(CollisionQuery, exact_distance, 0)->Unit(benchmark::kMicrosecond);
 BENCHMARK_CAPTURE(CollisionQuery, lower_bound, 1)->Unit(benchmark::kMicrosecond);
 BENCHMARK_CAPTURE(CollisionQuery, overlap_test, 2)->Unit(benchmark::kMicrosecond);

@@ -13,6 +13,7 @@
 
 #include <algorithm>
 #include <chrono>
+#include <cmath>
 #include <cstdio>
 #include <cstdlib>
 #include <filesystem>
@@ -25,6 +26,7 @@
 
 #include "capgrasp/geometry/load.h"
 #include "capgrasp/grasp/autograsp.h"
+#include "capgrasp/grasp/expanding_polytope.h"
 #include "capgrasp/grasp/planner.h"
 #include "capgrasp/hand/hand_model.h"
 #include "capgrasp/util/strings.h"
@@ -54,6 +56,8 @@ struct Row {
   std::size_t triangles = 0;
   int grasps = 0;
   double best_epsilon = 0, median_epsilon = 0;
+  int polytope_fallbacks = 0;     // stored grasps the expanding polytope left to qhull
+  double polytope_max_diff = 0;   // largest |its epsilon - qhull's| over the others
   double wall_s = 0, cpu_s = 0;
   int trials = 0, candidates = 0, evaluations = 0;
   std::vector<double> epsilons;
@@ -120,7 +124,16 @@ int main(int argc, char** argv) {
     row.cpu_s = ThreadCpuSeconds() - cpu0;
     row.wall_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - wall0).count();
     row.grasps = static_cast<int>(plan.grasps.size());
-    for (const auto& g : plan.grasps) row.epsilons.push_back(g.result.quality.epsilon);
+    for (const auto& g : plan.grasps) {
+      row.epsilons.push_back(g.result.quality.epsilon);
+      // The stored epsilon is qhull's; the static analysis's expanding polytope must agree.
+      std::vector<capgrasp::GraspContact> contacts;
+      for (const auto& hc : g.result.contacts) contacts.push_back(hc.contact);
+      const auto fast = capgrasp::ExpandingPolytopeEpsilon(capgrasp::ContactWrenches(
+          contacts, object.center_of_mass(), object.torque_radius(), options.autograsp.quality));
+      if (fast.status != capgrasp::ExpandingPolytopeResult::Status::kClosed) ++row.polytope_fallbacks;
+      else row.polytope_max_diff = std::max(row.polytope_max_diff, std::abs(fast.epsilon - g.result.quality.epsilon));
+    }
     row.best_epsilon = row.epsilons.empty() ? 0 : row.epsilons.front();
     row.median_epsilon = Median(row.epsilons);
     row.trials = plan.trials;
@@ -133,11 +146,14 @@ int main(int argc, char** argv) {
     rows.push_back(std::move(row));
   }
 
-  int with5 = 0;
+  int with5 = 0, fallbacks = 0;
+  double max_diff = 0;
   std::vector<double> all_eps, cpu, wall;
   nlohmann::json objects = nlohmann::json::array();
   for (const auto& r : rows) {
     with5 += r.grasps >= 5;
+    fallbacks += r.polytope_fallbacks;
+    max_diff = std::max(max_diff, r.polytope_max_diff);
     all_eps.insert(all_eps.end(), r.epsilons.begin(), r.epsilons.end());
     cpu.push_back(r.cpu_s);
     wall.push_back(r.wall_s);
@@ -153,6 +169,8 @@ int main(int argc, char** argv) {
       {"share_with_at_least_5", share},
       {"stored_grasps", all_eps.size()},
       {"median_epsilon", Median(all_eps)},
+      {"expanding_polytope_fallbacks", fallbacks},
+      {"expanding_polytope_max_epsilon_difference", max_diff},
       {"cpu_s_median", Median(cpu)},
       {"cpu_s_max", cpu.empty() ? 0 : *std::max_element(cpu.begin(), cpu.end())},
       {"wall_s_median", Median(wall)},
@@ -169,6 +187,8 @@ int main(int argc, char** argv) {
               summary["cpu_s_max"].get<double>(), Median(wall), summary["wall_s_max"].get<double>());
   std::ofstream(out_path) << nlohmann::json{{"summary", summary}, {"objects", objects}}.dump(1)
                           << "\n";
+  std::printf("expanding polytope on the stored grasps: largest epsilon difference from qhull "
+              "%.3g, %d left to qhull\n", max_diff, fallbacks);
   std::printf("wrote %s\n", out_path.c_str());
   return 0;
 }

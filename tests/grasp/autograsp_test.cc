@@ -15,6 +15,7 @@
 #include "capgrasp/geometry/load.h"
 #include "capgrasp/geometry/mesh.h"
 #include "capgrasp/grasp/autograsp.h"
+#include "capgrasp/grasp/expanding_polytope.h"
 #include "capgrasp/grasp/planner.h"
 #include "capgrasp/hand/hand_model.h"
 #include "test_support.h"
@@ -191,6 +192,14 @@ TEST(Planner, FindsDistinctForceClosureGraspsOfTheMugDeterministically) {
     if (i > 0) {
       EXPECT_GE(a.grasps[i - 1].result.quality.epsilon, a.grasps[i].result.quality.epsilon);
     }
+    // The stored epsilon is qhull's (with the volume); the expanding polytope, which the static
+    // analysis uses by default, gives the same on these real contacts without falling back.
+    std::vector<GraspContact> contacts;
+    for (const auto& hc : a.grasps[i].result.contacts) contacts.push_back(hc.contact);
+    const auto fast = ExpandingPolytopeEpsilon(
+        ContactWrenches(contacts, mug.center_of_mass(), mug.torque_radius()));
+    EXPECT_EQ(fast.status, ExpandingPolytopeResult::Status::kClosed) << "grasp " << i;
+    EXPECT_NEAR(fast.epsilon, a.grasps[i].result.quality.epsilon, 1e-9) << "grasp " << i;
     EXPECT_TRUE(a.grasps[i].palm_pose.isApprox(b.grasps[i].palm_pose, 0));
     EXPECT_EQ(a.grasps[i].result.quality.epsilon, b.grasps[i].result.quality.epsilon);
     EXPECT_EQ(a.grasps[i].result.final_dofs, b.grasps[i].result.final_dofs);

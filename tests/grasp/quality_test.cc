@@ -15,6 +15,7 @@
 #include "capgrasp/grasp/wrench_space.h"
 #include "capgrasp/util/error.h"
 #include "test_support.h"
+#include "wrench_sets.h"
 
 namespace capgrasp {
 namespace {
@@ -75,20 +76,7 @@ TEST(WrenchSetTest, UnitCrossPolytope) {
               q.num_facets);
 }
 
-// Vertices of a regular 6-simplex with circumradius 1, centred at the origin: the standard
-// basis of R^7 centred and scaled, expressed in an orthonormal basis of the sum-zero plane.
-std::vector<Wrench> RegularSimplex() {
-  Eigen::Matrix<double, 7, 7> centred =
-      Eigen::Matrix<double, 7, 7>::Identity() - Eigen::Matrix<double, 7, 7>::Constant(1.0 / 7);
-  Eigen::JacobiSVD<Eigen::Matrix<double, 7, 7>> svd(centred, Eigen::ComputeFullU);
-  const Eigen::Matrix<double, 7, 6> basis = svd.matrixU().leftCols<6>();
-  std::vector<Wrench> w;
-  for (int i = 0; i < 7; ++i) {
-    const Wrench v = basis.transpose() * centred.col(i);
-    w.push_back(v / v.norm());
-  }
-  return w;
-}
+using testing::RegularSimplex;
 
 TEST(WrenchSetTest, RegularSimplexInradius) {
   const std::vector<Wrench> w = RegularSimplex();

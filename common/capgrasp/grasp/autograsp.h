@@ -73,11 +73,12 @@ struct AutoGraspOptions {
   // Safety cap on conservative-advancement steps per DOF (a finger sliding along a surface at
   // a small gap advances slowly); when hit, the DOF stops where it is.
   int max_steps_per_dof = 400;
-  // Friction and cone linearisation for the quality (mu is the release's friction).
-  WrenchSpaceOptions quality;
-  // false: contacts only, AutoGraspResult::quality left empty. The 6-D hull (qhull) costs
-  // 10-50 ms for 4-8 contacts, far more than closing the hand, so the planner screens
-  // candidates cheaply and evaluates only those it keeps.
+  // Friction and cone linearisation for the quality (mu is the release's friction). By default
+  // epsilon only, by the expanding polytope (about 0.2 ms for 8 contacts); compute_volume = true
+  // builds qhull's whole hull for the volume too (10-50 ms), as the planner does for the grasps
+  // it keeps.
+  WrenchSpaceOptions quality{.compute_volume = false};
+  // false: contacts only, AutoGraspResult::quality left empty.
   bool evaluate_quality = true;
 
   // Throws Error(kInvalidInput) naming the first bad field and its value.

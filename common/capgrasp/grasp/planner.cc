@@ -218,6 +218,9 @@ PlanResult PlanGrasps(const HandModel& hand, const GraspObject& object, const Pl
         return false;
     return true;
   };
+  // Stored grasps carry the hull volume as well: the whole hull (qhull).
+  WrenchSpaceOptions exact = options.autograsp.quality;
+  exact.compute_volume = true;
   for (auto& c : candidates) {
     if (static_cast<int>(plan.grasps.size()) >= options.max_grasps) break;
     if (plan.evaluations >= options.max_evaluations) break;
@@ -225,7 +228,7 @@ PlanResult PlanGrasps(const HandModel& hand, const GraspObject& object, const Pl
     std::vector<GraspContact> contacts;
     for (const auto& hc : c.result.contacts) contacts.push_back(hc.contact);
     ++plan.evaluations;
-    c.result.quality = EvaluateGrasp(contacts, com, rho, options.autograsp.quality);
+    c.result.quality = EvaluateGrasp(contacts, com, rho, exact);
     if (c.result.quality.state != ClosureState::kClosed) continue;
     plan.grasps.push_back({c.palm_pose, c.pregrasp_dofs, std::move(c.result)});
   }

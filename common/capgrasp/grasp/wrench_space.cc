@@ -12,6 +12,7 @@
 #include <sstream>
 #include <string>
 
+#include "capgrasp/grasp/expanding_polytope.h"
 #include "capgrasp/util/error.h"
 
 extern "C" {
@@ -248,6 +249,18 @@ GraspQuality EvaluateWrenchSet(std::span<const Wrench> wrenches,
   if (quality.rank < 6) {
     quality.state = ClosureState::kDegenerate;
     return quality;
+  }
+
+  if (!options.compute_volume) {
+    const ExpandingPolytopeResult e = ExpandingPolytopeEpsilon(wrenches, options.closure_tolerance);
+    using Status = ExpandingPolytopeResult::Status;
+    if (e.status == Status::kClosed || e.status == Status::kNotClosed) {
+      quality.state = e.status == Status::kClosed ? ClosureState::kClosed : ClosureState::kNotClosed;
+      quality.epsilon = e.epsilon;
+      quality.num_facets = e.facets;
+      return quality;
+    }
+    // kDegenerate by its stricter test, or numerically unsure: qhull decides.
   }
 
   std::vector<coordT> points;
