@@ -296,6 +296,7 @@ std::string BuildReport::Text() const {
     for (const auto& r : rejects) s << "  [" << r.stage << "] " << r.reason << "\n";
   }
   s << (complete ? "release complete\n" : "release INCOMPLETE\n");
+  for (const auto& why : incomplete_reasons) s << "  " << why << "\n";
   return s.str();
 }
 
@@ -616,11 +617,25 @@ BuildReport RunBuild(const BuildOptions& options) {
   for (const auto& stage : options.stages) {
     if (stage == "ingest") continue;
     if (stage == "codebook") {
-      if (!store::LoadCodebook(release.db())) report.complete = false;
+      if (!store::LoadCodebook(release.db())) {
+        report.complete = false;
+        report.incomplete_reasons.push_back(
+            "stage codebook: no codebook stored (its features stage is missing or failed)");
+      }
       continue;
     }
+    std::vector<std::string> missing;
     for (auto id : release.ModelsMissingStage(stage))
-      if (!failed.count(release.Model(id).source_path)) report.complete = false;
+      if (const auto model = release.Model(id); !failed.count(model.source_path))
+        missing.push_back(model.source_path);
+    if (!missing.empty()) {
+      report.complete = false;
+      std::string why = "stage " + stage + ": " + std::to_string(missing.size()) +
+                        (missing.size() == 1 ? " model" : " models") +
+                        " not done and not rejected (first: " + missing.front() +
+                        "); run the build again to resume";
+      report.incomplete_reasons.push_back(why);
+    }
   }
   return report;
 }

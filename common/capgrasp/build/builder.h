@@ -82,6 +82,8 @@ struct BuildReport {
   std::size_t ignored_files = 0;
   std::vector<StageTiming> timings;
   bool complete = false;  // every requested stage done for every model
+  // Why not complete: one line per stage left undone ("stage grasps: 3 models not done ...").
+  std::vector<std::string> incomplete_reasons;
 
   // Human-readable report (models ok / rejected with reasons, time per stage).
   std::string Text() const;
