@@ -8,6 +8,7 @@
 #include <Eigen/Core>
 #include <Eigen/Geometry>
 #include <algorithm>
+#include <array>
 #include <atomic>
 #include <cmath>
 #include <cstdint>
@@ -26,6 +27,7 @@
 #include <set>
 #include <sstream>
 #include <string>
+#include <tuple>
 #include <vector>
 
 #include "capgrasp/build/sources.h"
@@ -35,8 +37,10 @@
 #include "capgrasp/eval/zernike.h"
 #include "capgrasp/features/bag.h"
 #include "capgrasp/features/codebook.h"
+#include "capgrasp/features/sift.h"
 #include "capgrasp/geometry/mesh.h"
 #include "capgrasp/geometry/stats.h"
+#include "capgrasp/query/scan_cameras.h"
 #include "capgrasp/query/scan_cap.h"
 #include "capgrasp/store/features_store.h"
 #include "capgrasp/store/release_store.h"
@@ -47,6 +51,7 @@
 #include "capgrasp/util/strings.h"
 #include "capgrasp/views/camera.h"
 #include "capgrasp/views/embree_scene.h"
+#include "capgrasp/views/model_views.h"
 #include "capgrasp/views/sensor.h"
 #include "capgrasp/views/viewpoints.h"
 #include "alignment_eval.h"
@@ -61,7 +66,8 @@ constexpr const char* kUsage = R"(usage:
   capgrasp-eval retrieval --db RELEASE --classes FILE.cla --mode capset|scan|baselines
                           --json OUT.json --plot OUT.png
                           [--omega LIST] [--keep-own-model] [--baselines zernike,d2|none]
-                          [--scan-centres N] [--scan-cameras ring|cap] [--scan-noise on|off]
+                          [--scan-centres N] [--scan-cameras ring|cap|lattice] [--scan-noise on|off]
+                          [--scan-camera sensor|database|builder-views] [--query capset|single-cap]
                           [--framing sphere|silhouette] [--variants LIST] [--jobs N] [--quiet]
   capgrasp-eval --help
 
@@ -88,12 +94,25 @@ the queries (macro in the JSON too). Classes of 2 or fewer members give no queri
   --baselines   full-model baselines, zernike (3D Zernike, order 20, 64^3 shell) and/or d2 (D2
                 shape distribution); default zernike,d2 ; none to skip. They are emitted once,
                 with omega "4pi" and mode "full_model"
-  --scan-centres  scan mode: how many of the 6 bounding-box face directions to use (1..6,
-                default 6)
+  --scan-centres  scan mode and --query single-cap: how many of the 6 bounding-box face
+                directions to use (1..6, default 6)
   --scan-cameras  scan mode: ring (default: the centre and 3-4 cameras on the cap's boundary)
                 or cap (as many cameras as the database cap has views, in its layout, turned
-                onto the centre direction)
+                onto the centre direction) or lattice (a diagnostic: at the model's own stored
+                view directions, the members of the cap around the lattice view nearest the
+                centre direction: the database cap's exact views)
   --scan-noise  scan mode: on (default) or off (a diagnostic: an ideal sensor)
+  --scan-camera scan mode: sensor (default, the benchmark's camera above), or diagnostics of
+                the scan ladder: database (the builder's camera: its view resolution, 3
+                bounding radii from the model's true bounding sphere, that sphere's field of
+                view; depth in millimetres, noise per --scan-noise, through the same query-cap
+                function as sensor scans) or builder-views (the builder's own view function
+                and 8-bit framing, SIFT and quantisation, no query-cap function: with
+                --scan-cameras lattice it reproduces the stored caps, counted in the note)
+  --query       capset mode: capset (default, eq. 2: the whole CapSet is the query) or
+                single-cap (a diagnostic, the scan ladder's step a1: ONE stored cap of the
+                query's model, at the lattice view nearest each of the --scan-centres scan
+                centre directions, against every CapSet, eq. 1; no sensor)
   --variants    CapSet variants beyond the paper, measured beside it in the same run (the
                 paper's method always runs first, variant "paper"): a comma-separated list of
                 tokens joined by '+': stopF (words in more than a share F of the database's
@@ -103,8 +122,15 @@ the queries (macro in the JSON too). Classes of 2 or fewer members give no queri
                 2pi cap's 30, every word of smaller caps), siftN (at most N SIFT keypoints per
                 view, strongest first, both sides; database views re-extracted from the stored
                 images and quantised on the release's codebook), medianK (scan mode: masked
-                K x K median of the sensor depth before the canonical view; fills dropouts).
-                Example: stop0.05,sift24,sift24+stop0.05,median5
+                K x K median of the sensor depth before the canonical view; fills dropouts),
+                rerender (scan mode: each sensor frame's range image becomes a triangle mesh,
+                the meshes are fused and rendered by the builder's own camera and framing,
+                on the scan's estimated bounding sphere, from the database cap's layout of
+                views around the scan's centre direction: the query has the views a
+                database cap has; query/scan_cap.h QueryViews::kRerendered), smoothS (scan
+                mode: a Gaussian of S pixels over the sensor's metric depth, not across
+                depth jumps, before either; removes the 1 mm steps a median keeps).
+                Example: stop0.05,sift24,sift24+stop0.05,median5,rerender
   --framing     scan mode: canonical framing of the release's views, when its parameters do
                 not record it (default: from the release, else silhouette)
   --jobs        threads (default: all)
@@ -112,7 +138,8 @@ the queries (macro in the JSON too). Classes of 2 or fewer members give no queri
 
 Output: a table on stdout (method, mode, omega, nn, ft, st, e, dcg, P at recall 0.05), the JSON
 {"records": [{"method", "mode", "omega", "nn", "first_tier", "second_tier", "e_measure", "dcg",
-"precision_at_recall": [20 values], "own_model", "queries", "macro": {...}}], ...} and a PNG of
+"precision_at_recall": [20 values], "own_model", "queries", "variant", "query", "macro": {...}}],
+...} ("query": capset, single-cap, or "scan CAMERA LAYOUT noise on|off") and a PNG of
 the precision-recall curves (one per Omega plus the baselines).
 )";
 
@@ -185,6 +212,9 @@ struct Record {
   RetrievalResult result;
   std::string note;
   std::string variant = "paper";  // CapSet variant (--variants); "paper" = the seed paper's
+  // What the query was (the scan ladder): "capset" (eq. 2), "single-cap" (one stored cap, eq.
+  // 1), "scan <camera> <layout> noise on|off"; empty for the full-model baselines.
+  std::string query;
 };
 
 // ---------------------------------------------------------------------------------------------
@@ -202,6 +232,8 @@ struct Variant {
   double min_view_fraction = 0;
   int sift_max = 0;          // 0: the release's features
   int median_px = 0;
+  bool rerender = false;     // scan queries: QueryViews::kRerendered
+  double smooth_px = 0;      // scan queries: QueryCapOptions::depth_smooth_px
   // Views a word must be seen in, for a cap of `members` views.
   int MinViews(std::size_t members) const {
     const int by_fraction = static_cast<int>(std::ceil(min_view_fraction * static_cast<double>(members) - 1e-9));
@@ -233,12 +265,17 @@ Variant ParseVariant(const std::string& text) {
     } else if (tok.rfind("sift", 0) == 0) {
       v.sift_max = static_cast<int>(number(tok, 4));
       if (v.sift_max < 1) throw UsageError{"--variants: " + tok + ": N >= 1"};
+    } else if (tok.rfind("smooth", 0) == 0) {
+      v.smooth_px = number(tok, 6);
+      if (!(v.smooth_px > 0 && v.smooth_px <= 10)) throw UsageError{"--variants: " + tok + ": S in (0, 10] pixels"};
+    } else if (tok == "rerender") {
+      v.rerender = true;
     } else if (tok.rfind("median", 0) == 0) {
       v.median_px = static_cast<int>(number(tok, 6));
       if (v.median_px < 3 || v.median_px % 2 == 0 || v.median_px > 15)
         throw UsageError{"--variants: " + tok + ": K odd in [3, 15]"};
     } else {
-      throw UsageError{"--variants: unknown token '" + tok + "' (paper, stopF, minvM, minfF, siftN, medianK)"};
+      throw UsageError{"--variants: unknown token '" + tok + "' (paper, stopF, minvM, minfF, siftN, medianK, smoothS, rerender)"};
     }
   }
   return v;
@@ -465,6 +502,11 @@ capgrasp::QueryCapOptions QueryOptionsFromRelease(capgrasp::store::ReleaseStore&
     o.canonical.min_pixels = c->value("min_pixels", o.canonical.min_pixels);
     found.push_back("canonical");
   }
+  if (const nlohmann::json* r = FindKey(params, "view_resolution");
+      r && r->is_number_integer() && std::find(found.begin(), found.end(), "canonical") == found.end()) {
+    o.canonical.size = r->get<int>();  // the builder's canonical views are its view size
+    found.push_back("view_resolution");
+  }
   if (const nlohmann::json* d = FindKey(params, "distance_factor"); d && d->is_number()) {
     o.sphere_distance_factor = d->get<double>();
     found.push_back("distance_factor");
@@ -491,66 +533,101 @@ capgrasp::QueryCapOptions QueryOptionsFromRelease(capgrasp::store::ReleaseStore&
   return o;
 }
 
-// SplitMix64 finaliser: per-camera seeds and distances from (model, centre, camera).
-std::uint64_t Mix(std::uint64_t x) {
-  x += 0x9E3779B97F4A7C15ull;
-  x = (x ^ (x >> 30)) * 0xBF58476D1CE4E5B9ull;
-  x = (x ^ (x >> 27)) * 0x94D049BB133111EBull;
-  return x ^ (x >> 31);
+// The scan's centre directions of a model: its oriented-bounding-box face directions
+// (+axis 0, -axis 0, +axis 1, ...), the first `count`.
+Eigen::Vector3d ScanCentre(const capgrasp::MeshStats& stats, int k) {
+  return (k % 2 == 0 ? 1.0 : -1.0) * stats.obb.axes.col(k / 2);
 }
 
-// Camera directions for a cap of `omega` around `center`: the centre, and a ring on the cap
-// boundary (3 cameras for pi/3, 4 for pi and 2pi; 4pi: a ring of 4 at 90 degrees and the
-// antipode), so the scan's estimated Omega is the nominal one.
-// Cameras with the database cap's own layout: the members of the cap around the lattice view
-// nearest `center`, rotated so that view falls on `center` (1, 4, 12, 30 or 60 cameras).
-std::vector<Eigen::Vector3d> CapCameraDirections(const Eigen::Vector3d& center, SolidAngle omega) {
-  const int v = capgrasp::NearestView(center);
-  const Eigen::Vector3d dv = capgrasp::ViewDirections()[v];
-  const Eigen::Quaterniond r = Eigen::Quaterniond::FromTwoVectors(dv, center.normalized());
-  std::vector<Eigen::Vector3d> dirs;
-  for (int m : capgrasp::CapMembers(v, omega)) dirs.push_back(r * capgrasp::ViewDirections()[m]);
-  // The centre camera first, so the query's central frame is the cap's centre.
-  std::stable_partition(dirs.begin(), dirs.end(),
-                        [&](const Eigen::Vector3d& d) { return (d - center.normalized()).norm() < 1e-9; });
-  return dirs;
-}
-
-std::vector<Eigen::Vector3d> CameraDirections(const Eigen::Vector3d& center, SolidAngle omega) {
-  std::vector<Eigen::Vector3d> dirs = {center};
-  if (omega == SolidAngle::k0) return dirs;
-  const double theta = omega == SolidAngle::k4Pi ? std::numbers::pi / 2
-                                                 : capgrasp::CapHalfAngle(capgrasp::Steradians(omega));
-  const int ring = omega == SolidAngle::kPiOver3 ? 3 : 4;
-  const Eigen::Vector3d a = center.unitOrthogonal();
-  const Eigen::Vector3d b = center.cross(a);
-  for (int k = 0; k < ring; ++k) {
-    const double phi = 2 * std::numbers::pi * k / ring;
-    dirs.push_back(std::cos(theta) * center +
-                   std::sin(theta) * (std::cos(phi) * a + std::sin(phi) * b));
+// The stored view directions of every item (a rotated release's lattices are turned per
+// model), from the views table without its images.
+std::vector<std::array<Eigen::Vector3d, capgrasp::kNumViews>> LatticeDirections(
+    capgrasp::store::ReleaseStore& release, const std::vector<Item>& items) {
+  std::map<std::int64_t, std::size_t> index;
+  for (std::size_t i = 0; i < items.size(); ++i) index[items[i].model_id] = i;
+  std::vector<std::array<Eigen::Vector3d, capgrasp::kNumViews>> out(items.size());
+  std::vector<int> have(items.size(), 0);
+  auto st = release.db().Prepare("SELECT model_id, view_index, dir_x, dir_y, dir_z FROM views");
+  while (st.Step()) {
+    auto it = index.find(st.Int(0));
+    const std::int64_t v = st.Int(1);
+    if (it == index.end() || v < 0 || v >= capgrasp::kNumViews) continue;
+    out[it->second][v] = Eigen::Vector3d(st.Double(2), st.Double(3), st.Double(4)).normalized();
+    ++have[it->second];
   }
-  if (omega == SolidAngle::k4Pi) dirs.push_back(-center);
+  for (std::size_t i = 0; i < items.size(); ++i) {
+    if (have[i] != capgrasp::kNumViews)
+      throw capgrasp::Error(capgrasp::ErrorKind::kInvalidInput,
+                            "model '" + items[i].model_name + "' has " + std::to_string(have[i]) +
+                                " stored view directions, not 60: the lattice diagnostics need its views");
+  }
+  return out;
+}
+
+// The lattice view of `lattice` nearest `direction` (ties: lower index).
+int NearestLatticeView(const std::array<Eigen::Vector3d, capgrasp::kNumViews>& lattice,
+                       const Eigen::Vector3d& direction) {
+  const Eigen::Vector3d d = direction.normalized();
+  int best = 0;
+  for (int v = 1; v < capgrasp::kNumViews; ++v)
+    if (lattice[v].dot(d) > lattice[best].dot(d) + 1e-12) best = v;
+  return best;
+}
+
+// Cameras AT the model's own lattice: the stored directions of the cap members of the lattice
+// view `v` (the centre first); a diagnostic layout (the database cap's exact views).
+std::vector<Eigen::Vector3d> LatticeCameraDirections(
+    const std::array<Eigen::Vector3d, capgrasp::kNumViews>& lattice, int v, SolidAngle omega) {
+  std::vector<Eigen::Vector3d> dirs = {lattice[v]};
+  for (int m : capgrasp::CapMembers(v, omega))
+    if (m != v) dirs.push_back(lattice[m]);
   return dirs;
 }
+
+// Where the scan's cameras stand and what they are (the scan ladder of issue 3: --scan-cameras,
+// --scan-camera).
+enum class CameraLayout {
+  kRing,     // the benchmark: centre + 3-4 on the cap boundary (query/scan_cameras.h)
+  kCap,      // the database cap's layout turned onto the centre direction
+  kLattice,  // the cap members of the model's own lattice view nearest the centre (diagnostic)
+};
+enum class CameraKind {
+  kSensor,        // the benchmark: 640 x 480, f = 525 px, 0.5-1.0 m, noise per --scan-noise
+  kDatabase,      // the builder's camera (its resolution, 3 bounding radii, the true sphere's
+                  // field of view), depth in millimetres through BuildQueryCap (diagnostic)
+  kBuilderViews,  // the builder's own view function (RenderModelView + its 8-bit framing),
+                  // SIFT and quantisation, no BuildQueryCap: reproduces the stored bags
+};
 
 struct ScanSetup {
   int centres = 6;
-  // Cameras per query: a centre plus a ring of 3-4 on the cap's boundary (false), or the
-  // database cap's own layout (true). On psb-subset at pi the ring scored NN 0.574 and the
-  // 12-camera layout 0.432: more noisy sensor features only widen the query's bag.
-  bool cap_cameras = false;
+  // On psb-subset at pi the ring scored NN 0.574 and the 12-camera cap layout 0.432.
+  CameraLayout layout = CameraLayout::kRing;
+  CameraKind camera = CameraKind::kSensor;
   // Sensor noise on (the benchmark) or off (a diagnostic: what the noise costs).
   bool noise = true;
   bool quiet = false;
   int jobs = 0;
+  // The release's view resolution and framing (for kDatabase / kBuilderViews).
+  int view_resolution = 256;
+  double distance_factor = 3.0;
 };
+
+std::string LayoutName(CameraLayout l) {
+  return l == CameraLayout::kRing ? "ring" : l == CameraLayout::kCap ? "cap" : "lattice";
+}
+std::string CameraName(CameraKind c) {
+  return c == CameraKind::kSensor ? "sensor" : c == CameraKind::kDatabase ? "database" : "builder-views";
+}
 
 // Query caps of every item at one Omega: items x centres, in that order, for each of `configs`
 // (query options of the variants) from the same rendered frames: out[config][query].
+// `lattices`: the items' stored view directions (the kLattice layout).
 std::vector<std::vector<capgrasp::QueryCap>> ScanQueries(
-    const std::vector<capgrasp::Mesh>& meshes, const capgrasp::Quantiser& quantiser,
-    SolidAngle omega, const ScanSetup& setup, const std::vector<capgrasp::QueryCapOptions>& configs,
-    std::atomic<int>* omega_mismatches) {
+    const std::vector<capgrasp::Mesh>& meshes,
+    const std::vector<std::array<Eigen::Vector3d, capgrasp::kNumViews>>& lattices,
+    const capgrasp::Quantiser& quantiser, SolidAngle omega, const ScanSetup& setup,
+    const std::vector<capgrasp::QueryCapOptions>& configs, std::atomic<int>* omega_mismatches) {
   const std::size_t n = meshes.size();
   const int c = setup.centres;
   std::vector<std::vector<capgrasp::QueryCap>> caps(configs.size(), std::vector<capgrasp::QueryCap>(n * c));
@@ -560,28 +637,70 @@ std::vector<std::vector<capgrasp::QueryCap>> ScanQueries(
   capgrasp::ParallelFor(n, setup.jobs, [&](std::size_t i) {
     capgrasp::Mesh mesh = meshes[i];
     capgrasp::MeshStats stats = capgrasp::ComputeMeshStats(mesh);
-    // Unitless collections: bring objects to a graspable size (bounding radius 0.15 m).
-    if (stats.sphere_radius_m < 0.02 || stats.sphere_radius_m > 0.45) {
+    // Unitless collections: bring objects to a graspable size (bounding radius 0.15 m). The
+    // database-camera diagnostics keep the release's mesh as the builder rendered it.
+    if (setup.camera == CameraKind::kSensor &&
+        (stats.sphere_radius_m < 0.02 || stats.sphere_radius_m > 0.45)) {
       mesh.Scale(0.15 / stats.sphere_radius_m);
       stats = capgrasp::ComputeMeshStats(mesh);
     }
     const capgrasp::EmbreeScene scene(device, mesh);
     const Eigen::Vector3d target = stats.sphere_center;
     const capgrasp::PinholeIntrinsics intrinsics;  // 640 x 480, fx = fy = 525
+    capgrasp::ModelViewOptions view_options;
+    view_options.resolution = setup.view_resolution;
+    view_options.distance_factor = setup.distance_factor;
+    view_options.jobs = 1;
     for (int k = 0; k < c; ++k) {
-      const Eigen::Vector3d centre = (k % 2 == 0 ? 1.0 : -1.0) * stats.obb.axes.col(k / 2);
+      const Eigen::Vector3d centre = ScanCentre(stats, k);
+      std::vector<Eigen::Vector3d> dirs;
+      switch (setup.layout) {
+        case CameraLayout::kRing: dirs = capgrasp::RingCameraDirections(centre, omega); break;
+        case CameraLayout::kCap: dirs = capgrasp::CapLayoutDirections(centre, omega); break;
+        case CameraLayout::kLattice:
+          dirs = LatticeCameraDirections(lattices[i], NearestLatticeView(lattices[i], centre), omega);
+          break;
+      }
+      if (setup.camera == CameraKind::kBuilderViews) {
+        // The builder's path exactly (build/builder.cc Render + features + bags); the variants'
+        // query-side options apply to the SIFT step.
+        std::vector<capgrasp::ModelView> views;
+        for (const auto& d : dirs)
+          views.push_back(capgrasp::RenderModelView(scene, stats.sphere_center, stats.sphere_radius_m, d,
+                                                    view_options));
+        for (std::size_t cfg = 0; cfg < configs.size(); ++cfg) {
+          capgrasp::QueryCap q;
+          q.cap = capgrasp::Bag(quantiser.size());
+          q.omega = omega;
+          for (const auto& v : views) {
+            const cv::Mat image8 =
+                configs[cfg].framing == capgrasp::Framing::kSphere
+                    ? v.image8
+                    : capgrasp::MakeSilhouetteView(v.depth, v.frame.intrinsics, configs[cfg].canonical).image8;
+            q.frame_bags.push_back(capgrasp::CanonicalViewBag(image8, quantiser, configs[cfg].sift, &q.features));
+            q.cap |= q.frame_bags.back();
+          }
+          caps[cfg][i * c + k] = std::move(q);
+        }
+        continue;
+      }
       std::vector<capgrasp::DepthFrame> frames;
-      const auto dirs = setup.cap_cameras ? CapCameraDirections(centre, omega)
-                                          : CameraDirections(centre, omega);
       for (std::size_t f = 0; f < dirs.size(); ++f) {
-        const std::uint64_t h = Mix((static_cast<std::uint64_t>(i) << 20) ^ (k << 8) ^ f);
+        const std::uint64_t h = capgrasp::MixSeed((static_cast<std::uint64_t>(i) << 20) ^ (k << 8) ^ f);
+        capgrasp::SensorNoise noise;
+        noise.enabled = setup.noise;
+        noise.seed = h;
+        if (setup.camera == CameraKind::kDatabase) {
+          const capgrasp::ViewFrame vf =
+              capgrasp::FrameModelView(stats.sphere_center, stats.sphere_radius_m, dirs[f], view_options);
+          frames.push_back({capgrasp::RenderSensorView(scene, vf.intrinsics, vf.camera_to_world, noise, 1),
+                            vf.intrinsics, vf.camera_to_world});
+          continue;
+        }
         const double distance = std::max(0.5 + 0.5 * (h >> 11) * 0x1.0p-53,
                                          stats.sphere_radius_m + 0.2);
         const Eigen::Isometry3d pose =
             capgrasp::LookAt(target + distance * dirs[f].normalized(), target);
-        capgrasp::SensorNoise noise;
-        noise.enabled = setup.noise;
-        noise.seed = h;
         frames.push_back({capgrasp::RenderSensorView(scene, intrinsics, pose, noise, 1),
                           intrinsics, pose});
       }
@@ -655,7 +774,7 @@ int RunRetrieval(const std::vector<std::string>& argv) {
   const Args args = capgrasp::ParseCliArgs(argv,
                               {"--db", "--classes", "--mode", "--json", "--plot", "--omega",
                                "--baselines", "--jobs", "--scan-centres", "--scan-cameras", "--framing",
-                               "--variants", "--scan-noise"},
+                               "--variants", "--scan-noise", "--query", "--scan-camera"},
                               {"--keep-own-model", "--quiet"});
   const fs::path db_path = args.Required("--db");
   const fs::path cla_path = args.Required("--classes");
@@ -692,9 +811,21 @@ int RunRetrieval(const std::vector<std::string>& argv) {
   scan.quiet = quiet;
   if (auto c = args.Get("--scan-centres")) scan.centres = IntArg(*c, "--scan-centres", 1, 6);
   if (auto c = args.Get("--scan-cameras")) {
-    if (*c != "cap" && *c != "ring") throw UsageError{"--scan-cameras: expected cap or ring, got '" + *c + "'"};
-    scan.cap_cameras = *c == "cap";
+    if (*c == "ring") scan.layout = CameraLayout::kRing;
+    else if (*c == "cap") scan.layout = CameraLayout::kCap;
+    else if (*c == "lattice") scan.layout = CameraLayout::kLattice;
+    else throw UsageError{"--scan-cameras: expected ring, cap or lattice, got '" + *c + "'"};
   }
+  if (auto c = args.Get("--scan-camera")) {
+    if (*c == "sensor") scan.camera = CameraKind::kSensor;
+    else if (*c == "database") scan.camera = CameraKind::kDatabase;
+    else if (*c == "builder-views") scan.camera = CameraKind::kBuilderViews;
+    else throw UsageError{"--scan-camera: expected sensor, database or builder-views, got '" + *c + "'"};
+  }
+  const std::string query_kind = args.Get("--query").value_or("capset");
+  if (query_kind != "capset" && query_kind != "single-cap")
+    throw UsageError{"--query: expected capset or single-cap, got '" + query_kind + "'"};
+  if (args.Has("--query") && mode != "capset") throw UsageError{"--query is for --mode capset"};
   if (auto c = args.Get("--scan-noise")) {
     if (*c != "on" && *c != "off") throw UsageError{"--scan-noise: expected on or off, got '" + *c + "'"};
     scan.noise = *c == "on";
@@ -706,6 +837,10 @@ int RunRetrieval(const std::vector<std::string>& argv) {
     for (const std::string& item : capgrasp::SplitString(*list, ',')) {
       Variant v = ParseVariant(item);
       if (v.median_px > 0 && mode != "scan") throw UsageError{"--variants: " + item + ": medianK is for --mode scan"};
+      if ((v.rerender || v.smooth_px > 0) && mode != "scan")
+        throw UsageError{"--variants: " + item + ": rerender and smoothS are for --mode scan"};
+      if (v.rerender && scan.camera == CameraKind::kBuilderViews)
+        throw UsageError{"--variants: " + item + ": rerender needs frames (not --scan-camera builder-views)"};
       if (item != "paper") variants.push_back(v);
     }
   }
@@ -756,7 +891,20 @@ int RunRetrieval(const std::vector<std::string>& argv) {
                           : QueryOptionsFromRelease(release, args.Get("--framing"), &query_note);
 
   std::vector<capgrasp::Mesh> meshes;
-  if (mode == "scan" || zernike || d2) {
+  // Stored view directions: the single-cap query and the lattice camera layout stand on them.
+  std::vector<std::array<Eigen::Vector3d, capgrasp::kNumViews>> lattices;
+  if (query_kind == "single-cap" || (mode == "scan" && scan.layout == CameraLayout::kLattice))
+    lattices = LatticeDirections(release, items);
+  if (mode == "scan") {
+    // The builder's view options (resolution, distance) for the database-camera diagnostics.
+    nlohmann::json params;
+    if (auto text = release.ParametersJson()) params = nlohmann::json::parse(*text, nullptr, false);
+    if (const nlohmann::json* r = FindKey(params, "view_resolution"); r && r->is_number_integer())
+      scan.view_resolution = r->get<int>();
+    if (const nlohmann::json* d = FindKey(params, "model_view_distance_factor"); d && d->is_number())
+      scan.distance_factor = d->get<double>();
+  }
+  if (mode == "scan" || zernike || d2 || query_kind == "single-cap") {
     capgrasp::Progress progress("load meshes", items.size(), quiet);
     for (const Item& it : items) {
       meshes.push_back(release.LoadMesh(it.model_id));
@@ -770,28 +918,56 @@ int RunRetrieval(const std::vector<std::string>& argv) {
       for (SolidAngle omega : omegas) {
         const int min_views = v.MinViews(capgrasp::CapMembers(0, omega).size());
         double words = 0;
+        const std::string note_words = " words per database cap (of " +
+                                       std::to_string(vbags.front().front().num_bits()) + "), words kept when in >= " +
+                                       std::to_string(min_views) + " of the cap's views";
+        if (query_kind == "single-cap") {
+          // Step a1 of the scan ladder: ONE stored cap of the query's model (at the lattice
+          // view nearest each scan centre direction) against every CapSet (eq. 1), no sensor.
+          const std::vector<capgrasp::CapSet> sets = MakeCapSets(vbags, omega, jobs, min_views);
+          const capgrasp::CapIndex index = MakeIndex(sets);
+          for (const auto& set : sets)
+            for (const auto& cap : set.caps) words += cap.Count() / static_cast<double>(set.caps.size() * sets.size());
+          const int c = scan.centres;
+          std::vector<capgrasp::eval::QueryRanking> rankings(items.size() * c);
+          capgrasp::ParallelFor(rankings.size(), jobs, [&](std::size_t q) {
+            const std::size_t i = q / c;
+            const int k = static_cast<int>(q % c);
+            const int view = NearestLatticeView(lattices[i], ScanCentre(capgrasp::ComputeMeshStats(meshes[i]), k));
+            const capgrasp::Bag& cap = sets[i].caps[sets[i].caps.size() == 1 ? 0 : view];
+            rankings[q].query_item = static_cast<int>(i);
+            for (const auto& m : index.MatchAll(cap)) rankings[q].results.push_back({m.model, m.distance});
+          });
+          records.push_back({"capset", "capset", std::string(capgrasp::SolidAngleName(omega)),
+                             capgrasp::eval::EvaluateRankings(labels, rankings, options),
+                             std::to_string(rankings.size()) + " queries: the model's stored cap at the lattice view "
+                             "nearest each of " + std::to_string(c) + " scan centre directions, eq. 1; " +
+                             Fixed(words, 1) + note_words,
+                             v.name, "single-cap"});
+          continue;
+        }
         RetrievalResult result = CapSetRetrieval(labels, vbags, omega, options, jobs, quiet, min_views, &words);
         records.push_back({"capset", "capset", std::string(capgrasp::SolidAngleName(omega)),
-                           std::move(result),
-                           Fixed(words, 1) + " words per database cap (of " +
-                               std::to_string(vbags.front().front().num_bits()) + "), words kept when in >= " +
-                               std::to_string(min_views) + " of the cap's views",
-                           v.name});
+                           std::move(result), Fixed(words, 1) + note_words, v.name, "capset"});
       }
     }
   } else if (mode == "scan") {
-    notes.push_back(query_note + (scan.noise ? "" : "; sensor noise OFF (diagnostic)"));
+    const std::string scan_query = "scan " + CameraName(scan.camera) + " " + LayoutName(scan.layout) +
+                                   (scan.camera == CameraKind::kBuilderViews ? "" : scan.noise ? " noise on" : " noise off");
+    notes.push_back(query_note + (scan.noise ? "" : "; sensor noise OFF (diagnostic)") + "; query: " + scan_query);
     // Distinct query-side options (keypoint cap, median) of the variants: one cap build each.
     std::vector<capgrasp::QueryCapOptions> configs;
     std::vector<std::size_t> config_of;
-    std::vector<std::pair<int, int>> keys;
+    std::vector<std::tuple<int, int, bool, double>> keys;
     for (const Variant& v : variants) {
-      const std::pair<int, int> key{v.sift_max, v.median_px};
+      const std::tuple<int, int, bool, double> key{v.sift_max, v.median_px, v.rerender, v.smooth_px};
       auto it = std::find(keys.begin(), keys.end(), key);
       if (it == keys.end()) {
         capgrasp::QueryCapOptions o = release_query;
         if (v.sift_max > 0) o.sift.max_features = v.sift_max;
         o.depth_median_px = v.median_px;
+        o.depth_smooth_px = v.smooth_px;
+        o.views = v.rerender ? capgrasp::QueryViews::kRerendered : capgrasp::QueryViews::kSensorFrames;
         configs.push_back(o);
         keys.push_back(key);
         it = keys.end() - 1;
@@ -806,7 +982,7 @@ int RunRetrieval(const std::vector<std::string>& argv) {
     }
     for (SolidAngle omega : omegas) {
       std::atomic<int> mismatches{0};
-      const auto caps = ScanQueries(meshes, *quantiser, omega, scan, configs, &mismatches);
+      const auto caps = ScanQueries(meshes, lattices, *quantiser, omega, scan, configs, &mismatches);
       const std::string name(capgrasp::SolidAngleName(omega));
       for (std::size_t vi = 0; vi < variants.size(); ++vi) {
         const Variant& v = variants[vi];
@@ -814,23 +990,40 @@ int RunRetrieval(const std::vector<std::string>& argv) {
         const capgrasp::CapIndex index =
             MakeIndex(MakeCapSets(vbags[vi], omega, jobs, v.MinViews(capgrasp::CapMembers(0, omega).size())));
         std::vector<capgrasp::eval::QueryRanking> rankings(vcaps.size());
-        std::atomic<long long> features{0}, empty{0}, words{0};
+        std::atomic<long long> features{0}, empty{0}, words{0}, same_as_stored{0};
+        std::vector<double> own_distance(vcaps.size(), 1.0);
+        const int min_views = v.MinViews(capgrasp::CapMembers(0, omega).size());
         capgrasp::ParallelFor(vcaps.size(), jobs, [&](std::size_t q) {
           capgrasp::Bag cap = capgrasp::WordsInAtLeast(vcaps[q].frame_bags, v.MinViews(vcaps[q].frame_bags.size()));
           cap &= masks[vi];
           features += vcaps[q].features;
           words += cap.Count();
           if (cap.Empty()) ++empty;
-          rankings[q].query_item = static_cast<int>(q / scan.centres);
+          const std::size_t i = q / scan.centres;
+          rankings[q].query_item = static_cast<int>(i);
           for (const auto& m : index.MatchAll(cap)) rankings[q].results.push_back({m.model, m.distance});
+          own_distance[q] = rankings[q].results[i].distance;
+          if (!lattices.empty()) {
+            // The query's model's stored cap at the lattice view nearest the scan's centre.
+            const int k = static_cast<int>(q % scan.centres);
+            const int view = NearestLatticeView(lattices[i], ScanCentre(capgrasp::ComputeMeshStats(meshes[i]), k));
+            if (cap == capgrasp::MakeCap(vbags[vi][i], view, capgrasp::Steradians(omega), min_views)) ++same_as_stored;
+          }
         });
+        double mean_own = 0;
+        for (double d : own_distance) mean_own += d / static_cast<double>(own_distance.size());
         std::string rec_note = std::to_string(vcaps.size()) + " queries, " +
                                Fixed(static_cast<double>(features) / vcaps.size(), 1) +
                                " features and " + Fixed(static_cast<double>(words) / vcaps.size(), 1) +
                                " words per query, " + std::to_string(empty.load()) + " empty caps, " +
-                               std::to_string(mismatches.load()) + " with an estimated Omega other than " + name;
+                               std::to_string(mismatches.load()) + " with an estimated Omega other than " + name +
+                               ", mean eq. 1 distance to the own model's CapSet " + Fixed(mean_own) +
+                               (lattices.empty() ? ""
+                                                 : ", " + std::to_string(same_as_stored.load()) +
+                                                       " equal to the own model's stored cap at the nearest lattice view");
         records.push_back({"capset", "scan", name,
-                           capgrasp::eval::EvaluateRankings(labels, rankings, options), rec_note, v.name});
+                           capgrasp::eval::EvaluateRankings(labels, rankings, options), rec_note, v.name,
+                           scan_query});
       }
     }
   }
@@ -840,7 +1033,7 @@ int RunRetrieval(const std::vector<std::string>& argv) {
                            labels, meshes, "zernike",
                            [](const capgrasp::Mesh& m) { return capgrasp::eval::ZernikeDescriptor(m); },
                            capgrasp::eval::L2Distance, options, jobs, quiet),
-                       "order 20, 64^3 area-weighted surface shell, L2"});
+                       "order 20, 64^3 area-weighted surface shell, L2", "paper", ""});
   }
   if (d2) {
     records.push_back({"d2", "full_model", "4pi",
@@ -848,7 +1041,7 @@ int RunRetrieval(const std::vector<std::string>& argv) {
                            labels, meshes, "d2",
                            [](const capgrasp::Mesh& m) { return capgrasp::eval::D2Descriptor(m); },
                            capgrasp::eval::L1Distance, options, jobs, quiet),
-                       "2^18 pairs, 64 bins over 3 x mean distance, L1"});
+                       "2^18 pairs, 64 bins over 3 x mean distance, L1", "paper", ""});
   }
 
   // Table.
@@ -884,6 +1077,7 @@ int RunRetrieval(const std::vector<std::string>& argv) {
     j["omega"] = r.omega;
     j["own_model"] = own;
     if (r.method == "capset") j["variant"] = r.variant;
+    if (!r.query.empty()) j["query"] = r.query;
     j["queries"] = r.result.queries.size();
     j["macro"] = ScoresJson(r.result.macro);
     if (!r.note.empty()) j["note"] = r.note;

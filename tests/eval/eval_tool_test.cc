@@ -248,5 +248,50 @@ TEST_F(EvalTool, ScanModeRunsEndToEnd) {
   EXPECT_EQ(j["records"][0]["precision_at_recall"].size(), 20u);
 }
 
+TEST_F(EvalTool, ScanLadderDiagnosticsAreRecordedAsSuch) {
+  // The steps between mode (a) and mode (b): one stored cap as the query (eq. 1), the
+  // builder's camera at the model's own lattice, and the re-rendered scan variant beside the
+  // paper's; each record says what its query was.
+  const auto dir = testing::ScratchDir("eval_ladder");
+  MakeRelease(dir, true);
+  const std::string base = "retrieval --db " + (dir / "r.db").string() + " --classes " +
+                           (dir / "c.cla").string() + " --omega pi/3 --baselines none --quiet --jobs 2 --json " +
+                           (dir / "o.json").string() + " --plot " + (dir / "o.png").string();
+  std::string err, out;
+  ASSERT_EQ(RunTool(base + " --mode capset --query single-cap --scan-centres 2", dir, &err, &out), 0) << err;
+  {
+    std::ifstream f(dir / "o.json");
+    const nlohmann::json j = nlohmann::json::parse(f);
+    ASSERT_EQ(j["records"].size(), 1u);
+    EXPECT_EQ(j["records"][0]["mode"], "capset");
+    EXPECT_EQ(j["records"][0]["query"], "single-cap");
+    EXPECT_EQ(j["records"][0]["queries"], 18);
+    EXPECT_DOUBLE_EQ(j["records"][0]["nn"].get<double>(), 1.0);  // class words dominate
+  }
+  ASSERT_EQ(RunTool(base + " --mode scan --scan-centres 1 --scan-camera database --scan-cameras lattice"
+                           " --scan-noise off --variants rerender",
+                    dir, &err, &out),
+            0)
+      << err;
+  {
+    std::ifstream f(dir / "o.json");
+    const nlohmann::json j = nlohmann::json::parse(f);
+    ASSERT_EQ(j["records"].size(), 2u);
+    EXPECT_EQ(j["records"][0]["variant"], "paper");
+    EXPECT_EQ(j["records"][1]["variant"], "rerender");
+    for (const auto& r : j["records"]) {
+      EXPECT_EQ(r["mode"], "scan");
+      EXPECT_EQ(r["query"], "scan database lattice noise off");
+      EXPECT_EQ(r["queries"], 9);
+    }
+  }
+  EXPECT_EQ(RunTool(base + " --mode scan --scan-camera builder-views --variants rerender", dir, &err), 2);
+  EXPECT_NE(err.find("rerender needs frames"), std::string::npos) << err;
+  EXPECT_EQ(RunTool(base + " --mode scan --query single-cap", dir, &err), 2);
+  EXPECT_EQ(RunTool(base + " --mode scan --scan-camera kinect", dir, &err), 2);
+  EXPECT_EQ(RunTool(base + " --mode scan --scan-cameras grid", dir, &err), 2);
+  EXPECT_EQ(RunTool(base + " --mode capset --variants rerender", dir, &err), 2);
+}
+
 }  // namespace
 }  // namespace capgrasp

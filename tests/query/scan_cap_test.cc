@@ -3,13 +3,24 @@
 #include <random>
 
 #include "capgrasp/geometry/mesh.h"
+#include "capgrasp/query/scan_cameras.h"
 #include "capgrasp/query/scan_cap.h"
+#include "capgrasp/views/depth_render.h"
+#include "capgrasp/views/model_views.h"
 #include "capgrasp/util/error.h"
 #include "capgrasp/views/embree_scene.h"
 #include "capgrasp/views/sensor.h"
 
 namespace capgrasp {
 namespace {
+
+Quantiser RandomQuantiser() {
+  Codebook cb;  // 64 random words: any codebook gives words
+  cb.words = FloatRows(64, 128);
+  std::mt19937 rng(3);
+  for (float& x : cb.words.data) x = static_cast<float>(rng() % 60);
+  return Quantiser(cb);
+}
 
 TEST(MedianFilterDepth, FillsHolesRemovesSpikesAndKeepsTheSilhouette) {
   // A 20 x 20 plateau at 800 mm in a 40 x 40 image, one dropout hole and one spike inside.
@@ -39,17 +50,13 @@ TEST(BuildQueryCap, TheCapIsTheOrOfItsFramesBags) {
   const EmbreeScene scene(device, box);
   const PinholeIntrinsics k;
   std::vector<DepthFrame> frames;
-  for (const Eigen::Vector3d eye : {Eigen::Vector3d(0.5, 0.3, 0.4), Eigen::Vector3d(-0.3, 0.5, 0.45)}) {
+  for (const Eigen::Vector3d& eye : {Eigen::Vector3d(0.5, 0.3, 0.4), Eigen::Vector3d(-0.3, 0.5, 0.45)}) {
     const Eigen::Isometry3d pose = LookAt(eye, Eigen::Vector3d::Zero());
     SensorNoise noise;
     noise.enabled = true;
     frames.push_back({RenderSensorView(scene, k, pose, noise, 1), k, pose});
   }
-  Codebook cb;  // 64 random words: any codebook gives words
-  cb.words = FloatRows(64, 128);
-  std::mt19937 rng(3);
-  for (float& x : cb.words.data) x = static_cast<float>(rng() % 60);
-  const Quantiser q(cb);
+  const Quantiser q = RandomQuantiser();
   for (int median : {0, 5}) {
     QueryCapOptions o;
     o.framing = Framing::kSphere;
@@ -62,6 +69,115 @@ TEST(BuildQueryCap, TheCapIsTheOrOfItsFramesBags) {
     EXPECT_GT(cap.features, 0) << "median " << median;
     EXPECT_FALSE(cap.frame_bags[0].Empty());
   }
+}
+
+TEST(SmoothDepth, AveragesNoiseAndStepsButKeepsJumpsAndTheSilhouette) {
+  // Left half a plane at 0.70 m with 1 mm steps of noise, right half a plane 5 cm nearer,
+  // background around: smoothing shrinks the noise, keeps both levels up to the jump and
+  // leaves the background empty.
+  const PinholeIntrinsics k;
+  DepthImage d;
+  d.width = k.width;
+  d.height = k.height;
+  d.depth.assign(static_cast<std::size_t>(d.width) * d.height, 0.0f);
+  std::mt19937 rng(5);
+  std::normal_distribution<double> noise(0.0, 0.0011);
+  for (int v = 100; v < 300; ++v)
+    for (int u = 100; u < 400; ++u)
+      d.depth[v * d.width + u] = static_cast<float>(std::round(((u < 250 ? 0.70 : 0.65) + noise(rng)) * 1000) / 1000);
+  const DepthImage s = SmoothDepth(d, 2.0, 8.0, k);
+  auto spread = [&](const DepthImage& img) {
+    double sum = 0, sq = 0;
+    int n = 0;
+    for (int v = 120; v < 280; ++v)
+      for (int u = 120; u < 230; ++u) sum += img.at(u, v), sq += img.at(u, v) * img.at(u, v), ++n;
+    return std::sqrt(sq / n - (sum / n) * (sum / n));
+  };
+  EXPECT_GT(spread(d), 0.0009);
+  EXPECT_LT(spread(s), 0.0004);
+  EXPECT_NEAR(s.at(249, 200), 0.70, 0.002);  // next to the jump: not pulled toward 0.65
+  EXPECT_NEAR(s.at(250, 200), 0.65, 0.002);
+  EXPECT_EQ(s.at(99, 200), 0.0f);
+  EXPECT_EQ(s.CountHits(), d.CountHits());
+  EXPECT_THROW(SmoothDepth(d, 0, 8, k), Error);
+}
+
+TEST(RangeImageMesh, ReRendersItsFrameAndDoesNotBridgeDepthJumps) {
+  // A box with a smaller box floating 10 cm in front of it: the range mesh seen from the
+  // same camera gives back the frame's depth; no triangle spans the 10 cm gap.
+  Mesh scene_mesh = MakeBox({0.2, 0.2, 0.02});
+  Mesh front = MakeBox({0.05, 0.05, 0.02});
+  front.Transform(Eigen::Affine3d(Eigen::Translation3d(0, 0, 0.1)));
+  scene_mesh.Append(front);
+  const EmbreeScene scene(scene_mesh);
+  const PinholeIntrinsics k;
+  const Eigen::Isometry3d pose = LookAt({0, 0.001, 0.7}, Eigen::Vector3d::Zero());
+  const DepthFrame frame{RenderSensorView(scene, k, pose, {}, 1), k, pose};
+  const Mesh mesh = RangeImageMesh(frame);
+  EXPECT_EQ(static_cast<int>(mesh.num_vertices()), cv::countNonZero(frame.depth_mm));
+  for (const auto& t : mesh.triangles) {
+    float lo = 1e9f, hi = -1e9f;
+    for (int c = 0; c < 3; ++c) lo = std::min(lo, mesh.vertices[t[c]].z()), hi = std::max(hi, mesh.vertices[t[c]].z());
+    ASSERT_LT(hi - lo, 0.02f) << "a triangle bridges the gap between the boxes";
+  }
+  const EmbreeScene again(mesh);
+  const DepthImage d = RenderDepth(again, k, pose, 1);
+  int compared = 0, off = 0;
+  for (int v = 1; v + 1 < k.height; ++v) {
+    for (int u = 1; u + 1 < k.width; ++u) {
+      const int mm = frame.depth_mm.at<std::uint16_t>(v, u);
+      if (mm == 0) continue;
+      ++compared;
+      if (!(std::abs(d.at(u, v) * 1000.0 - mm) < 1.0)) ++off;
+    }
+  }
+  EXPECT_GT(compared, 10000);
+  EXPECT_LT(off, compared / 50) << "only silhouette pixels may miss";  // the mesh ends half a pixel inside
+}
+
+TEST(BuildQueryCap, RerenderedViewsAreTheDatabaseCapsViewsOfTheScan) {
+  // A box scanned by the benchmark's ring at Omega = pi (640 x 480, 0.7 m, noise on): the
+  // re-rendered query has the 12 views of a database pi cap around the scan's centre
+  // direction, and its centre view matches the builder's view of the true box from there.
+  const Mesh box = MakeBox({0.16, 0.10, 0.07});
+  const EmbreeDevice device("threads=1");
+  const EmbreeScene scene(device, box);
+  const PinholeIntrinsics k;
+  const Eigen::Vector3d centre = Eigen::Vector3d(0.3, -0.5, 0.8).normalized();
+  std::vector<DepthFrame> frames;
+  int seed = 1;
+  for (const Eigen::Vector3d& d : RingCameraDirections(centre, SolidAngle::kPi)) {
+    const Eigen::Isometry3d pose = LookAt(0.7 * d, Eigen::Vector3d::Zero());
+    SensorNoise noise;
+    noise.enabled = true;
+    noise.seed = seed++;
+    frames.push_back({RenderSensorView(scene, k, pose, noise, 1), k, pose});
+  }
+  const Quantiser q = RandomQuantiser();
+  QueryCapOptions o;
+  o.framing = Framing::kSphere;
+  o.views = QueryViews::kRerendered;
+  const QueryCap cap = BuildQueryCap(frames, q, o);
+  EXPECT_EQ(cap.omega, SolidAngle::kPi);
+  ASSERT_EQ(cap.frame_bags.size(), 12u);
+  ASSERT_EQ(cap.view_directions.size(), 12u);
+  EXPECT_LT((cap.view_directions[0] - cap.center_direction).norm(), 1e-6);
+  Bag all(q.size());
+  for (std::size_t i = 0; i < cap.frame_bags.size(); ++i) {
+    EXPECT_LE(std::acos(std::min(1.0, cap.view_directions[i].dot(cap.center_direction))),
+              CapHalfAngle(Steradians(SolidAngle::kPi)) + 1e-6);
+    all |= cap.frame_bags[i];
+  }
+  EXPECT_EQ(all, cap.cap);
+  EXPECT_GT(cap.features, 0);
+  // The builder's view of the true box from the centre direction, its framing on the true
+  // bounding sphere: the re-rendered silhouette overlaps it (the sphere is estimated from the
+  // scan's points, so scale and centre differ a little).
+  const ModelView truth = RenderModelView(scene, Eigen::Vector3d::Zero(), 0.5 * Eigen::Vector3d(0.16, 0.10, 0.07).norm(),
+                                          cap.view_directions[0]);
+  const cv::Mat a = cap.canonical_views[0] > 0, b = truth.image8 > 0;
+  const double iou = static_cast<double>(cv::countNonZero(a & b)) / cv::countNonZero(a | b);
+  EXPECT_GT(iou, 0.85);
 }
 
 }  // namespace

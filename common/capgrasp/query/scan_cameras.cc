@@ -24,6 +24,17 @@ std::vector<Eigen::Vector3d> RingCameraDirections(const Eigen::Vector3d& center_
   return dirs;
 }
 
+std::vector<Eigen::Vector3d> CapLayoutDirections(const Eigen::Vector3d& center_in, SolidAngle omega) {
+  if (!(center_in.norm() > 0) || !center_in.allFinite()) ThrowInvalid("scan cameras: zero or non-finite centre direction");
+  const Eigen::Vector3d center = center_in.normalized();
+  const int v = NearestView(center);
+  const Eigen::Quaterniond r = Eigen::Quaterniond::FromTwoVectors(ViewDirections()[v], center);
+  std::vector<Eigen::Vector3d> dirs = {center};
+  for (int m : CapMembers(v, omega))
+    if (m != v) dirs.push_back(r * ViewDirections()[m]);
+  return dirs;
+}
+
 std::uint64_t MixSeed(std::uint64_t x) {
   x += 0x9E3779B97F4A7C15ull;
   x = (x ^ (x >> 30)) * 0xBF58476D1CE4E5B9ull;

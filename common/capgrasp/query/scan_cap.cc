@@ -8,7 +8,10 @@
 
 #include "capgrasp/geometry/stats.h"
 #include "capgrasp/util/error.h"
+#include "capgrasp/query/scan_cameras.h"
 #include "capgrasp/views/depth_render.h"
+#include "capgrasp/views/embree_scene.h"
+#include "capgrasp/views/model_views.h"
 #include "capgrasp/views/sensor.h"
 
 namespace capgrasp {
@@ -32,6 +35,9 @@ void QueryCapOptions::Validate() const {
   canonical.Validate();
   sift.Validate();
   if (!(sphere_distance_factor > 1)) ThrowInvalid("QueryCapOptions.sphere_distance_factor must be > 1");
+  if (!(mesh_max_jump_px > 0)) ThrowInvalid("QueryCapOptions.mesh_max_jump_px must be > 0");
+  if (!(depth_smooth_px >= 0 && depth_smooth_px <= 10))
+    ThrowInvalid("QueryCapOptions.depth_smooth_px must be in [0, 10] (0: off)");
   if (depth_median_px != 0 && (depth_median_px < 3 || depth_median_px % 2 == 0 || depth_median_px > 15))
     ThrowInvalid("QueryCapOptions.depth_median_px = " + std::to_string(depth_median_px) +
                  ": must be 0 (off) or odd in [3, 15]");
@@ -102,6 +108,131 @@ std::vector<Eigen::Vector3d> BackProject(const DepthFrame& frame, int stride) {
   return pts;
 }
 
+Bag CanonicalViewBag(const cv::Mat& image8, const Quantiser& quantiser, const SiftOptions& sift,
+                     int* features) {
+  const ViewFeatures f = ExtractSift(image8, sift);
+  *features += f.count();
+  if (f.count() == 0) return Bag(quantiser.size());
+  return Bag::FromCodewords(quantiser.size(), quantiser.Nearest(f.descriptors));
+}
+
+DepthImage SmoothDepth(const DepthImage& depth, double sigma_px, double max_jump_px,
+                       const PinholeIntrinsics& intrinsics) {
+  if (!(sigma_px > 0) || !(max_jump_px > 0)) ThrowInvalid("SmoothDepth: sigma_px and max_jump_px must be > 0");
+  const int h = static_cast<int>(std::ceil(2.5 * sigma_px));
+  std::vector<double> kernel(2 * h + 1);
+  for (int d = -h; d <= h; ++d) kernel[d + h] = std::exp(-0.5 * d * d / (sigma_px * sigma_px));
+  const double focal = 0.5 * (intrinsics.fx + intrinsics.fy);
+  DepthImage out = depth;
+  out.cos_incidence.clear();
+  for (int v = 0; v < depth.height; ++v) {
+    for (int u = 0; u < depth.width; ++u) {
+      const double z = depth.at(u, v);
+      if (!(z > 0)) continue;
+      const double gate = max_jump_px * z / focal;
+      double sum = 0, weight = 0;
+      for (int dv = -h; dv <= h; ++dv) {
+        const int y = v + dv;
+        if (y < 0 || y >= depth.height) continue;
+        for (int du = -h; du <= h; ++du) {
+          const int x = u + du;
+          if (x < 0 || x >= depth.width) continue;
+          const double zn = depth.at(x, y);
+          if (!(zn > 0) || std::abs(zn - z) > gate) continue;
+          const double w = kernel[dv + h] * kernel[du + h];
+          sum += w * zn;
+          weight += w;
+        }
+      }
+      out.depth[static_cast<std::size_t>(v) * depth.width + u] = static_cast<float>(sum / weight);
+    }
+  }
+  return out;
+}
+
+namespace {
+
+// The frame's depth as the query sees it: the optional median (millimetres), then the optional
+// smoothing (metres).
+DepthImage QueryDepth(const DepthFrame& frame, const QueryCapOptions& options) {
+  DepthImage depth = DepthImageFromMillimetres(
+      options.depth_median_px > 0 ? MedianFilterDepth(frame.depth_mm, options.depth_median_px) : frame.depth_mm);
+  if (options.depth_smooth_px > 0)
+    depth = SmoothDepth(depth, options.depth_smooth_px, options.mesh_max_jump_px, frame.intrinsics);
+  return depth;
+}
+
+Mesh RangeImageMeshOf(const DepthImage& depth, const DepthFrame& frame, double max_jump_px) {
+  const cv::Mat mask = ObjectMask(depth);
+  const double focal = 0.5 * (frame.intrinsics.fx + frame.intrinsics.fy);
+  Mesh mesh;
+  cv::Mat index(depth.height, depth.width, CV_32S, cv::Scalar(-1));
+  for (int v = 0; v < depth.height; ++v) {
+    for (int u = 0; u < depth.width; ++u) {
+      if (!mask.at<std::uint8_t>(v, u)) continue;
+      index.at<int>(v, u) = static_cast<int>(mesh.vertices.size());
+      const Eigen::Vector3d p = frame.camera_to_world * (frame.intrinsics.PixelRay(u, v) * depth.at(u, v));
+      mesh.vertices.push_back(p.cast<float>());
+    }
+  }
+  // Corners a, b, c (pixels) joined when their depths agree within the jump at their depth.
+  auto add = [&](int ua, int va, int ub, int vb, int uc, int vc) {
+    const int ia = index.at<int>(va, ua), ib = index.at<int>(vb, ub), ic = index.at<int>(vc, uc);
+    if (ia < 0 || ib < 0 || ic < 0) return;
+    const double za = depth.at(ua, va), zb = depth.at(ub, vb), zc = depth.at(uc, vc);
+    const double lo = std::min({za, zb, zc}), hi = std::max({za, zb, zc});
+    if (hi - lo > max_jump_px * lo / focal) return;
+    // Image order (a, b, c) with v down is clockwise seen from the camera; the outward
+    // normal faces the camera, so store it reversed.
+    mesh.triangles.emplace_back(ia, ic, ib);
+  };
+  for (int v = 0; v + 1 < depth.height; ++v) {
+    for (int u = 0; u + 1 < depth.width; ++u) {
+      add(u, v, u + 1, v, u, v + 1);
+      add(u + 1, v, u + 1, v + 1, u, v + 1);
+    }
+  }
+  return mesh;
+}
+
+}  // namespace
+
+Mesh RangeImageMesh(const DepthFrame& frame, double max_jump_px) {
+  if (!(max_jump_px > 0)) ThrowInvalid("RangeImageMesh: max_jump_px must be > 0");
+  return RangeImageMeshOf(DepthImageFromMillimetres(frame.depth_mm), frame, max_jump_px);
+}
+
+namespace {
+
+// QueryViews::kRerendered: the fused range-image meshes of the frames, rendered by the
+// builder's camera from the database cap's layout around the centre direction.
+void AddRerenderedViews(std::span<const DepthFrame> frames, const Quantiser& quantiser,
+                        const QueryCapOptions& options, const Eigen::Vector3d& sphere_c,
+                        double sphere_r, QueryCap* q) {
+  Mesh fused;
+  for (const DepthFrame& f : frames) fused.Append(RangeImageMeshOf(QueryDepth(f, options), f, options.mesh_max_jump_px));
+  if (fused.triangles.empty()) return;
+  const EmbreeDevice device("threads=1");
+  const EmbreeScene scene(device, fused);
+  ModelViewOptions view_options;
+  view_options.resolution = options.canonical.size;
+  view_options.distance_factor = options.sphere_distance_factor;
+  view_options.jobs = 1;
+  for (const Eigen::Vector3d& dir : CapLayoutDirections(q->center_direction, q->omega)) {
+    const ModelView view = RenderModelView(scene, sphere_c, sphere_r, dir, view_options);
+    const cv::Mat image8 = options.framing == Framing::kSphere
+                               ? view.image8
+                               : MakeSilhouetteView(view.depth, view.frame.intrinsics, options.canonical).image8;
+    q->view_directions.push_back(view.direction);
+    q->canonical_views.push_back(image8);
+    q->frame_bags.push_back(view.pixels == 0 ? Bag(quantiser.size())
+                                             : CanonicalViewBag(image8, quantiser, options.sift, &q->features));
+    q->cap |= q->frame_bags.back();
+  }
+}
+
+}  // namespace
+
 QueryCap BuildQueryCap(std::span<const DepthFrame> frames,
                        const Quantiser& quantiser,
                        const QueryCapOptions& options) {
@@ -146,15 +277,17 @@ QueryCap BuildQueryCap(std::span<const DepthFrame> frames,
   // Sphere framing: the bounding sphere of the visible points stands in for the model's.
   Eigen::Vector3d sphere_c = q.centroid;
   double sphere_r = 0;
-  if (options.framing == Framing::kSphere) {
+  if (options.framing == Framing::kSphere || options.views == QueryViews::kRerendered) {
     BoundingSphere(q.points, sphere_c, sphere_r);
+  }
+  if (options.views == QueryViews::kRerendered) {
+    AddRerenderedViews(frames, quantiser, options, sphere_c, sphere_r, &q);
+    return q;
   }
 
   for (std::size_t i = 0; i < frames.size(); ++i) {
     q.frame_bags.emplace_back(quantiser.size());
-    const DepthImage depth = DepthImageFromMillimetres(
-        options.depth_median_px > 0 ? MedianFilterDepth(frames[i].depth_mm, options.depth_median_px)
-                                    : frames[i].depth_mm);
+    const DepthImage depth = QueryDepth(frames[i], options);
     CanonicalView view;
     if (options.framing == Framing::kSilhouette) {
       view = MakeSilhouetteView(depth, frames[i].intrinsics, options.canonical);
@@ -165,11 +298,7 @@ QueryCap BuildQueryCap(std::span<const DepthFrame> frames,
     }
     q.canonical_views.push_back(view.image8);
     if (view.pixels == 0) continue;
-    const ViewFeatures f = ExtractSift(view.image8, options.sift);
-    q.features += f.count();
-    if (f.count() == 0) continue;
-    const std::vector<int> words = quantiser.Nearest(f.descriptors);
-    q.frame_bags.back() = Bag::FromCodewords(quantiser.size(), words);
+    q.frame_bags.back() = CanonicalViewBag(view.image8, quantiser, options.sift, &q.features);
     q.cap |= q.frame_bags.back();
   }
   return q;

@@ -18,6 +18,7 @@
 #include "capgrasp/features/bag.h"
 #include "capgrasp/features/codebook.h"
 #include "capgrasp/features/sift.h"
+#include "capgrasp/geometry/mesh.h"
 #include "capgrasp/views/camera.h"
 #include "capgrasp/views/canonical.h"
 #include "capgrasp/views/viewpoints.h"
@@ -28,6 +29,20 @@ struct DepthFrame {
   cv::Mat depth_mm;  // CV_16UC1, linear depth along the optical axis in millimetres; 0 = missing
   PinholeIntrinsics intrinsics;
   Eigen::Isometry3d camera_to_world = Eigen::Isometry3d::Identity();  // OpenCV camera axes
+};
+
+// How the scan's frames become the canonical views that SIFT runs on.
+enum class QueryViews {
+  // The paper's: each sensor frame is brought to the canonical framing on its own.
+  kSensorFrames = 0,
+  // Beyond the paper: each frame's object pixels become a range-image triangle mesh, the
+  // frames' meshes are fused in the world frame and rendered by the builder's own camera and
+  // framing (model_views.h: canonical.size pixels, sphere_distance_factor radii, the scan's
+  // estimated bounding sphere) from the database cap's layout of views around the scan's
+  // centre direction, for the standard Omega nearest the scan's (scan_cameras.h,
+  // CapLayoutDirections). The query then has the views a database cap has, seen as the
+  // database saw them; surfaces no sensor saw are simply missing.
+  kRerendered = 1,
 };
 
 struct QueryCapOptions {
@@ -42,6 +57,15 @@ struct QueryCapOptions {
   // window of this odd size before the canonical view, over valid pixels only; a missing pixel with at least half of its window valid gets the median too, so
   // dropout holes (which SIFT sees as strong blobs) are filled without growing the silhouette.
   int depth_median_px = 0;
+  // Beyond the paper (0 = off): a Gaussian of this sigma (pixels) over each frame's metric
+  // depth (after the median), over valid pixels whose depth is within mesh_max_jump_px pixel
+  // footprints of the centre pixel's (so edges and depth jumps are kept); in metres, so it also
+  // removes the sensor's 1 mm steps, which a median keeps.
+  double depth_smooth_px = 0;
+  QueryViews views = QueryViews::kSensorFrames;
+  // kRerendered (and the smoothing's gate): neighbouring pixels are joined into triangles when their depths differ by
+  // less than this many pixel footprints (z / f): steeper than about 83 degrees is a jump.
+  double mesh_max_jump_px = 8.0;
   // Throws Error(kInvalidInput) naming the bad field.
   void Validate() const;
 };
@@ -55,10 +79,17 @@ struct QueryCap {
   double omega_sr = 0;              // 2 pi (1 - cos half_angle)
   SolidAngle omega = SolidAngle::k0;  // the standard solid angle whose cap half-angle is nearest
   int features = 0;                 // SIFT features over all frames
-  std::vector<Bag> frame_bags;      // per frame (empty bag for a frame without features)
-  std::vector<cv::Mat> canonical_views;  // per frame, CV_8UC1 (for pictures and debugging)
+  std::vector<Bag> frame_bags;      // per canonical view (empty bag for one without features)
+  // CV_8UC1 (for pictures and debugging): per frame, or per re-rendered view (kRerendered)
+  std::vector<cv::Mat> canonical_views;
+  std::vector<Eigen::Vector3d> view_directions;  // kRerendered: sphere centre -> camera, unit
   std::vector<Eigen::Vector3d> points;   // object points (world, metres), every 2nd pixel
 };
+
+// The bag of one canonical 8-bit view: its SIFT features (`sift`) quantised on `quantiser`;
+// adds the feature count to *features. An empty bag for a view without features.
+Bag CanonicalViewBag(const cv::Mat& image8, const Quantiser& quantiser, const SiftOptions& sift,
+                     int* features);
 
 // The masked median of QueryCapOptions::depth_median_px on a CV_16UC1 millimetre image
 // (window: odd, >= 3; 0 and missing pixels never enter a median).
@@ -67,6 +98,15 @@ cv::Mat MedianFilterDepth(const cv::Mat& depth_mm, int window);
 // The object's pixels: CV_8UC1, 255 on the largest 8-connected component of valid depth, 0
 // elsewhere (all 0 when no pixel is valid).
 cv::Mat ObjectMask(const DepthImage& depth);
+
+// The smoothing of QueryCapOptions::depth_smooth_px on a metric depth image (0 = none stays 0).
+DepthImage SmoothDepth(const DepthImage& depth, double sigma_px, double max_jump_px,
+                       const PinholeIntrinsics& intrinsics);
+
+// The object pixels of a frame (largest connected component, as BackProject) as a triangle
+// mesh in the world frame: each 2 x 2 pixel block gives up to two triangles whose corner depths
+// differ by at most max_jump_px pixel footprints, facing the camera.
+Mesh RangeImageMesh(const DepthFrame& frame, double max_jump_px = 8.0);
 
 // Back-projects the object pixels (largest connected component) of a frame to world points.
 std::vector<Eigen::Vector3d> BackProject(const DepthFrame& frame, int stride = 1);
