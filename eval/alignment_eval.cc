@@ -16,6 +16,7 @@
 #include <fstream>
 #include <iomanip>
 #include <iostream>
+#include <limits>
 #include <map>
 #include <mutex>
 #include <nlohmann/json.hpp>
@@ -51,8 +52,10 @@ Alignment benchmark (issue 5). Every model of the release (its stored metric mes
 bags) is scanned N times per Omega (default 2; --omega default 0,pi) with a seeded random pose
 and centre direction: 640 x 480, fx = fy = 525 px, 0.5 to 1.0 m away, noise on, a camera at the
 centre and a ring on the cap boundary as in the retrieval scan mode. Each scan is aligned to the
-same model by: ours (rough stage from the caps and silhouettes, then trimmed point-to-plane ICP),
-paper (ours with one candidate view and the centroid on the centre of mass), pca (principal axes,
+same model by: ours (rough stage from the caps and silhouettes, symmetry restarts and the
+principal-axes starts screened by short ICPs, then trimmed point-to-plane ICP), previous (ours
+without the restarts and principal-axes starts), paper (one candidate view, the centroid on the
+centre of mass, no restarts), pca (principal axes,
 4 sign flips, ICP, best kept), centroid (ICP from the centroid alone) and, with --open3d BIN,
 open3d (FPFH + RANSAC + point-to-plane ICP). Reported: ADD-S (mean distance of model points under
 the estimated pose to the nearest under the true one), the share under 0.1 x diameter, rotation
@@ -258,7 +261,17 @@ int RunAlignment(const std::vector<std::string>& argv) {
   paper.rough.roll_peaks_as_candidates = false;
   paper.rough.candidate_views = 1;
   paper.rough.visible_centroid = false;
-  std::vector<std::string> methods = {"ours", "paper", "pca", "centroid"};
+  paper.symmetry_turns = 0;
+  paper.principal_axes_starts = false;
+  // The previous default (before symmetry restarts and principal-axes starts): before/after in one run.
+  align::AlignOptions previous = ours;
+  previous.symmetry_turns = 0;
+  previous.principal_axes_starts = false;
+  // The baselines' ICP: ours without the run-off guard, as before it (the guard cost the
+  // principal-axes baseline a few Omega = 0 scans; the baselines get their better setting).
+  align::IcpOptions baseline_icp = ours.icp;
+  baseline_icp.max_offset_fraction = std::numeric_limits<double>::infinity();
+  std::vector<std::string> methods = {"ours", "previous", "paper", "pca", "centroid"};
   if (auto m = args.Get("--methods")) methods = SplitString(*m, ',');
   auto wants = [&](const std::string& m) { return std::find(methods.begin(), methods.end(), m) != methods.end(); };
   const std::optional<fs::path> open3d = args.Get("--open3d") ? std::optional<fs::path>(*args.Get("--open3d")) : std::nullopt;
@@ -357,9 +370,10 @@ int RunAlignment(const std::vector<std::string>& argv) {
         outcomes[k].push_back(o);
       };
       run("ours", [&] { return align::Align(s.source, e.model, ours); });
+      run("previous", [&] { return align::Align(s.source, e.model, previous); });
       run("paper", [&] { return align::Align(s.source, e.model, paper); });
-      run("pca", [&] { return align::AlignPrincipalAxes(s.source, e.model, ours.icp); });
-      run("centroid", [&] { return align::AlignCentroid(s.source, e.model, ours.icp); });
+      run("pca", [&] { return align::AlignPrincipalAxes(s.source, e.model, baseline_icp); });
+      run("centroid", [&] { return align::AlignCentroid(s.source, e.model, baseline_icp); });
       progress.Advance();
     });
     progress.Finish();
@@ -480,7 +494,7 @@ int RunAlignment(const std::vector<std::string>& argv) {
                           {"points", s.source.points.size()}, {"icp_points", s.source.icp_points.size()}};
       for (const Outcome& oc : outcomes[k])
         j[oc.method] = {{"adds_mm", oc.adds * 1000}, {"adds_over_diameter", oc.adds_rel}, {"rotation_deg", oc.rot_deg},
-                        {"ms", oc.seconds * 1000}, {"rms_mm", oc.rms * 1000}, {"inlier_fraction", oc.inlier},
+                        {"ms", oc.seconds * 1000}, {"cpu_ms", oc.cpu_seconds * 1000}, {"rms_mm", oc.rms * 1000}, {"inlier_fraction", oc.inlier},
                         {"overlap", oc.overlap}, {"view", oc.view}, {"iterations", oc.iterations}, {"rough_ms", oc.rough_ms}, {"icp_ms", oc.icp_ms}};
       per.push_back(j);
     }
@@ -530,8 +544,8 @@ int RunAlignment(const std::vector<std::string>& argv) {
       }
       p.exhaustive_ms = Since(t0) * 1000 + p.ours_ms;
       p.best = best;
-      p.pca = dist(align::AlignPrincipalAxes(src, m, ours.icp).transform);
-      p.centroid = dist(align::AlignCentroid(src, m, ours.icp).transform);
+      p.pca = dist(align::AlignPrincipalAxes(src, m, baseline_icp).transform);
+      p.centroid = dist(align::AlignCentroid(src, m, baseline_icp).transform);
       progress.Advance();
     });
     progress.Finish();

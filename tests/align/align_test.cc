@@ -1,7 +1,8 @@
 // Alignment (issue 5): k-d tree and closest points against brute force, the rough stage + ICP
 // recovering a known rigid transform of a real mesh (the YCB mug, else a generated asymmetric
-// mesh), ICP on a partial noisy sensor view, trimmed ICP with outliers, ADD-S on known answers,
-// the scan size estimate.
+// mesh), ICP on a partial noisy sensor view, symmetry restarts recovering a half-turned start,
+// the k-d tree's seed grid, trimmed ICP with outliers, ADD-S on known answers, the scan size
+// estimate.
 #include <gtest/gtest.h>
 
 #include <cmath>
@@ -12,6 +13,7 @@
 #include "capgrasp/align/measures.h"
 #include "capgrasp/geometry/load.h"
 #include "capgrasp/geometry/stats.h"
+#include "capgrasp/util/error.h"
 #include "capgrasp/views/sensor.h"
 #include "capgrasp/views/viewpoints.h"
 #include "test_support.h"
@@ -82,6 +84,38 @@ TEST(PointIndex, NearestMatchesBruteForce) {
   EXPECT_EQ(index.Nearest({5, 5, 5}, nullptr, 0.01), -1);  // nothing within the radius
 }
 
+TEST(PointIndex, SeedGridKeepsNearestExactAndSeedsNearTheCell) {
+  // Points on a sphere shell (a surface, as the model samples are), queries in and around it.
+  std::mt19937_64 rng(4);
+  std::normal_distribution<double> g;
+  std::uniform_real_distribution<double> u(-1.6, 1.6);
+  std::vector<Eigen::Vector3d> pts(4000);
+  for (auto& p : pts) p = Eigen::Vector3d(g(rng), g(rng), g(rng)).normalized();
+  const int cells = 20;
+  const double margin = 0.25;
+  const PointIndex index(pts, cells, margin);
+  ASSERT_TRUE(index.has_seed_grid());
+  const double cell = (2 + 2 * margin) / cells;  // the box is about 2 + 2 margin on a side
+  int far_off = 0;
+  for (int q = 0; q < 400; ++q) {
+    const Eigen::Vector3d x(u(rng), u(rng), u(rng));
+    double best = 1e9;
+    for (const auto& p : pts) best = std::min(best, (p - x).squaredNorm());
+    double d2 = 0;
+    ASSERT_GE(index.Nearest(x, &d2), 0);
+    EXPECT_NEAR(d2, best, 1e-6);  // the seed only bounds the search: still exact
+    double s2 = 0;
+    const int s = index.Seed(x, &s2);
+    EXPECT_NEAR((pts[s] - x).squaredNorm(), s2, 1e-6);
+    // Inside the grid the seed is near the cell centre's nearest point: within about two cell
+    // diagonals of the true distance.
+    if (x.cwiseAbs().maxCoeff() < 1 + margin) far_off += std::sqrt(s2) > std::sqrt(best) + 2 * std::sqrt(3.0) * cell;
+  }
+  EXPECT_EQ(far_off, 0);
+  EXPECT_EQ(index.Nearest({5, 5, 5}, nullptr, 0.01), -1);  // the radius still holds with a grid
+  EXPECT_THROW(PointIndex(pts, 0, 0.1), Error);
+}
+
 TEST(MeshSurface, ClosestPointMatchesBruteForce) {
   const Mesh mesh = AsymmetricMesh();
   EmbreeDevice device;
@@ -130,9 +164,12 @@ TEST(Align, WholeModelRoughAndIcpRecoverAKnownTransform) {
   const AlignModel a = PrepareModel(device, mesh, ComputeMeshStats(mesh), {}, IndexBags());
   const AlignModel b = PrepareModel(device, moved, ComputeMeshStats(moved), dirs, IndexBags());
   const AlignSource src = WholeModelSource(a, 7, 0.0);
+  // The rough stage alone (the paper's: the first view by shared words) finds view 7's pose.
+  const RoughCandidate rough = RoughAlign(src, b, {});
+  EXPECT_EQ(rough.view, 7) << name;
+  EXPECT_GT(rough.overlap, 0.9) << name;
+  // Ours (more views, symmetry restarts) may start from another hypothesis; it ends on the truth.
   const AlignResult r = Align(src, b);
-  EXPECT_EQ(r.best.view, 7) << name;
-  EXPECT_GT(r.best.overlap, 0.9) << name;
   const double diameter = Diameter(a.samples.points);
   EXPECT_LT(RotationErrorRad(r.transform.linear(), truth.linear()), 2 * kDeg) << name;
   EXPECT_LT((r.transform.translation() - truth.translation()).norm(), 0.01 * diameter) << name;
@@ -162,16 +199,34 @@ QueryCap CapOf(const std::vector<DepthFrame>& frames) {
   return q;
 }
 
-TEST(Align, IcpOnAPartialNoisyViewConverges) {
+// One noisy sensor view of the test mesh posed by a fixed pose, as a source, with its model.
+struct PartialView {
   std::string name;
-  const Mesh mesh = TestMesh(&name);
-  EmbreeDevice device;
-  const AlignModel m = PrepareModel(device, mesh, ComputeMeshStats(mesh), {}, {});
+  AlignModel m;
+  AlignSource src;
+  Eigen::Isometry3d truth;  // source -> model
+  double diameter = 0;
+};
+PartialView MakePartialView(const EmbreeDevice& device) {
+  PartialView v;
+  const Mesh mesh = TestMesh(&v.name);
+  v.m = PrepareModel(device, mesh, ComputeMeshStats(mesh), {}, {});
   const Eigen::Isometry3d pose = Pose(40, {1, 1, 0}, {0.3, 0.1, 0});  // model -> world
   const auto frames = SensorScan(mesh, pose, {0.2, -1, 0.4});
-  const AlignSource src = ScanSource(frames, CapOf(frames));
-  const Eigen::Isometry3d truth = pose.inverse();
-  const double diameter = Diameter(m.samples.points);
+  v.src = ScanSource(frames, CapOf(frames));
+  v.truth = pose.inverse();
+  v.diameter = Diameter(v.m.samples.points);
+  return v;
+}
+
+TEST(Align, IcpOnAPartialNoisyViewConverges) {
+  EmbreeDevice device;
+  const PartialView view = MakePartialView(device);
+  const std::string& name = view.name;
+  const AlignModel& m = view.m;
+  const AlignSource& src = view.src;
+  const Eigen::Isometry3d truth = view.truth;
+  const double diameter = view.diameter;
   // Start 8 degrees and 1 cm off: clearly off (the generated fallback mesh is larger than the mug).
   const Eigen::Isometry3d start = Pose(8, {0.2, 1, -0.3}, {0.01, 0, 0}) * truth;
   // The generated fallback is three overlapping boxes whose buried faces are sampled too, so
@@ -186,6 +241,43 @@ TEST(Align, IcpOnAPartialNoisyViewConverges) {
   const double radius = m.radius_m;
   EXPECT_GT(size.estimate_m, 0.6 * radius) << name;
   EXPECT_LT(size.estimate_m, 1.05 * radius) << name;
+}
+
+TEST(Align, SymmetryRestartRecoversAHalfTurnedStart) {
+  // A partial view of a nearly symmetric shape: a start turned 180 deg about one of the model's
+  // principal axes fits almost as well locally, so ICP from it stays turned; the restarts
+  // (turns of the model's principal frame, screened by short ICPs) find the true pose.
+  EmbreeDevice device;
+  const PartialView v = MakePartialView(device);
+  for (int axis = 0; axis < 3; ++axis) {
+    Eigen::Isometry3d turn = Eigen::Isometry3d::Identity();
+    turn.linear() = Eigen::AngleAxisd(std::numbers::pi, v.m.principal_axes.col(axis)).toRotationMatrix();
+    turn.translation() = v.m.center_of_mass - turn.linear() * v.m.center_of_mass;
+    const Eigen::Isometry3d start = Pose(5, {0.3, 1, 0.2}, {0.003, 0, 0}) * turn * v.truth;
+    const std::vector<Eigen::Isometry3d> starts = {start};
+    AlignOptions with;  // the defaults: 24 turns
+    AlignOptions without = with;
+    without.symmetry_turns = 0;
+    const StartChoice turned = SelectStart(v.src, v.m, starts, with);
+    const StartChoice kept = SelectStart(v.src, v.m, starts, without);
+    EXPECT_EQ(turned.start, 0);
+    EXPECT_LE(turned.score_m, kept.score_m) << v.name << " axis " << axis;
+    // The selection is by residual alone: it fits about as well as the truth's own short ICP.
+    EXPECT_LT(turned.score_m, 1.1 * SelectStart(v.src, v.m, std::vector<Eigen::Isometry3d>{v.truth}, without).score_m)
+        << v.name << " axis " << axis;
+    // On the mug that fit is the true pose. (The generated fallback, three overlapping boxes with
+    // buried faces sampled, has turned poses that fit as well: there only the residual is checked.)
+    if (v.name == "ycb mug") {
+      const IcpResult fine = Icp(v.src.icp_points, v.m, turned.pose, {});
+      EXPECT_LT(AddSError(v.m, fine.transform, v.truth), 0.01 * v.diameter) << v.name << " axis " << axis;
+    }
+    // ICP alone keeps the half turn about the first axis (else the test shows nothing).
+    if (axis == 0) {
+      const Eigen::Isometry3d plain = Icp(v.src.icp_points, v.m, start, {}).transform;
+      EXPECT_GT(AddSError(v.m, plain, v.truth), 0.03 * v.diameter) << v.name;
+    }
+  }
+  EXPECT_THROW(SelectStart(v.src, v.m, std::vector<Eigen::Isometry3d>{}, AlignOptions{}), Error);
 }
 
 TEST(Align, TrimmedIcpResistsOutliers) {

@@ -132,7 +132,9 @@ AlignModel PrepareModel(const EmbreeDevice& device, const Mesh& mesh, const Mesh
   m.view_directions = std::move(view_directions);
   m.view_bags = std::move(view_bags);
   m.samples = SampleSurface(mesh, options.samples, options.seed);
-  m.index = PointIndex(m.samples.points);
+  m.index = options.seed_grid_cells > 0
+                ? PointIndex(m.samples.points, options.seed_grid_cells, 0.25 * m.radius_m)
+                : PointIndex(m.samples.points);
   m.signed_normals = stats.closed;
   m.principal_axes = PrincipalAxes(m.samples.points);
   m.surface = std::make_shared<MeshSurface>(device, mesh);
@@ -297,8 +299,8 @@ IcpResult Icp(const OrientedPoints& source, const AlignModel& model, const Eigen
       const Eigen::Vector3d p = t * source.points[i];
       Eigen::Vector3d q, nq;
       double d2 = 0;
-      if (o.correspondence == Correspondence::kSamples || !model.surface) {
-        const int j = model.index.Nearest(p, &d2);
+      if (o.correspondence != Correspondence::kSurface || !model.surface) {
+        const int j = o.correspondence == Correspondence::kSeedGrid ? model.index.Seed(p, &d2) : model.index.Nearest(p, &d2);
         q = model.samples.points[j];
         nq = model.samples.normals[j];
       } else {
@@ -317,6 +319,9 @@ IcpResult Icp(const OrientedPoints& source, const AlignModel& model, const Eigen
       pairs.resize(keep);
     }
   };
+  Eigen::Vector3d source_centroid = Eigen::Vector3d::Zero();
+  for (const auto& p : source.points) source_centroid += p;
+  source_centroid /= static_cast<double>(n);
   double best_rms = std::numeric_limits<double>::infinity();
   int stalls = 0;
   for (int it = 0; it < o.max_iterations; ++it) {
@@ -333,13 +338,20 @@ IcpResult Icp(const OrientedPoints& source, const AlignModel& model, const Eigen
       g += j * e;
     }
     hm.diagonal().array() += 1e-12 * hm.trace() + 1e-18;
-    const Eigen::Matrix<double, 6, 1> x = -hm.ldlt().solve(g);
+    Eigen::Matrix<double, 6, 1> x = -hm.ldlt().solve(g);
     if (!x.allFinite()) break;
+    // Bounded: a planar or cylindrical patch leaves directions nearly unconstrained, where a
+    // step can run off (measured: poses 50 diameters away on PSB tables and chairs).
+    const double scale = std::min({1.0, o.max_step_rad / std::max(x.head<3>().norm(), 1e-300),
+                                   o.max_step_fraction * r / std::max(x.tail<3>().norm(), 1e-300)});
+    x *= scale;
     const Eigen::Vector3d w = x.head<3>(), tau = x.tail<3>();
     Eigen::Isometry3d delta = Eigen::Isometry3d::Identity();
     if (w.norm() > 0) delta.linear() = Eigen::AngleAxisd(w.norm(), w.normalized()).toRotationMatrix();
     delta.translation() = tau;
-    res.transform = delta * res.transform;
+    const Eigen::Isometry3d next = delta * res.transform;
+    if ((next * source_centroid - model.center_of_mass).norm() > o.max_offset_fraction * r) break;  // ran off
+    res.transform = next;
     res.iterations = it + 1;
     if (w.norm() < o.converge_rotation_rad && tau.norm() < o.converge_translation_fraction * r) break;
     // Sliding along a symmetry moves the pose without changing the fit: stop when the residual
@@ -370,19 +382,109 @@ IcpResult Icp(const OrientedPoints& source, const AlignModel& model, const Eigen
   return res;
 }
 
+namespace {
+
+// The principal-axes baseline's starts: the source's axes onto the model's, 4 proper sign flips.
+std::vector<Eigen::Isometry3d> PrincipalAxesStarts(const AlignSource& source, const AlignModel& model) {
+  const Eigen::Matrix3d as = PrincipalAxes(source.points.points);
+  std::vector<Eigen::Isometry3d> out;
+  for (const Eigen::Vector3d& f : {Eigen::Vector3d(1, 1, 1), Eigen::Vector3d(1, -1, -1),
+                                  Eigen::Vector3d(-1, 1, -1), Eigen::Vector3d(-1, -1, 1)}) {
+    Eigen::Isometry3d t = Eigen::Isometry3d::Identity();
+    t.linear() = model.principal_axes * f.asDiagonal() * as.transpose();
+    t.translation() = model.center_of_mass - t.linear() * source.centroid;
+    out.push_back(t);
+  }
+  return out;
+}
+
+// Turns of the model's principal frame about its centre of mass: x -> c + P A P^T (x - c).
+std::vector<Eigen::Isometry3d> SymmetryTurns(const AlignModel& model, int count) {
+  std::vector<Eigen::Matrix3d> rotations;
+  if (count >= 24) {
+    rotations = AxisRotations();
+  } else {
+    rotations.push_back(Eigen::Matrix3d::Identity());
+    for (int k = 0; k < 3; ++k) {
+      Eigen::Vector3d f = -Eigen::Vector3d::Ones();
+      f[k] = 1;
+      rotations.push_back(f.asDiagonal());
+    }
+  }
+  std::vector<Eigen::Isometry3d> out;
+  const Eigen::Matrix3d& p = model.principal_axes;
+  for (const Eigen::Matrix3d& a : rotations) {
+    Eigen::Isometry3d t = Eigen::Isometry3d::Identity();
+    t.linear() = p * a * p.transpose();
+    t.translation() = model.center_of_mass - t.linear() * model.center_of_mass;
+    out.push_back(t);
+  }
+  return out;
+}
+
+}  // namespace
+
+StartChoice SelectStart(const AlignSource& source, const AlignModel& model, std::span<const Eigen::Isometry3d> starts,
+                        const AlignOptions& options) {
+  if (starts.empty()) ThrowInvalid("alignment: no start poses to select from");
+  // Hypotheses: (start, pose). Without turns each start is its own hypothesis.
+  std::vector<std::pair<int, Eigen::Isometry3d>> hypotheses;
+  const auto turns = options.symmetry_turns > 1 ? SymmetryTurns(model, options.symmetry_turns)
+                                                : std::vector<Eigen::Isometry3d>{Eigen::Isometry3d::Identity()};
+  for (std::size_t i = 0; i < starts.size(); ++i)
+    for (const Eigen::Isometry3d& t : turns) hypotheses.push_back({static_cast<int>(i), t * starts[i]});
+  // Screen cheaply and keep the best `keep` (stable: ties keep the given order).
+  auto screen = [&](std::size_t points, int iterations, int keep) {
+    if (keep <= 0 || static_cast<int>(hypotheses.size()) <= keep) return;
+    const OrientedPoints few = Subsample(source.icp_points, points);
+    IcpOptions o = options.icp;
+    o.max_iterations = iterations;
+    if (model.index.has_seed_grid()) o.correspondence = Correspondence::kSeedGrid;
+    std::vector<std::pair<double, std::size_t>> scored;
+    for (std::size_t h = 0; h < hypotheses.size(); ++h) {
+      const IcpResult r = Icp(few, model, hypotheses[h].second, o);
+      hypotheses[h].second = r.transform;
+      scored.push_back({r.trimmed_mean_m, h});
+    }
+    std::stable_sort(scored.begin(), scored.end(), [](auto& a, auto& b) { return a.first < b.first; });
+    std::vector<std::pair<int, Eigen::Isometry3d>> kept;
+    for (int k = 0; k < keep; ++k) kept.push_back(hypotheses[scored[k].second]);
+    hypotheses = std::move(kept);
+  };
+  if (options.prescreen_keep > options.refine_count)
+    screen(options.prescreen_points, options.prescreen_iterations, options.prescreen_keep);
+  screen(options.screen_points, options.screen_iterations, options.refine_count);
+  const OrientedPoints few = Subsample(source.icp_points, options.select_points);
+  IcpOptions quick = options.icp;
+  quick.max_iterations = options.select_iterations;
+  StartChoice best;
+  for (const auto& [i, t] : hypotheses) {
+    const IcpResult r = Icp(few, model, t, quick);
+    if (r.trimmed_mean_m < best.score_m) best = {i, r.transform, r.trimmed_mean_m};
+  }
+  return best;
+}
+
 AlignResult Align(const AlignSource& source, const AlignModel& model, const AlignOptions& options) {
   AlignResult out;
   const auto t0 = Clock::now();
   Eigen::Isometry3d start;
-  if (options.run_icp && options.select_by_icp && options.rough.candidate_views > 1) {
-    const OrientedPoints few = Subsample(source.icp_points, options.select_points);
-    IcpOptions quick = options.icp;
-    quick.max_iterations = options.select_iterations;
-    double best_score = std::numeric_limits<double>::infinity();
-    for (RoughCandidate& c : RoughCandidates(source, model, options.rough)) {
-      if (options.rough.visible_centroid) CorrectVisibleCentroid(source, model, &c, 1);
-      const IcpResult r = Icp(few, model, c.transform, quick);
-      if (r.trimmed_mean_m < best_score) best_score = r.trimmed_mean_m, out.best = c, start = r.transform;
+  const bool several = options.rough.candidate_views > 1 || options.rough.roll_peaks_as_candidates;
+  if (options.run_icp && options.select_by_icp && (several || options.symmetry_turns > 1 || options.principal_axes_starts)) {
+    std::vector<RoughCandidate> candidates = RoughCandidates(source, model, options.rough);
+    std::vector<Eigen::Isometry3d> starts;
+    for (RoughCandidate& c : candidates) {
+      if (options.rough.visible_centroid) CorrectVisibleCentroid(source, model, &c, several ? options.centroid_passes : 2);
+      starts.push_back(c.transform);
+    }
+    if (options.principal_axes_starts)
+      for (const Eigen::Isometry3d& t : PrincipalAxesStarts(source, model)) starts.push_back(t);
+    const StartChoice choice = SelectStart(source, model, starts, options);
+    start = choice.pose;
+    if (choice.start < static_cast<int>(candidates.size())) {
+      out.best = candidates[choice.start];
+    } else {
+      out.best.transform = starts[choice.start];  // a principal-axes start: no view, no overlap
     }
   } else {
     out.best = RoughAlign(source, model, options.rough);
@@ -401,14 +503,9 @@ AlignResult Align(const AlignSource& source, const AlignModel& model, const Alig
 
 AlignResult AlignPrincipalAxes(const AlignSource& source, const AlignModel& model, const IcpOptions& icp) {
   const auto t0 = Clock::now();
-  const Eigen::Matrix3d as = PrincipalAxes(source.points.points);
   AlignResult best;
   best.icp.trimmed_mean_m = std::numeric_limits<double>::infinity();
-  for (const Eigen::Vector3d& f : {Eigen::Vector3d(1, 1, 1), Eigen::Vector3d(1, -1, -1),
-                                  Eigen::Vector3d(-1, 1, -1), Eigen::Vector3d(-1, -1, 1)}) {
-    Eigen::Isometry3d t = Eigen::Isometry3d::Identity();
-    t.linear() = model.principal_axes * f.asDiagonal() * as.transpose();
-    t.translation() = model.center_of_mass - t.linear() * source.centroid;
+  for (const Eigen::Isometry3d& t : PrincipalAxesStarts(source, model)) {
     const IcpResult r = Icp(source.icp_points, model, t, icp);
     if (r.trimmed_mean_m < best.icp.trimmed_mean_m) {
       best.icp = r;

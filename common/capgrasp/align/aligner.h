@@ -19,6 +19,11 @@
 //     the silhouettes' area centroids are matched in the image plane, then the source centroid
 //     is put on the centroid of the model surface the source's cameras would see under the
 //     current estimate (rendered at reduced resolution, twice).
+// Restarts (SelectStart): each candidate's pose also turned by the 24 rotations of the model's
+// principal frame (near-symmetries: half turns, and quarter turns of box-like shapes), plus the
+// principal-axes baseline's 4 starts; each screened by a cheap ICP on the sample index's seed
+// grid, the best 5 refined by a short ICP, the smallest trimmed distance (scan -> model only,
+// no ground truth) wins.
 // Fine stage (Icp): point-to-plane ICP on the voxel-thinned source points, correspondences by
 // the nearest surface sample (k-d tree) or the exact closest surface point (Embree), pairs
 // whose normals differ by more than 60 deg (signed for closed models) dropped, the `trim` share
@@ -28,6 +33,7 @@
 
 #include <Eigen/Core>
 #include <Eigen/Geometry>
+#include <limits>
 #include <memory>
 #include <span>
 #include <vector>
@@ -47,6 +53,7 @@ namespace capgrasp::align {
 struct ModelPrepOptions {
   int samples = 20000;      // dense surface samples (k-d tree correspondences, silhouettes)
   std::uint64_t seed = 1;
+  int seed_grid_cells = 48; // the k-d tree's seed grid (exact, faster queries); 0: none
 };
 
 struct AlignModel {
@@ -106,7 +113,10 @@ struct RoughOptions {
   bool roll_peaks_as_candidates = false;
 };
 
-enum class Correspondence { kSamples, kSurface };
+// kSamples: the nearest surface sample (k-d tree); kSurface: the exact closest surface point
+// (Embree); kSeedGrid: the seed of the sample index's grid cell (O(1), approximate by about a
+// cell; for screening many hypotheses).
+enum class Correspondence { kSamples, kSurface, kSeedGrid };
 
 struct IcpOptions {
   int max_iterations = 30;
@@ -117,17 +127,45 @@ struct IcpOptions {
   double converge_translation_fraction = 2e-4;  // of the model radius
   double converge_rms_fraction = 0.002;         // or when the RMS falls by less than this share
   double inlier_radius_fraction = 0.05;         // of the model radius (inlier share)
+  // One step's rotation and translation (of the model radius) at most, scaled down together.
+  double max_step_rad = std::numeric_limits<double>::infinity();
+  double max_step_fraction = std::numeric_limits<double>::infinity();
+  // ICP stops (keeping the last pose) rather than move the source centroid farther than this
+  // from the model's centre of mass, in model radii: a partial scan's centroid lies inside.
+  double max_offset_fraction = 2.0;
 };
 
+// The defaults are ours (measured best; the paper's recipe: candidate_views 1, visible_centroid
+// false, symmetry_turns 0, principal_axes_starts false).
 struct AlignOptions {
-  RoughOptions rough;
+  RoughOptions rough{.candidate_views = 3};
   IcpOptions icp;
   bool run_icp = true;
-  // With several candidate views: pick the one whose short ICP (select_iterations on
-  // select_points points) ends with the smallest trimmed distance, rather than by overlap.
+  // With several candidates: pick the one whose short ICP (select_iterations on select_points
+  // points) ends with the smallest trimmed distance, rather than by overlap.
   bool select_by_icp = true;
   int select_iterations = 8;
   std::size_t select_points = 250;
+  int centroid_passes = 1;  // visible-centroid corrections per candidate (several candidates)
+  // Symmetry restarts: every rough candidate is also turned by the rotations of the model's
+  // principal frame about its centre of mass (4: the half turns about each axis and none; 24:
+  // every axis permutation and flip, i.e. also the quarter turns of box-like shapes). Each such
+  // hypothesis is screened by a cheap ICP (screen_iterations on screen_points points, seed-grid
+  // correspondences) and the `refine_count` best go on to the select ICP above. Near-symmetric
+  // shapes (boxes, cans, mugs) fit a turned pose almost as well by silhouette, so the rough stage
+  // alone often picks one; only the residual after ICP tells them apart. 0 or 1: no restarts.
+  int symmetry_turns = 24;
+  // Also screen the principal-axes baseline's 4 starts (source axes onto the model's): cheap
+  // extra hypotheses that help most on single views (Omega = 0) of elongated shapes.
+  bool principal_axes_starts = true;
+  std::size_t screen_points = 200;
+  int screen_iterations = 8;
+  int refine_count = 5;
+  // A cheaper first screen over all hypotheses keeping the best prescreen_keep (off when not
+  // above refine_count).
+  int prescreen_keep = 0;
+  std::size_t prescreen_points = 100;
+  int prescreen_iterations = 4;
 };
 
 struct IcpResult {
@@ -176,6 +214,17 @@ RoughCandidate RoughAlign(const AlignSource& source, const AlignModel& model,
 
 IcpResult Icp(const OrientedPoints& source, const AlignModel& model,
               const Eigen::Isometry3d& initial, const IcpOptions& options);
+
+// The restart and selection stage of Align: each start turned by options.symmetry_turns,
+// screened (when there are more than refine_count hypotheses), the rest refined by the select
+// ICP; the smallest trimmed distance wins. Throws Error(kInvalidInput) for no starts.
+struct StartChoice {
+  int start = -1;                                             // index into the starts
+  Eigen::Isometry3d pose = Eigen::Isometry3d::Identity();     // after the select ICP
+  double score_m = std::numeric_limits<double>::infinity();  // its trimmed mean distance
+};
+StartChoice SelectStart(const AlignSource& source, const AlignModel& model, std::span<const Eigen::Isometry3d> starts,
+                        const AlignOptions& options);
 
 // Rough + fine.
 AlignResult Align(const AlignSource& source, const AlignModel& model, const AlignOptions& options = {});

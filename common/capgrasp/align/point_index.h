@@ -2,8 +2,12 @@
 // correspondence search of ICP and of the alignment measures (ADD-S, surface distance).
 //
 // Built once (median splits on the widest axis, leaves of up to 8 points, float coordinates for
-// cache density; distances are returned in double). Immutable after construction: concurrent
-// queries from any number of threads are safe. Ties between equidistant points go to either.
+// cache density; distances are returned in double). Optionally a seed grid: for each cell of a
+// regular grid over the points' box (grown by a margin) the point nearest its centre. A query
+// starts from the seed of its cell (clamped into the grid) as the bound to beat, so the search
+// stays exact but prunes nearly the whole tree at once; ICP spends most of its time here.
+// Immutable after construction: concurrent queries from any number of threads are safe. Ties
+// between equidistant points go to either.
 #pragma once
 
 #include <Eigen/Core>
@@ -18,11 +22,19 @@ class PointIndex {
   PointIndex() = default;
   // Throws Error(kInvalidInput) for no points or a non-finite point.
   explicit PointIndex(std::span<const Eigen::Vector3d> points);
+  // With a seed grid of at most `grid_cells` cells along the longest side of the box, grown by
+  // `margin` (metres) on every side. Throws as above, or for grid_cells < 1 or margin < 0.
+  PointIndex(std::span<const Eigen::Vector3d> points, int grid_cells, double margin);
 
   // Index (into the constructor's points) of the point nearest `query`, and its squared
   // distance; -1 when no point lies within sqrt(max_distance2).
   int Nearest(const Eigen::Vector3d& query, double* distance2 = nullptr,
               double max_distance2 = std::numeric_limits<double>::infinity()) const;
+
+  // Approximate and O(1): the seed of the query's cell (the point nearest the cell centre; the
+  // query is clamped into the grid), its squared distance to `query`; Nearest without a grid.
+  int Seed(const Eigen::Vector3d& query, double* distance2 = nullptr) const;
+  bool has_seed_grid() const { return !seeds_.empty(); }
 
   std::size_t size() const { return ids_.size(); }
 
@@ -33,10 +45,18 @@ class PointIndex {
     int left = 0, right = 0;  // children (inner) or [begin, end) (leaf)
   };
   int Build(int begin, int end);
+  void BuildSeeds(int grid_cells, double margin);
+  int SeedOf(const Eigen::Vector3f& q) const;  // tree order
+  int NearestFrom(const Eigen::Vector3f& q, int best_i, float best) const;  // tree order in and out
 
   std::vector<Eigen::Vector3f> points_;  // in tree order
   std::vector<int> ids_;                 // tree order -> constructor index
   std::vector<Node> nodes_;
+  // Seed grid (empty without one): tree-order index of the point nearest each cell centre.
+  std::vector<int> seeds_;
+  Eigen::Vector3f grid_origin_ = Eigen::Vector3f::Zero();
+  float grid_inv_cell_ = 0;
+  Eigen::Vector3i grid_dims_ = Eigen::Vector3i::Zero();
 };
 
 }  // namespace capgrasp::align
