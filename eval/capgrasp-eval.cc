@@ -67,7 +67,8 @@ constexpr const char* kUsage = R"(usage:
                           --json OUT.json --plot OUT.png
                           [--omega LIST] [--keep-own-model] [--baselines zernike,d2|none]
                           [--scan-centres N] [--scan-cameras ring|cap|lattice] [--scan-noise on|off]
-                          [--scan-camera sensor|database|builder-views] [--query capset|single-cap]
+                          [--scan-camera sensor|database|builder-views] [--scan-radius-m R]
+                          [--query capset|single-cap]
                           [--framing sphere|silhouette] [--variants LIST] [--jobs N] [--quiet]
   capgrasp-eval --help
 
@@ -109,6 +110,10 @@ the queries (macro in the JSON too). Classes of 2 or fewer members give no queri
                 function as sensor scans) or builder-views (the builder's own view function
                 and 8-bit framing, SIFT and quantisation, no query-cap function: with
                 --scan-cameras lattice it reproduces the stored caps, counted in the note)
+  --scan-radius-m  scan mode, a diagnostic: every model scaled to this bounding radius (metres)
+                before it is scanned (default: the release's size; unitless meshes outside
+                2-45 cm go to 15 cm for the sensor); at 1 m the sensor's millimetre depth
+                steps are negligible against the 8-bit levels (2R / 254)
   --query       capset mode: capset (default, eq. 2: the whole CapSet is the query) or
                 single-cap (a diagnostic, the scan ladder's step a1: ONE stored cap of the
                 query's model, at the lattice view nearest each of the --scan-centres scan
@@ -611,6 +616,9 @@ struct ScanSetup {
   // The release's view resolution and framing (for kDatabase / kBuilderViews).
   int view_resolution = 256;
   double distance_factor = 3.0;
+  // > 0: every model scaled to this bounding radius before it is scanned (a diagnostic: at
+  // 1 m the millimetre depth steps are negligible against the 8-bit levels of 2R / 254).
+  double radius_m = 0;
 };
 
 std::string LayoutName(CameraLayout l) {
@@ -639,8 +647,11 @@ std::vector<std::vector<capgrasp::QueryCap>> ScanQueries(
     capgrasp::MeshStats stats = capgrasp::ComputeMeshStats(mesh);
     // Unitless collections: bring objects to a graspable size (bounding radius 0.15 m). The
     // database-camera diagnostics keep the release's mesh as the builder rendered it.
-    if (setup.camera == CameraKind::kSensor &&
-        (stats.sphere_radius_m < 0.02 || stats.sphere_radius_m > 0.45)) {
+    if (setup.radius_m > 0) {
+      mesh.Scale(setup.radius_m / stats.sphere_radius_m);
+      stats = capgrasp::ComputeMeshStats(mesh);
+    } else if (setup.camera == CameraKind::kSensor &&
+               (stats.sphere_radius_m < 0.02 || stats.sphere_radius_m > 0.45)) {
       mesh.Scale(0.15 / stats.sphere_radius_m);
       stats = capgrasp::ComputeMeshStats(mesh);
     }
@@ -774,7 +785,7 @@ int RunRetrieval(const std::vector<std::string>& argv) {
   const Args args = capgrasp::ParseCliArgs(argv,
                               {"--db", "--classes", "--mode", "--json", "--plot", "--omega",
                                "--baselines", "--jobs", "--scan-centres", "--scan-cameras", "--framing",
-                               "--variants", "--scan-noise", "--query", "--scan-camera"},
+                               "--variants", "--scan-noise", "--query", "--scan-camera", "--scan-radius-m"},
                               {"--keep-own-model", "--quiet"});
   const fs::path db_path = args.Required("--db");
   const fs::path cla_path = args.Required("--classes");
@@ -821,6 +832,12 @@ int RunRetrieval(const std::vector<std::string>& argv) {
     else if (*c == "database") scan.camera = CameraKind::kDatabase;
     else if (*c == "builder-views") scan.camera = CameraKind::kBuilderViews;
     else throw UsageError{"--scan-camera: expected sensor, database or builder-views, got '" + *c + "'"};
+  }
+  if (auto r = args.Get("--scan-radius-m")) {
+    char* end = nullptr;
+    scan.radius_m = std::strtod(r->c_str(), &end);
+    if (r->empty() || *end != '\0' || !(scan.radius_m >= 0.01 && scan.radius_m <= 10))
+      throw UsageError{"--scan-radius-m: expected metres in [0.01, 10], got '" + *r + "'"};
   }
   const std::string query_kind = args.Get("--query").value_or("capset");
   if (query_kind != "capset" && query_kind != "single-cap")
@@ -953,7 +970,8 @@ int RunRetrieval(const std::vector<std::string>& argv) {
     }
   } else if (mode == "scan") {
     const std::string scan_query = "scan " + CameraName(scan.camera) + " " + LayoutName(scan.layout) +
-                                   (scan.camera == CameraKind::kBuilderViews ? "" : scan.noise ? " noise on" : " noise off");
+                                   (scan.camera == CameraKind::kBuilderViews ? "" : scan.noise ? " noise on" : " noise off") +
+                                   (scan.radius_m > 0 ? " radius " + Fixed(scan.radius_m, 2) + " m" : "");
     notes.push_back(query_note + (scan.noise ? "" : "; sensor noise OFF (diagnostic)") + "; query: " + scan_query);
     // Distinct query-side options (keypoint cap, median) of the variants: one cap build each.
     std::vector<capgrasp::QueryCapOptions> configs;

@@ -290,6 +290,8 @@ TEST_F(EvalTool, ScanLadderDiagnosticsAreRecordedAsSuch) {
   EXPECT_EQ(RunTool(base + " --mode scan --query single-cap", dir, &err), 2);
   EXPECT_EQ(RunTool(base + " --mode scan --scan-camera kinect", dir, &err), 2);
   EXPECT_EQ(RunTool(base + " --mode scan --scan-cameras grid", dir, &err), 2);
+  EXPECT_EQ(RunTool(base + " --mode scan --scan-radius-m 0", dir, &err), 2);
+  EXPECT_NE(err.find("--scan-radius-m"), std::string::npos) << err;
   EXPECT_EQ(RunTool(base + " --mode capset --variants rerender", dir, &err), 2);
 }
 

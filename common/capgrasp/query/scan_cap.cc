@@ -209,24 +209,46 @@ namespace {
 void AddRerenderedViews(std::span<const DepthFrame> frames, const Quantiser& quantiser,
                         const QueryCapOptions& options, const Eigen::Vector3d& sphere_c,
                         double sphere_r, QueryCap* q) {
-  Mesh fused;
-  for (const DepthFrame& f : frames) fused.Append(RangeImageMeshOf(QueryDepth(f, options), f, options.mesh_max_jump_px));
-  if (fused.triangles.empty()) return;
+  // One scene per frame: where several frames saw a surface their depths are averaged (a
+  // z-buffer over all of them would keep the nearest of their noisy copies: speckle).
   const EmbreeDevice device("threads=1");
-  const EmbreeScene scene(device, fused);
+  std::vector<EmbreeScene> scenes;
+  for (const DepthFrame& f : frames) {
+    const Mesh mesh = RangeImageMeshOf(QueryDepth(f, options), f, options.mesh_max_jump_px);
+    if (!mesh.triangles.empty()) scenes.emplace_back(device, mesh);
+  }
+  if (scenes.empty()) return;
   ModelViewOptions view_options;
   view_options.resolution = options.canonical.size;
   view_options.distance_factor = options.sphere_distance_factor;
   view_options.jobs = 1;
   for (const Eigen::Vector3d& dir : CapLayoutDirections(q->center_direction, q->omega)) {
-    const ModelView view = RenderModelView(scene, sphere_c, sphere_r, dir, view_options);
+    const ViewFrame frame = FrameModelView(sphere_c, sphere_r, dir, view_options);
+    std::vector<DepthImage> renders;
+    for (const EmbreeScene& scene : scenes) renders.push_back(RenderDepth(scene, frame.intrinsics, frame.camera_to_world, 1));
+    DepthImage depth = renders.front();
+    for (std::size_t p = 0; p < depth.depth.size(); ++p) {
+      float nearest = 0;
+      for (const DepthImage& r : renders)
+        if (r.depth[p] > 0 && (nearest == 0 || r.depth[p] < nearest)) nearest = r.depth[p];
+      if (nearest == 0) {
+        depth.depth[p] = 0;
+        continue;
+      }
+      const double gate = options.mesh_max_jump_px * nearest / frame.intrinsics.fx;
+      double sum = 0;
+      int n = 0;
+      for (const DepthImage& r : renders)
+        if (r.depth[p] > 0 && r.depth[p] - nearest <= gate) sum += r.depth[p], ++n;
+      depth.depth[p] = static_cast<float>(sum / n);
+    }
     const cv::Mat image8 = options.framing == Framing::kSphere
-                               ? view.image8
-                               : MakeSilhouetteView(view.depth, view.frame.intrinsics, options.canonical).image8;
-    q->view_directions.push_back(view.direction);
+                               ? NormaliseViewDepth(depth, frame.near_m, frame.far_m)
+                               : MakeSilhouetteView(depth, frame.intrinsics, options.canonical).image8;
+    q->view_directions.push_back(dir.normalized());
     q->canonical_views.push_back(image8);
-    q->frame_bags.push_back(view.pixels == 0 ? Bag(quantiser.size())
-                                             : CanonicalViewBag(image8, quantiser, options.sift, &q->features));
+    q->frame_bags.push_back(depth.CountHits() == 0 ? Bag(quantiser.size())
+                                                   : CanonicalViewBag(image8, quantiser, options.sift, &q->features));
     q->cap |= q->frame_bags.back();
   }
 }

@@ -6,6 +6,9 @@
 // the object's centroid (biased toward the sensors: it is of the visible surface), the centre
 // view direction v (object -> most central camera) and the solid angle Omega the cameras span.
 // The builder's views and these scans go through the same canonical function.
+// Options beyond the paper, measured against it and off by default: a median or a Gaussian over
+// the sensor depth, and re-rendering the scan (range-image meshes) in the builder's own camera at
+// the database cap's view layout (QueryViews::kRerendered).
 // Thread-safe: everything is per call (the Quantiser is only read).
 #pragma once
 
@@ -36,7 +39,9 @@ enum class QueryViews {
   // The paper's: each sensor frame is brought to the canonical framing on its own.
   kSensorFrames = 0,
   // Beyond the paper: each frame's object pixels become a range-image triangle mesh, the
-  // frames' meshes are fused in the world frame and rendered by the builder's own camera and
+  // frames' meshes are rendered by the builder's own camera and framing, their depths averaged
+  // per pixel where several frames saw the same surface (within mesh_max_jump_px footprints of
+  // the nearest; a plain z-buffer keeps the nearest noisy copy and speckles), the builder's
   // framing (model_views.h: canonical.size pixels, sphere_distance_factor radii, the scan's
   // estimated bounding sphere) from the database cap's layout of views around the scan's
   // centre direction, for the standard Omega nearest the scan's (scan_cameras.h,
