@@ -53,6 +53,58 @@ void OrderedBatches(std::size_t n,
   }
 }
 
+// A per-model stage over `ids`, a batch at a time: load(id) reads a model's inputs on this thread
+// (the connection is single-threaded), work(inputs) runs on `jobs` threads, and store(id,
+// output, seconds) writes on this thread in id order. An exception from work() rejects that model
+// for `stage` with its message; the other models go on. Returns how many were stored.
+template <typename Input, typename Output>
+std::size_t PerModelStage(store::ReleaseStore& release,
+                          const std::vector<std::int64_t>& ids,
+                          const std::string& stage,
+                          int jobs,
+                          Progress& progress,
+                          const std::function<Input(std::int64_t)>& load,
+                          const std::function<Output(const Input&)>& work,
+                          const std::function<void(std::int64_t, Output&, double)>& store) {
+  struct Result {
+    Output output;
+    double seconds = 0;
+    std::string error;
+  };
+  std::size_t done = 0;
+  const std::size_t batch = static_cast<std::size_t>(std::max(4, 2 * jobs));
+  for (std::size_t begin = 0; begin < ids.size(); begin += batch) {
+    const std::size_t end = std::min(ids.size(), begin + batch);
+    std::vector<Input> inputs;
+    for (std::size_t i = begin; i < end; ++i) inputs.push_back(load(ids[i]));
+    OrderedBatches<Result>(
+        end - begin, jobs,
+        [&](std::size_t k) {
+          const auto t0 = std::chrono::steady_clock::now();
+          Result r;
+          try {
+            r.output = work(inputs[k]);
+          } catch (const std::exception& e) {
+            r.error = e.what();
+          }
+          r.seconds = Seconds(t0);
+          return r;
+        },
+        [&](std::size_t k, Result& r) {
+          const auto id = ids[begin + k];
+          if (r.error.empty()) {
+            store(id, r.output, r.seconds);
+            ++done;
+          } else {
+            const auto m = release.Model(id);
+            release.InsertReject({m.source_path, m.name, stage, r.error});
+          }
+          progress.Advance();
+        });
+  }
+  return done;
+}
+
 struct IngestResult {
   bool ok = false;
   std::string reason;
@@ -403,50 +455,25 @@ BuildReport RunBuild(const BuildOptions& options) {
     for (auto id : ModelsToDo(release, store::kFeaturesStage))
       if (!std::binary_search(unrendered.begin(), unrendered.end(), id)) ids.push_back(id);
     Progress progress("features", ids.size(), options.quiet);
-    std::size_t done = 0;
-    const std::size_t batch = static_cast<std::size_t>(std::max(4, 2 * jobs));
-    for (std::size_t begin = 0; begin < ids.size(); begin += batch) {
-      const std::size_t end = std::min(ids.size(), begin + batch);
-      std::vector<std::vector<store::ViewRecord>> views;
-      for (std::size_t i = begin; i < end; ++i) views.push_back(release.Views(ids[i]));
-      struct Result {
-        std::vector<ViewFeatures> features;
-        double seconds = 0;
-        std::string error;
-      };
-      OrderedBatches<Result>(
-          end - begin, jobs,
-          [&](std::size_t k) {
-            const auto t0 = std::chrono::steady_clock::now();
-            Result r;
-            try {
-              for (const auto& v : views[k]) {
-                const cv::Mat img = cv::imdecode(v.image_png, cv::IMREAD_UNCHANGED);
-                if (img.empty() || img.type() != CV_8UC1)
-                  ThrowDatabase("view " + std::to_string(v.view_index) + " of model " +
-                                std::to_string(v.model_id) + " is not an 8-bit PNG");
-                ViewFeatures f = ExtractSift(img, options.sift);
-                f.view_index = v.view_index;
-                r.features.push_back(std::move(f));
-              }
-            } catch (const std::exception& e) {
-              r.error = e.what();
-            }
-            r.seconds = Seconds(t0);
-            return r;
-          },
-          [&](std::size_t k, Result& r) {
-            const auto id = ids[begin + k];
-            if (r.error.empty()) {
-              store::InsertViewFeatures(release.db(), id, r.features, r.seconds);
-              ++done;
-            } else {
-              const auto m = release.Model(id);
-              release.InsertReject({m.source_path, m.name, "features", r.error});
-            }
-            progress.Advance();
-          });
-    }
+    const std::size_t done = PerModelStage<std::vector<store::ViewRecord>, std::vector<ViewFeatures>>(
+        release, ids, store::kFeaturesStage, jobs, progress,
+        [&](std::int64_t id) { return release.Views(id); },
+        [&](const std::vector<store::ViewRecord>& views) {
+          std::vector<ViewFeatures> features;
+          for (const auto& v : views) {
+            const cv::Mat img = cv::imdecode(v.image_png, cv::IMREAD_UNCHANGED);
+            if (img.empty() || img.type() != CV_8UC1)
+              ThrowDatabase("view " + std::to_string(v.view_index) + " of model " +
+                            std::to_string(v.model_id) + " is not an 8-bit PNG");
+            ViewFeatures f = ExtractSift(img, options.sift);
+            f.view_index = v.view_index;
+            features.push_back(std::move(f));
+          }
+          return features;
+        },
+        [&](std::int64_t id, std::vector<ViewFeatures>& features, double seconds) {
+          store::InsertViewFeatures(release.db(), id, features, seconds);
+        });
     progress.Finish();
     report.timings.push_back({"features", Seconds(start), done});
   }
@@ -555,52 +582,27 @@ BuildReport RunBuild(const BuildOptions& options) {
     planner.Check();
     const auto ids = ModelsToDo(release, store::kGraspsStage);
     Progress progress("grasps", ids.size(), options.quiet);
-    std::size_t done = 0;
-    const std::size_t batch = static_cast<std::size_t>(std::max(4, 2 * jobs));
-    for (std::size_t begin = 0; begin < ids.size(); begin += batch) {
-      const std::size_t end = std::min(ids.size(), begin + batch);
-      std::vector<Mesh> meshes;
-      std::vector<std::vector<store::InstanceRecord>> instances;
-      for (std::size_t i = begin; i < end; ++i) {
-        meshes.push_back(release.LoadMesh(ids[i]));
-        instances.push_back(release.Instances(ids[i]));
-      }
-      struct Result {
-        std::vector<store::StoredGrasp> grasps;
-        double seconds = 0;
-        std::string error;
-      };
-      OrderedBatches<Result>(
-          end - begin, jobs,
-          [&](std::size_t k) {
-            const auto t0 = std::chrono::steady_clock::now();
-            Result r;
-            try {
-              for (const auto& instance : instances[k]) {
-                Mesh scaled = meshes[k];
-                scaled.Scale(instance.scale);
-                const PlanResult plan = PlanGrasps(hand, GraspObject(scaled), planner);
-                for (std::size_t g = 0; g < plan.grasps.size(); ++g)
-                  r.grasps.push_back({instance.instance_id, static_cast<int>(g), plan.grasps[g]});
-              }
-            } catch (const std::exception& e) {
-              r.error = e.what();
-            }
-            r.seconds = Seconds(t0);
-            return r;
-          },
-          [&](std::size_t k, Result& r) {
-            const auto id = ids[begin + k];
-            if (r.error.empty()) {
-              store::InsertGrasps(release.db(), id, r.grasps, r.seconds);
-              ++done;
-            } else {
-              const auto m = release.Model(id);
-              release.InsertReject({m.source_path, m.name, store::kGraspsStage, r.error});
-            }
-            progress.Advance();
-          });
-    }
+    struct MeshAndInstances {
+      Mesh mesh;
+      std::vector<store::InstanceRecord> instances;
+    };
+    const std::size_t done = PerModelStage<MeshAndInstances, std::vector<store::StoredGrasp>>(
+        release, ids, store::kGraspsStage, jobs, progress,
+        [&](std::int64_t id) { return MeshAndInstances{release.LoadMesh(id), release.Instances(id)}; },
+        [&](const MeshAndInstances& model) {
+          std::vector<store::StoredGrasp> grasps;
+          for (const auto& instance : model.instances) {
+            Mesh scaled = model.mesh;
+            scaled.Scale(instance.scale);
+            const PlanResult plan = PlanGrasps(hand, GraspObject(scaled), planner);
+            for (std::size_t g = 0; g < plan.grasps.size(); ++g)
+              grasps.push_back({instance.instance_id, static_cast<int>(g), plan.grasps[g]});
+          }
+          return grasps;
+        },
+        [&](std::int64_t id, std::vector<store::StoredGrasp>& grasps, double seconds) {
+          store::InsertGrasps(release.db(), id, grasps, seconds);
+        });
     progress.Finish();
     report.timings.push_back({"grasps", Seconds(start), done});
   }

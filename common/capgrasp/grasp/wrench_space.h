@@ -13,7 +13,7 @@
 //
 // Two exact routes to epsilon: the whole hull (qhull; needed for the volume) or, when no volume
 // is asked for, an expanding polytope that builds only the facets near the origin
-// (expanding_polytope.h; 20-100x faster on real grasps, equal to qhull's epsilon to 1e-9, and
+// (expanding_polytope.h; ~145x faster on the mug's grasps, equal to qhull's epsilon to 4e-9, and
 // qhull's fallback where it is numerically unsure).
 #pragma once
 
