@@ -53,8 +53,9 @@ bags) is scanned N times per Omega (default 2; --omega default 0,pi) with a seed
 and centre direction: 640 x 480, fx = fy = 525 px, 0.5 to 1.0 m away, noise on, a camera at the
 centre and a ring on the cap boundary as in the retrieval scan mode. Each scan is aligned to the
 same model by: ours (rough stage from the caps and silhouettes, symmetry restarts and the
-principal-axes starts screened by short ICPs, then trimmed point-to-plane ICP), previous (ours
-without the restarts and principal-axes starts), paper (one candidate view, the centroid on the
+principal-axes starts screened by short ICPs and selected by robust cost, then trimmed
+point-to-plane ICP), previous (ours selecting by the trimmed mean distance, the previous
+default), paper (one candidate view, the centroid on the
 centre of mass, no restarts), pca (principal axes,
 4 sign flips, ICP, best kept), centroid (ICP from the centroid alone) and, with --open3d BIN,
 open3d (FPFH + RANSAC + point-to-plane ICP). Reported: ADD-S (mean distance of model points under
@@ -263,10 +264,9 @@ int RunAlignment(const std::vector<std::string>& argv) {
   paper.rough.visible_centroid = false;
   paper.symmetry_turns = 0;
   paper.principal_axes_starts = false;
-  // The previous default (before symmetry restarts and principal-axes starts): before/after in one run.
+  // The previous default (selection by the trimmed mean distance): before/after in one run.
   align::AlignOptions previous = ours;
-  previous.symmetry_turns = 0;
-  previous.principal_axes_starts = false;
+  previous.select_score = align::AlignOptions::SelectScore::kTrimmedMean;
   // The baselines' ICP: ours without the run-off guard, as before it (the guard cost the
   // principal-axes baseline a few Omega = 0 scans; the baselines get their better setting).
   align::IcpOptions baseline_icp = ours.icp;
@@ -506,6 +506,12 @@ int RunAlignment(const std::vector<std::string>& argv) {
     }
     std::cout << "\nscan preparation (query cap, points, normals): median " << Fixed(Median(src_ms), 1) << " ms\n";
     out["scan_preparation_median_ms"] = Median(src_ms);
+    // Once per database model (a server keeps it), not part of any alignment's time.
+    std::vector<double> prep_ms;
+    for (const Entry& e : entries) prep_ms.push_back(e.prep_seconds * 1000);
+    std::cout << "model preparation (samples, k-d tree and seed grid, Embree scene; once per model): median "
+              << Fixed(Median(prep_ms), 1) << " ms\n";
+    out["model_preparation_median_ms"] = Median(prep_ms);
   }
 
   // Different models of one class.

@@ -1,10 +1,11 @@
 // Alignment (issue 5): k-d tree and closest points against brute force, the rough stage + ICP
 // recovering a known rigid transform of a real mesh (the YCB mug, else a generated asymmetric
 // mesh), ICP on a partial noisy sensor view, symmetry restarts recovering a half-turned start,
-// the k-d tree's seed grid, trimmed ICP with outliers, ADD-S on known answers, the scan size
-// estimate.
+// repeated start hypotheses dropped, the robust selection cost, the k-d tree's seed grid,
+// trimmed ICP with outliers, ADD-S on known answers, the scan size estimate.
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cmath>
 #include <numbers>
 #include <random>
@@ -306,6 +307,48 @@ TEST(Align, TrimmedIcpResistsOutliers) {
   const double e_plain = AddSError(m, Icp(src, m, start, plain).transform, truth);
   EXPECT_LT(e_trimmed, 0.005 * diameter);
   EXPECT_LT(e_trimmed, 0.5 * e_plain);
+}
+
+TEST(Align, RobustCostCountsPointsWithoutAFit) {
+  const Mesh mesh = AsymmetricMesh();
+  EmbreeDevice device;
+  const AlignModel m = PrepareModel(device, mesh, ComputeMeshStats(mesh), {}, {});
+  IcpOptions score_only;
+  score_only.max_iterations = 0;  // the figures at the given pose
+  const double tau = score_only.inlier_radius_fraction * m.radius_m;
+  const OrientedPoints fit = Subsample(m.samples, 400);
+  const IcpResult exact = Icp(fit, m, Eigen::Isometry3d::Identity(), score_only);
+  EXPECT_LT(exact.robust_cost_m, 1e-6);
+  // Half the points far away: each costs the cap.
+  OrientedPoints far = fit;
+  for (std::size_t i = 0; i < far.size(); i += 2) far.points[i] += Eigen::Vector3d(1, 0, 0);
+  EXPECT_NEAR(Icp(far, m, Eigen::Isometry3d::Identity(), score_only).robust_cost_m, 0.5 * tau, 1e-6);
+  // Half the normals turned 90 deg: no compatible pair, the cap again; the trimmed mean over
+  // the compatible pairs cannot see it (why Align selects by the robust cost).
+  OrientedPoints turned = fit;
+  for (std::size_t i = 0; i < turned.size(); i += 2) turned.normals[i] = turned.normals[i].unitOrthogonal();
+  const IcpResult half = Icp(turned, m, Eigen::Isometry3d::Identity(), score_only);
+  EXPECT_NEAR(half.robust_cost_m, 0.5 * tau, 1e-6);
+  EXPECT_LT(half.trimmed_mean_m, 1e-6);
+}
+
+TEST(Align, StartHypothesesDropRepeatedTurns) {
+  EmbreeDevice device;
+  const PartialView v = MakePartialView(device);
+  const auto rots = AxisRotations();
+  Eigen::Isometry3d turn = Eigen::Isometry3d::Identity();  // one of the 24 turns of the model's principal frame
+  turn.linear() = v.m.principal_axes * rots[5] * v.m.principal_axes.transpose();
+  turn.translation() = v.m.center_of_mass - turn.linear() * v.m.center_of_mass;
+  const Eigen::Isometry3d other = Pose(37, {1, -2, 0.5}, {0.01, 0, 0}) * v.truth;
+  // The second start is a turn of the first: all its 24 turned poses repeat the first's.
+  const std::vector<Eigen::Isometry3d> starts = {v.truth, turn * v.truth, other};
+  const auto hypotheses = StartHypotheses(v.src, v.m, starts, AlignOptions{});
+  ASSERT_EQ(hypotheses.size(), 48u);
+  EXPECT_EQ(std::count_if(hypotheses.begin(), hypotheses.end(), [](const auto& h) { return h.first == 0; }), 24);
+  EXPECT_EQ(std::count_if(hypotheses.begin(), hypotheses.end(), [](const auto& h) { return h.first == 2; }), 24);
+  AlignOptions no_turns;
+  no_turns.symmetry_turns = 0;
+  EXPECT_EQ(StartHypotheses(v.src, v.m, starts, no_turns).size(), 3u);
 }
 
 TEST(Align, BaselinesRunAndAxisRotationsAreTheCubeGroup) {

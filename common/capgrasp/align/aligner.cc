@@ -292,7 +292,15 @@ IcpResult Icp(const OrientedPoints& source, const AlignModel& model, const Eigen
   struct Pair { Eigen::Vector3d p, q, nq; double d2; };
   std::vector<Pair> pairs;
   pairs.reserve(n);
-  auto correspond = [&](const Eigen::Isometry3d& t) {
+  auto trim_pairs = [&] {
+    const std::size_t keep = static_cast<std::size_t>(std::ceil(o.trim * pairs.size()));
+    if (keep < pairs.size()) {
+      std::nth_element(pairs.begin(), pairs.begin() + keep, pairs.end(),
+                       [](const Pair& a, const Pair& b) { return a.d2 < b.d2; });
+      pairs.resize(keep);
+    }
+  };
+  auto correspond = [&](const Eigen::Isometry3d& t, bool trim) {
     pairs.clear();
     const Eigen::Matrix3d rot = t.linear();
     for (std::size_t i = 0; i < n; ++i) {
@@ -312,12 +320,7 @@ IcpResult Icp(const OrientedPoints& source, const AlignModel& model, const Eigen
       if (dot < cos_max) continue;
       pairs.push_back({p, q, nq, d2});
     }
-    const std::size_t keep = static_cast<std::size_t>(std::ceil(o.trim * pairs.size()));
-    if (keep < pairs.size()) {
-      std::nth_element(pairs.begin(), pairs.begin() + keep, pairs.end(),
-                       [](const Pair& a, const Pair& b) { return a.d2 < b.d2; });
-      pairs.resize(keep);
-    }
+    if (trim) trim_pairs();
   };
   Eigen::Vector3d source_centroid = Eigen::Vector3d::Zero();
   for (const auto& p : source.points) source_centroid += p;
@@ -325,7 +328,7 @@ IcpResult Icp(const OrientedPoints& source, const AlignModel& model, const Eigen
   double best_rms = std::numeric_limits<double>::infinity();
   int stalls = 0;
   for (int it = 0; it < o.max_iterations; ++it) {
-    correspond(res.transform);
+    correspond(res.transform, true);
     if (pairs.size() < 6) break;
     Eigen::Matrix<double, 6, 6> hm = Eigen::Matrix<double, 6, 6>::Zero();
     Eigen::Matrix<double, 6, 1> g = Eigen::Matrix<double, 6, 1>::Zero();
@@ -366,7 +369,12 @@ IcpResult Icp(const OrientedPoints& source, const AlignModel& model, const Eigen
     }
   }
   // Final figures at the result.
-  correspond(res.transform);
+  const double tau = o.inlier_radius_fraction * r;
+  correspond(res.transform, false);
+  double cost = tau * static_cast<double>(n - pairs.size());
+  for (const Pair& pr : pairs) cost += std::min(std::sqrt(pr.d2), tau);
+  res.robust_cost_m = cost / static_cast<double>(n);
+  trim_pairs();
   double sse = 0, sum = 0;
   for (const Pair& pr : pairs) {
     const double e = pr.nq.dot(pr.p - pr.q);
@@ -424,15 +432,31 @@ std::vector<Eigen::Isometry3d> SymmetryTurns(const AlignModel& model, int count)
 
 }  // namespace
 
-StartChoice SelectStart(const AlignSource& source, const AlignModel& model, std::span<const Eigen::Isometry3d> starts,
-                        const AlignOptions& options) {
-  if (starts.empty()) ThrowInvalid("alignment: no start poses to select from");
-  // Hypotheses: (start, pose). Without turns each start is its own hypothesis.
+std::vector<std::pair<int, Eigen::Isometry3d>> StartHypotheses(const AlignSource& source, const AlignModel& model,
+                                                                std::span<const Eigen::Isometry3d> starts,
+                                                                const AlignOptions& options) {
   std::vector<std::pair<int, Eigen::Isometry3d>> hypotheses;
   const auto turns = options.symmetry_turns > 1 ? SymmetryTurns(model, options.symmetry_turns)
                                                 : std::vector<Eigen::Isometry3d>{Eigen::Isometry3d::Identity()};
+  const double r2 = std::pow(1e-4 * model.radius_m, 2);
+  auto repeat = [&](const Eigen::Isometry3d& pose) {
+    const Eigen::Vector3d c = pose * source.centroid;
+    for (const auto& [i, h] : hypotheses)
+      if ((h.linear() - pose.linear()).squaredNorm() < 1e-6 && (h * source.centroid - c).squaredNorm() < r2) return true;
+    return false;
+  };
   for (std::size_t i = 0; i < starts.size(); ++i)
-    for (const Eigen::Isometry3d& t : turns) hypotheses.push_back({static_cast<int>(i), t * starts[i]});
+    for (const Eigen::Isometry3d& t : turns)
+      if (const Eigen::Isometry3d pose = t * starts[i]; !repeat(pose)) hypotheses.push_back({static_cast<int>(i), pose});
+  return hypotheses;
+}
+
+StartChoice SelectStart(const AlignSource& source, const AlignModel& model, std::span<const Eigen::Isometry3d> starts,
+                        const AlignOptions& options) {
+  if (starts.empty()) ThrowInvalid("alignment: no start poses to select from");
+  std::vector<std::pair<int, Eigen::Isometry3d>> hypotheses = StartHypotheses(source, model, starts, options);
+  const bool robust = options.select_score == AlignOptions::SelectScore::kRobustCost;
+  auto score = [&](const IcpResult& r) { return robust ? r.robust_cost_m : r.trimmed_mean_m; };
   // Screen cheaply and keep the best `keep` (stable: ties keep the given order).
   auto screen = [&](std::size_t points, int iterations, int keep) {
     if (keep <= 0 || static_cast<int>(hypotheses.size()) <= keep) return;
@@ -444,7 +468,7 @@ StartChoice SelectStart(const AlignSource& source, const AlignModel& model, std:
     for (std::size_t h = 0; h < hypotheses.size(); ++h) {
       const IcpResult r = Icp(few, model, hypotheses[h].second, o);
       hypotheses[h].second = r.transform;
-      scored.push_back({r.trimmed_mean_m, h});
+      scored.push_back({score(r), h});
     }
     std::stable_sort(scored.begin(), scored.end(), [](auto& a, auto& b) { return a.first < b.first; });
     std::vector<std::pair<int, Eigen::Isometry3d>> kept;
@@ -460,7 +484,7 @@ StartChoice SelectStart(const AlignSource& source, const AlignModel& model, std:
   StartChoice best;
   for (const auto& [i, t] : hypotheses) {
     const IcpResult r = Icp(few, model, t, quick);
-    if (r.trimmed_mean_m < best.score_m) best = {i, r.transform, r.trimmed_mean_m};
+    if (score(r) < best.score_m) best = {i, r.transform, score(r)};
   }
   return best;
 }
@@ -469,6 +493,7 @@ AlignResult Align(const AlignSource& source, const AlignModel& model, const Alig
   AlignResult out;
   const auto t0 = Clock::now();
   Eigen::Isometry3d start;
+  bool select_guard = false;
   const bool several = options.rough.candidate_views > 1 || options.rough.roll_peaks_as_candidates;
   if (options.run_icp && options.select_by_icp && (several || options.symmetry_turns > 1 || options.principal_axes_starts)) {
     std::vector<RoughCandidate> candidates = RoughCandidates(source, model, options.rough);
@@ -481,6 +506,7 @@ AlignResult Align(const AlignSource& source, const AlignModel& model, const Alig
       for (const Eigen::Isometry3d& t : PrincipalAxesStarts(source, model)) starts.push_back(t);
     const StartChoice choice = SelectStart(source, model, starts, options);
     start = choice.pose;
+    select_guard = options.select_score == AlignOptions::SelectScore::kRobustCost;
     if (choice.start < static_cast<int>(candidates.size())) {
       out.best = candidates[choice.start];
     } else {
@@ -495,6 +521,14 @@ AlignResult Align(const AlignSource& source, const AlignModel& model, const Alig
   out.rough_seconds = Seconds(t0, t1);
   if (options.run_icp) {
     out.icp = Icp(source.icp_points, model, start, options.icp);
+    // ICP can slide off a good start on a few points (measured: a PSB ship's single view of
+    // 104 points, 0.02 -> 0.17 diameters): keep the selected start when it scores better.
+    if (select_guard) {
+      IcpOptions none = options.icp;
+      none.max_iterations = 0;
+      if (const IcpResult at_start = Icp(source.icp_points, model, start, none); at_start.robust_cost_m < out.icp.robust_cost_m)
+        out.icp = at_start;
+    }
     out.transform = out.icp.transform;
     out.icp_seconds = Seconds(t1, Clock::now());
   }

@@ -21,9 +21,10 @@
 //     current estimate (rendered at reduced resolution, twice).
 // Restarts (SelectStart): each candidate's pose also turned by the 24 rotations of the model's
 // principal frame (near-symmetries: half turns, and quarter turns of box-like shapes), plus the
-// principal-axes baseline's 4 starts; each screened by a cheap ICP on the sample index's seed
-// grid, the best 5 refined by a short ICP, the smallest trimmed distance (scan -> model only,
-// no ground truth) wins.
+// principal-axes baseline's 4 starts, repeats dropped; each screened by a cheap ICP on the
+// sample index's seed grid, the best 5 refined by a short ICP, the smallest robust cost (scan ->
+// model only, no ground truth: every scan point's distance capped at the inlier radius, the cap
+// for a point with no normal-compatible surface near it) wins.
 // Fine stage (Icp): point-to-plane ICP on the voxel-thinned source points, correspondences by
 // the nearest surface sample (k-d tree) or the exact closest surface point (Embree), pairs
 // whose normals differ by more than 60 deg (signed for closed models) dropped, the `trim` share
@@ -142,8 +143,16 @@ struct AlignOptions {
   IcpOptions icp;
   bool run_icp = true;
   // With several candidates: pick the one whose short ICP (select_iterations on select_points
-  // points) ends with the smallest trimmed distance, rather than by overlap.
+  // points) ends with the smallest select_score, rather than by overlap.
   bool select_by_icp = true;
+  // kRobustCost (IcpResult::robust_cost_m) counts the source points that find no
+  // normal-compatible surface near them; kTrimmedMean (the previous default) averages only the
+  // nearest compatible pairs, so a wrong pose where few points fit can win (measured: 11 PSB and
+  // 1 YCB single views lost that way; success at Omega = 0 0.943 -> 0.974 on PSB, 0.987 -> 1.000
+  // on YCB, Omega = pi unchanged). The select path also keeps the selected start when the final
+  // ICP ends at a higher score on the same points (ICP sliding off on a few points).
+  enum class SelectScore { kRobustCost, kTrimmedMean };
+  SelectScore select_score = SelectScore::kRobustCost;
   int select_iterations = 8;
   std::size_t select_points = 250;
   int centroid_passes = 1;  // visible-centroid corrections per candidate (several candidates)
@@ -173,6 +182,9 @@ struct IcpResult {
   double rms_m = 0;            // point-to-plane RMS over the kept pairs
   double inlier_fraction = 0;  // share of ICP points within inlier_radius of the model surface
   double trimmed_mean_m = 0;   // mean point-to-point distance of the kept pairs
+  // Mean over every source point of its distance capped at the inlier radius, the cap for a
+  // point without a normal-compatible pair: fit and coverage in one (Align's selection score).
+  double robust_cost_m = std::numeric_limits<double>::infinity();
   int iterations = 0;
 };
 
@@ -218,10 +230,18 @@ IcpResult Icp(const OrientedPoints& source, const AlignModel& model,
 // The restart and selection stage of Align: each start turned by options.symmetry_turns,
 // screened (when there are more than refine_count hypotheses), the rest refined by the select
 // ICP; the smallest trimmed distance wins. Throws Error(kInvalidInput) for no starts.
+// The hypotheses SelectStart screens: each start turned by options.symmetry_turns (start
+// index, pose), repeats dropped (rotation within about 0.03 deg and the source centroid within
+// 1e-4 model radii of an earlier one): the 4 principal-axes starts are closed under the turns of
+// the model's principal frame, so their 96 turned poses are the same 24 (measured: 168 -> 96
+// hypotheses, the alignment 0.8 of the time).
+std::vector<std::pair<int, Eigen::Isometry3d>> StartHypotheses(const AlignSource& source, const AlignModel& model,
+                                                                std::span<const Eigen::Isometry3d> starts,
+                                                                const AlignOptions& options);
 struct StartChoice {
   int start = -1;                                             // index into the starts
   Eigen::Isometry3d pose = Eigen::Isometry3d::Identity();     // after the select ICP
-  double score_m = std::numeric_limits<double>::infinity();  // its trimmed mean distance
+  double score_m = std::numeric_limits<double>::infinity();  // its select_score
 };
 StartChoice SelectStart(const AlignSource& source, const AlignModel& model, std::span<const Eigen::Isometry3d> starts,
                         const AlignOptions& options);
