@@ -68,7 +68,7 @@ constexpr const char* kUsage = R"(usage:
                           [--omega LIST] [--keep-own-model] [--baselines zernike,d2|none]
                           [--scan-centres N] [--scan-cameras ring|cap|lattice] [--scan-noise on|off]
                           [--scan-camera sensor|database|builder-views] [--scan-radius-m R]
-                          [--query capset|single-cap]
+                          [--query capset|single-cap] [--scan-pictures DIR]
                           [--framing sphere|silhouette] [--variants LIST] [--jobs N] [--quiet]
   capgrasp-eval --help
 
@@ -114,6 +114,9 @@ the queries (macro in the JSON too). Classes of 2 or fewer members give no queri
                 before it is scanned (default: the release's size; unitless meshes outside
                 2-45 cm go to 15 cm for the sensor); at 1 m the sensor's millimetre depth
                 steps are negligible against the 8-bit levels (2R / 254)
+  --scan-pictures  scan mode, for looking at the queries: the canonical 8-bit views of the
+                first 4 models' first centre direction are written to DIR as PNG
+                (m<i>_<omega>_<variant>_v<j>.png; pi/3 is written pi_3)
   --query       capset mode: capset (default, eq. 2: the whole CapSet is the query) or
                 single-cap (a diagnostic, the scan ladder's step a1: ONE stored cap of the
                 query's model, at the lattice view nearest each of the --scan-centres scan
@@ -134,8 +137,13 @@ the queries (macro in the JSON too). Classes of 2 or fewer members give no queri
                 views around the scan's centre direction: the query has the views a
                 database cap has; query/scan_cap.h QueryViews::kRerendered), smoothS (scan
                 mode: a Gaussian of S pixels over the sensor's metric depth, not across
-                depth jumps, before either; removes the 1 mm steps a median keeps).
-                Example: stop0.05,sift24,sift24+stop0.05,median5,rerender
+                depth jumps, before either; removes the 1 mm steps a median keeps), tsdf
+                or tsdfN (scan mode: all frames fused in a truncated signed distance volume
+                of N^3 voxels, default 160, over the scan's estimated bounding sphere, after
+                any median or smoothing; alone, each frame's depth is replaced by the volume
+                ray-cast from its pose; with rerender, the volume is ray-cast in the
+                builder's camera at the database cap's views; query/tsdf.h).
+                Example: stop0.05,sift24,sift24+stop0.05,median5,rerender,tsdf+rerender
   --framing     scan mode: canonical framing of the release's views, when its parameters do
                 not record it (default: from the release, else silhouette)
   --jobs        threads (default: all)
@@ -239,6 +247,7 @@ struct Variant {
   int median_px = 0;
   bool rerender = false;     // scan queries: QueryViews::kRerendered
   double smooth_px = 0;      // scan queries: QueryCapOptions::depth_smooth_px
+  int tsdf_resolution = 0;   // scan queries: QueryFusion::kTsdf with this many voxels a side (0: off)
   // Views a word must be seen in, for a cap of `members` views.
   int MinViews(std::size_t members) const {
     const int by_fraction = static_cast<int>(std::ceil(min_view_fraction * static_cast<double>(members) - 1e-9));
@@ -275,12 +284,15 @@ Variant ParseVariant(const std::string& text) {
       if (!(v.smooth_px > 0 && v.smooth_px <= 10)) throw UsageError{"--variants: " + tok + ": S in (0, 10] pixels"};
     } else if (tok == "rerender") {
       v.rerender = true;
+    } else if (tok.rfind("tsdf", 0) == 0) {
+      v.tsdf_resolution = tok == "tsdf" ? capgrasp::TsdfOptions{}.resolution : static_cast<int>(number(tok, 4));
+      if (v.tsdf_resolution < 16 || v.tsdf_resolution > 512) throw UsageError{"--variants: " + tok + ": N in [16, 512]"};
     } else if (tok.rfind("median", 0) == 0) {
       v.median_px = static_cast<int>(number(tok, 6));
       if (v.median_px < 3 || v.median_px % 2 == 0 || v.median_px > 15)
         throw UsageError{"--variants: " + tok + ": K odd in [3, 15]"};
     } else {
-      throw UsageError{"--variants: unknown token '" + tok + "' (paper, stopF, minvM, minfF, siftN, medianK, smoothS, rerender)"};
+      throw UsageError{"--variants: unknown token '" + tok + "' (paper, stopF, minvM, minfF, siftN, medianK, smoothS, rerender, tsdf, tsdfN)"};
     }
   }
   return v;
@@ -619,7 +631,13 @@ struct ScanSetup {
   // > 0: every model scaled to this bounding radius before it is scanned (a diagnostic: at
   // 1 m the millimetre depth steps are negligible against the 8-bit levels of 2R / 254).
   double radius_m = 0;
+  // Non-empty: the canonical views of the first kPictureModels models' first centre direction
+  // are written there as PNG, one file per query option set and view (for looking at them).
+  fs::path pictures_dir;
+  std::vector<std::string> config_names;  // per query option set, for the picture file names
 };
+
+constexpr std::size_t kPictureModels = 4;
 
 std::string LayoutName(CameraLayout l) {
   return l == CameraLayout::kRing ? "ring" : l == CameraLayout::kCap ? "cap" : "lattice";
@@ -728,6 +746,17 @@ std::vector<std::vector<capgrasp::QueryCap>> ScanQueries(
           q.omega = omega;
         }
         if (cfg == 0 && q.omega != omega) ++*omega_mismatches;
+        if (!setup.pictures_dir.empty() && i < kPictureModels && k == 0) {
+          for (std::size_t j = 0; j < q.canonical_views.size(); ++j) {
+            std::string omega_name(capgrasp::SolidAngleName(omega));
+            std::replace(omega_name.begin(), omega_name.end(), '/', '_');
+            std::ostringstream name;  // (GCC 12 warns falsely on "m" + std::to_string(i))
+            name << 'm' << i << '_' << omega_name << '_' << setup.config_names[cfg] << "_v" << j << ".png";
+            const fs::path file = setup.pictures_dir / name.str();
+            if (!cv::imwrite(file.string(), q.canonical_views[j]))
+              throw capgrasp::Error(capgrasp::ErrorKind::kIo, file.string() + ": cannot write the picture");
+          }
+        }
         q.canonical_views.clear();
         q.points.clear();
         caps[cfg][i * c + k] = std::move(q);
@@ -785,7 +814,8 @@ int RunRetrieval(const std::vector<std::string>& argv) {
   const Args args = capgrasp::ParseCliArgs(argv,
                               {"--db", "--classes", "--mode", "--json", "--plot", "--omega",
                                "--baselines", "--jobs", "--scan-centres", "--scan-cameras", "--framing",
-                               "--variants", "--scan-noise", "--query", "--scan-camera", "--scan-radius-m"},
+                               "--variants", "--scan-noise", "--query", "--scan-camera", "--scan-radius-m",
+                               "--scan-pictures"},
                               {"--keep-own-model", "--quiet"});
   const fs::path db_path = args.Required("--db");
   const fs::path cla_path = args.Required("--classes");
@@ -843,6 +873,12 @@ int RunRetrieval(const std::vector<std::string>& argv) {
   if (query_kind != "capset" && query_kind != "single-cap")
     throw UsageError{"--query: expected capset or single-cap, got '" + query_kind + "'"};
   if (args.Has("--query") && mode != "capset") throw UsageError{"--query is for --mode capset"};
+  if (auto d = args.Get("--scan-pictures")) {
+    if (mode != "scan") throw UsageError{"--scan-pictures is for --mode scan"};
+    scan.pictures_dir = *d;
+    if (!fs::is_directory(scan.pictures_dir))
+      throw capgrasp::Error(capgrasp::ErrorKind::kIo, "--scan-pictures: no such directory " + *d);
+  }
   if (auto c = args.Get("--scan-noise")) {
     if (*c != "on" && *c != "off") throw UsageError{"--scan-noise: expected on or off, got '" + *c + "'"};
     scan.noise = *c == "on";
@@ -854,10 +890,10 @@ int RunRetrieval(const std::vector<std::string>& argv) {
     for (const std::string& item : capgrasp::SplitString(*list, ',')) {
       Variant v = ParseVariant(item);
       if (v.median_px > 0 && mode != "scan") throw UsageError{"--variants: " + item + ": medianK is for --mode scan"};
-      if ((v.rerender || v.smooth_px > 0) && mode != "scan")
-        throw UsageError{"--variants: " + item + ": rerender and smoothS are for --mode scan"};
-      if (v.rerender && scan.camera == CameraKind::kBuilderViews)
-        throw UsageError{"--variants: " + item + ": rerender needs frames (not --scan-camera builder-views)"};
+      if ((v.rerender || v.smooth_px > 0 || v.tsdf_resolution > 0) && mode != "scan")
+        throw UsageError{"--variants: " + item + ": rerender, smoothS and tsdf are for --mode scan"};
+      if ((v.rerender || v.tsdf_resolution > 0) && scan.camera == CameraKind::kBuilderViews)
+        throw UsageError{"--variants: " + item + ": rerender and tsdf need frames (not --scan-camera builder-views)"};
       if (item != "paper") variants.push_back(v);
     }
   }
@@ -976,9 +1012,10 @@ int RunRetrieval(const std::vector<std::string>& argv) {
     // Distinct query-side options (keypoint cap, median) of the variants: one cap build each.
     std::vector<capgrasp::QueryCapOptions> configs;
     std::vector<std::size_t> config_of;
-    std::vector<std::tuple<int, int, bool, double>> keys;
+    std::vector<std::tuple<int, int, bool, double, int>> keys;
     for (const Variant& v : variants) {
-      const std::tuple<int, int, bool, double> key{v.sift_max, v.median_px, v.rerender, v.smooth_px};
+      const std::tuple<int, int, bool, double, int> key{v.sift_max, v.median_px, v.rerender, v.smooth_px,
+                                                        v.tsdf_resolution};
       auto it = std::find(keys.begin(), keys.end(), key);
       if (it == keys.end()) {
         capgrasp::QueryCapOptions o = release_query;
@@ -986,8 +1023,13 @@ int RunRetrieval(const std::vector<std::string>& argv) {
         o.depth_median_px = v.median_px;
         o.depth_smooth_px = v.smooth_px;
         o.views = v.rerender ? capgrasp::QueryViews::kRerendered : capgrasp::QueryViews::kSensorFrames;
+        if (v.tsdf_resolution > 0) {
+          o.fusion = capgrasp::QueryFusion::kTsdf;
+          o.tsdf.resolution = v.tsdf_resolution;
+        }
         configs.push_back(o);
         keys.push_back(key);
+        scan.config_names.push_back(v.name);
         it = keys.end() - 1;
       }
       config_of.push_back(static_cast<std::size_t>(it - keys.begin()));

@@ -269,24 +269,31 @@ TEST_F(EvalTool, ScanLadderDiagnosticsAreRecordedAsSuch) {
     EXPECT_DOUBLE_EQ(j["records"][0]["nn"].get<double>(), 1.0);  // class words dominate
   }
   ASSERT_EQ(RunTool(base + " --mode scan --scan-centres 1 --scan-camera database --scan-cameras lattice"
-                           " --scan-noise off --variants rerender",
+                           " --scan-noise off --variants rerender,tsdf48+rerender --scan-pictures " + dir.string(),
                     dir, &err, &out),
             0)
       << err;
   {
     std::ifstream f(dir / "o.json");
     const nlohmann::json j = nlohmann::json::parse(f);
-    ASSERT_EQ(j["records"].size(), 2u);
+    ASSERT_EQ(j["records"].size(), 3u);
     EXPECT_EQ(j["records"][0]["variant"], "paper");
     EXPECT_EQ(j["records"][1]["variant"], "rerender");
+    EXPECT_EQ(j["records"][2]["variant"], "tsdf48+rerender");
     for (const auto& r : j["records"]) {
       EXPECT_EQ(r["mode"], "scan");
       EXPECT_EQ(r["query"], "scan database lattice noise off");
       EXPECT_EQ(r["queries"], 9);
     }
+    // The pictures: model 0's canonical views, one file per query option set and view.
+    EXPECT_TRUE(fs::exists(dir / "m0_pi_3_paper_v0.png"));
+    EXPECT_TRUE(fs::exists(dir / "m0_pi_3_tsdf48+rerender_v0.png"));
   }
+  EXPECT_EQ(RunTool(base + " --mode scan --variants tsdf8", dir, &err), 2);
+  EXPECT_EQ(RunTool(base + " --mode capset --variants tsdf", dir, &err), 2);
+  EXPECT_EQ(RunTool(base + " --mode capset --scan-pictures " + dir.string(), dir, &err), 2);
   EXPECT_EQ(RunTool(base + " --mode scan --scan-camera builder-views --variants rerender", dir, &err), 2);
-  EXPECT_NE(err.find("rerender needs frames"), std::string::npos) << err;
+  EXPECT_NE(err.find("need frames"), std::string::npos) << err;
   EXPECT_EQ(RunTool(base + " --mode scan --query single-cap", dir, &err), 2);
   EXPECT_EQ(RunTool(base + " --mode scan --scan-camera kinect", dir, &err), 2);
   EXPECT_EQ(RunTool(base + " --mode scan --scan-cameras grid", dir, &err), 2);

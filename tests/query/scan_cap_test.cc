@@ -71,6 +71,59 @@ TEST(BuildQueryCap, TheCapIsTheOrOfItsFramesBags) {
   }
 }
 
+TEST(BuildQueryCap, TsdfFusionGivesViewsNearerTheNoiseFreeOnes) {
+  // A box seen by the benchmark's ring (pi) with and without sensor noise: the fused sensor
+  // frames' canonical views (sphere framing) differ less from the noise-free paper's views than
+  // the noisy paper's do; with rerender the fusion gives the database cap's 12 views.
+  const Mesh box = MakeBox({0.12, 0.09, 0.06});
+  const EmbreeDevice device("threads=1");
+  const EmbreeScene scene(device, box);
+  const PinholeIntrinsics k;
+  auto frames_of = [&](bool noise_on) {
+    std::vector<DepthFrame> frames;
+    int seed = 7;
+    for (const Eigen::Vector3d& dir : RingCameraDirections(Eigen::Vector3d(0.5, 0.4, 0.75), SolidAngle::kPi)) {
+      const Eigen::Isometry3d pose = LookAt(0.6 * dir, Eigen::Vector3d::Zero());
+      SensorNoise noise;
+      noise.enabled = noise_on;
+      noise.seed = static_cast<std::uint64_t>(seed++);
+      frames.push_back({RenderSensorView(scene, k, pose, noise, 1), k, pose});
+    }
+    return frames;
+  };
+  const Quantiser q = RandomQuantiser();
+  QueryCapOptions paper;
+  paper.framing = Framing::kSphere;
+  QueryCapOptions fused = paper;
+  fused.fusion = QueryFusion::kTsdf;
+  const QueryCap clean = BuildQueryCap(frames_of(false), q, paper);
+  const std::vector<DepthFrame> noisy = frames_of(true);
+  const QueryCap noisy_paper = BuildQueryCap(noisy, q, paper);
+  const QueryCap noisy_fused = BuildQueryCap(noisy, q, fused);
+  ASSERT_EQ(noisy_fused.canonical_views.size(), 5u);
+  auto difference = [&](const QueryCap& a) {  // mean |8-bit difference| where both see the box
+    double sum = 0;
+    int n = 0;
+    for (std::size_t f = 0; f < 5; ++f) {
+      const cv::Mat& x = a.canonical_views[f];
+      const cv::Mat& y = clean.canonical_views[f];
+      for (int v = 0; v < x.rows; ++v)
+        for (int u = 0; u < x.cols; ++u)
+          if (x.at<std::uint8_t>(v, u) && y.at<std::uint8_t>(v, u))
+            sum += std::abs(x.at<std::uint8_t>(v, u) - y.at<std::uint8_t>(v, u)), ++n;
+    }
+    return sum / n;
+  };
+  EXPECT_LT(difference(noisy_fused), 0.8 * difference(noisy_paper))
+      << "fused " << difference(noisy_fused) << ", paper " << difference(noisy_paper);
+  fused.views = QueryViews::kRerendered;
+  const QueryCap rerendered = BuildQueryCap(noisy, q, fused);
+  EXPECT_EQ(rerendered.canonical_views.size(), 12u);
+  EXPECT_GT(rerendered.features, 0);
+  fused.tsdf.resolution = 4;
+  EXPECT_THROW(BuildQueryCap(noisy, q, fused), Error);
+}
+
 TEST(SmoothDepth, AveragesNoiseAndStepsButKeepsJumpsAndTheSilhouette) {
   // Left half a plane at 0.70 m with 1 mm steps of noise, right half a plane 5 cm nearer,
   // background around: smoothing shrinks the noise, keeps both levels up to the jump and

@@ -4,6 +4,7 @@
 #include <cmath>
 #include <cstdint>
 #include <numbers>
+#include <optional>
 #include <opencv2/imgproc.hpp>
 
 #include "capgrasp/geometry/stats.h"
@@ -36,6 +37,7 @@ void QueryCapOptions::Validate() const {
   sift.Validate();
   if (!(sphere_distance_factor > 1)) ThrowInvalid("QueryCapOptions.sphere_distance_factor must be > 1");
   if (!(mesh_max_jump_px > 0)) ThrowInvalid("QueryCapOptions.mesh_max_jump_px must be > 0");
+  if (fusion == QueryFusion::kTsdf) tsdf.Validate();
   if (!(depth_smooth_px >= 0 && depth_smooth_px <= 10))
     ThrowInvalid("QueryCapOptions.depth_smooth_px must be in [0, 10] (0: off)");
   if (depth_median_px != 0 && (depth_median_px < 3 || depth_median_px % 2 == 0 || depth_median_px > 15))
@@ -162,6 +164,15 @@ DepthImage QueryDepth(const DepthFrame& frame, const QueryCapOptions& options) {
   return depth;
 }
 
+// Only the object's pixels (ObjectMask) of a depth image.
+DepthImage ObjectDepth(DepthImage depth) {
+  const cv::Mat mask = ObjectMask(depth);
+  for (int v = 0; v < depth.height; ++v)
+    for (int u = 0; u < depth.width; ++u)
+      if (!mask.at<std::uint8_t>(v, u)) depth.depth[static_cast<std::size_t>(v) * depth.width + u] = 0;
+  return depth;
+}
+
 Mesh RangeImageMeshOf(const DepthImage& depth, const DepthFrame& frame, double max_jump_px) {
   const cv::Mat mask = ObjectMask(depth);
   const double focal = 0.5 * (frame.intrinsics.fx + frame.intrinsics.fy);
@@ -204,44 +215,55 @@ Mesh RangeImageMesh(const DepthFrame& frame, double max_jump_px) {
 
 namespace {
 
-// QueryViews::kRerendered: the fused range-image meshes of the frames, rendered by the
-// builder's camera from the database cap's layout around the centre direction.
+// The frames' meshes rendered in `frame`, their depths averaged per pixel over those within
+// max_jump_px footprints of the nearest.
+DepthImage AverageRenders(const std::vector<EmbreeScene>& scenes, const ViewFrame& frame, double max_jump_px) {
+  std::vector<DepthImage> renders;
+  for (const EmbreeScene& scene : scenes) renders.push_back(RenderDepth(scene, frame.intrinsics, frame.camera_to_world, 1));
+  DepthImage depth = renders.front();
+  for (std::size_t p = 0; p < depth.depth.size(); ++p) {
+    float nearest = 0;
+    for (const DepthImage& r : renders)
+      if (r.depth[p] > 0 && (nearest == 0 || r.depth[p] < nearest)) nearest = r.depth[p];
+    if (nearest == 0) {
+      depth.depth[p] = 0;
+      continue;
+    }
+    const double gate = max_jump_px * nearest / frame.intrinsics.fx;
+    double sum = 0;
+    int n = 0;
+    for (const DepthImage& r : renders)
+      if (r.depth[p] > 0 && r.depth[p] - nearest <= gate) sum += r.depth[p], ++n;
+    depth.depth[p] = static_cast<float>(sum / n);
+  }
+  return depth;
+}
+
+// QueryViews::kRerendered: the fused range-image meshes of the frames (or the TSDF `volume`
+// when there is one), rendered by the builder's camera from the database cap's layout around
+// the centre direction.
 void AddRerenderedViews(std::span<const DepthFrame> frames, const Quantiser& quantiser,
                         const QueryCapOptions& options, const Eigen::Vector3d& sphere_c,
-                        double sphere_r, QueryCap* q) {
+                        double sphere_r, const TsdfVolume* volume, QueryCap* q) {
   // One scene per frame: where several frames saw a surface their depths are averaged (a
   // z-buffer over all of them would keep the nearest of their noisy copies: speckle).
   const EmbreeDevice device("threads=1");
   std::vector<EmbreeScene> scenes;
-  for (const DepthFrame& f : frames) {
-    const Mesh mesh = RangeImageMeshOf(QueryDepth(f, options), f, options.mesh_max_jump_px);
-    if (!mesh.triangles.empty()) scenes.emplace_back(device, mesh);
+  if (!volume) {
+    for (const DepthFrame& f : frames) {
+      const Mesh mesh = RangeImageMeshOf(QueryDepth(f, options), f, options.mesh_max_jump_px);
+      if (!mesh.triangles.empty()) scenes.emplace_back(device, mesh);
+    }
+    if (scenes.empty()) return;
   }
-  if (scenes.empty()) return;
   ModelViewOptions view_options;
   view_options.resolution = options.canonical.size;
   view_options.distance_factor = options.sphere_distance_factor;
   view_options.jobs = 1;
   for (const Eigen::Vector3d& dir : CapLayoutDirections(q->center_direction, q->omega)) {
     const ViewFrame frame = FrameModelView(sphere_c, sphere_r, dir, view_options);
-    std::vector<DepthImage> renders;
-    for (const EmbreeScene& scene : scenes) renders.push_back(RenderDepth(scene, frame.intrinsics, frame.camera_to_world, 1));
-    DepthImage depth = renders.front();
-    for (std::size_t p = 0; p < depth.depth.size(); ++p) {
-      float nearest = 0;
-      for (const DepthImage& r : renders)
-        if (r.depth[p] > 0 && (nearest == 0 || r.depth[p] < nearest)) nearest = r.depth[p];
-      if (nearest == 0) {
-        depth.depth[p] = 0;
-        continue;
-      }
-      const double gate = options.mesh_max_jump_px * nearest / frame.intrinsics.fx;
-      double sum = 0;
-      int n = 0;
-      for (const DepthImage& r : renders)
-        if (r.depth[p] > 0 && r.depth[p] - nearest <= gate) sum += r.depth[p], ++n;
-      depth.depth[p] = static_cast<float>(sum / n);
-    }
+    const DepthImage depth = volume ? volume->RayCast(frame.intrinsics, frame.camera_to_world)
+                                    : AverageRenders(scenes, frame, options.mesh_max_jump_px);
     const cv::Mat image8 = options.framing == Framing::kSphere
                                ? NormaliseViewDepth(depth, frame.near_m, frame.far_m)
                                : MakeSilhouetteView(depth, frame.intrinsics, options.canonical).image8;
@@ -299,17 +321,26 @@ QueryCap BuildQueryCap(std::span<const DepthFrame> frames,
   // Sphere framing: the bounding sphere of the visible points stands in for the model's.
   Eigen::Vector3d sphere_c = q.centroid;
   double sphere_r = 0;
-  if (options.framing == Framing::kSphere || options.views == QueryViews::kRerendered) {
+  if (options.framing == Framing::kSphere || options.views == QueryViews::kRerendered ||
+      options.fusion == QueryFusion::kTsdf) {
     BoundingSphere(q.points, sphere_c, sphere_r);
   }
+  std::optional<TsdfVolume> volume;
+  if (options.fusion == QueryFusion::kTsdf) {
+    TsdfOptions tsdf = options.tsdf;
+    tsdf.max_jump_px = options.mesh_max_jump_px;
+    volume.emplace(sphere_c, sphere_r, tsdf);
+    for (const DepthFrame& f : frames) volume->Integrate(ObjectDepth(QueryDepth(f, options)), f.intrinsics, f.camera_to_world);
+  }
   if (options.views == QueryViews::kRerendered) {
-    AddRerenderedViews(frames, quantiser, options, sphere_c, sphere_r, &q);
+    AddRerenderedViews(frames, quantiser, options, sphere_c, sphere_r, volume ? &*volume : nullptr, &q);
     return q;
   }
 
   for (std::size_t i = 0; i < frames.size(); ++i) {
     q.frame_bags.emplace_back(quantiser.size());
-    const DepthImage depth = QueryDepth(frames[i], options);
+    const DepthImage depth = volume ? volume->RayCast(frames[i].intrinsics, frames[i].camera_to_world)
+                                    : QueryDepth(frames[i], options);
     CanonicalView view;
     if (options.framing == Framing::kSilhouette) {
       view = MakeSilhouetteView(depth, frames[i].intrinsics, options.canonical);

@@ -8,7 +8,8 @@
 // The builder's views and these scans go through the same canonical function.
 // Options beyond the paper, measured against it and off by default: a median or a Gaussian over
 // the sensor depth, and re-rendering the scan (range-image meshes) in the builder's own camera at
-// the database cap's view layout (QueryViews::kRerendered).
+// the database cap's view layout (QueryViews::kRerendered), and fusing all frames in a TSDF
+// first (QueryFusion::kTsdf, query/tsdf.h).
 // Thread-safe: everything is per call (the Quantiser is only read).
 #pragma once
 
@@ -22,6 +23,7 @@
 #include "capgrasp/features/codebook.h"
 #include "capgrasp/features/sift.h"
 #include "capgrasp/geometry/mesh.h"
+#include "capgrasp/query/tsdf.h"
 #include "capgrasp/views/camera.h"
 #include "capgrasp/views/canonical.h"
 #include "capgrasp/views/viewpoints.h"
@@ -50,6 +52,17 @@ enum class QueryViews {
   kRerendered = 1,
 };
 
+// Whether the frames are fused before the canonical views are made.
+enum class QueryFusion {
+  kNone = 0,  // the paper's: each frame on its own
+  // Beyond the paper: every frame (after the optional median and smoothing) is integrated into
+  // one truncated signed distance volume over the scan's estimated bounding sphere (tsdf.h).
+  // With kSensorFrames each frame's depth is replaced by the volume ray-cast from its own pose
+  // (denoised, holes bridged by the other frames); with kRerendered the volume is ray-cast
+  // directly in the builder's camera at the database cap's views (no range-image meshes).
+  kTsdf = 1,
+};
+
 struct QueryCapOptions {
   // Must equal the release's framing (its parameters record it).
   Framing framing = Framing::kSilhouette;
@@ -68,6 +81,8 @@ struct QueryCapOptions {
   // removes the sensor's 1 mm steps, which a median keeps.
   double depth_smooth_px = 0;
   QueryViews views = QueryViews::kSensorFrames;
+  QueryFusion fusion = QueryFusion::kNone;
+  TsdfOptions tsdf;  // kTsdf: the volume (its max_jump_px is taken from mesh_max_jump_px)
   // kRerendered (and the smoothing's gate): neighbouring pixels are joined into triangles when their depths differ by
   // less than this many pixel footprints (z / f): steeper than about 83 degrees is a jump.
   double mesh_max_jump_px = 8.0;
