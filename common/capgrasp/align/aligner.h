@@ -147,10 +147,12 @@ struct AlignOptions {
   bool select_by_icp = true;
   // kRobustCost (IcpResult::robust_cost_m) counts the source points that find no
   // normal-compatible surface near them; kTrimmedMean (the previous default) averages only the
-  // nearest compatible pairs, so a wrong pose where few points fit can win (measured: 11 PSB and
-  // 1 YCB single views lost that way; success at Omega = 0 0.943 -> 0.974 on PSB, 0.987 -> 1.000
-  // on YCB, Omega = pi unchanged). The select path also keeps the selected start when the final
-  // ICP ends at a higher score on the same points (ICP sliding off on a few points).
+  // nearest compatible pairs, so a wrong pose where few points fit can win (the single views it
+  // lost had 13-300 points; in the clearest cases 15-35% of them within the inlier radius of
+  // the chosen pose against 60-85% at the true pose). capgrasp-eval alignment, same scans: success at Omega = 0 0.938 ->
+  // 0.974 on PSB, 0.987 -> 1.000 on YCB; Omega = pi unchanged (0.995, 1.000). The select path
+  // also keeps the selected start when the final ICP ends at a higher cost (ICP sliding off a
+  // good start on a few points).
   enum class SelectScore { kRobustCost, kTrimmedMean };
   SelectScore select_score = SelectScore::kRobustCost;
   int select_iterations = 8;
