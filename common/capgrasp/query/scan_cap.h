@@ -60,6 +60,9 @@ enum class QueryFusion {
   // With kSensorFrames each frame's depth is replaced by the volume ray-cast from its own pose
   // (denoised, holes bridged by the other frames); with kRerendered the volume is ray-cast
   // directly in the builder's camera at the database cap's views (no range-image meshes).
+  // Measured on psb-subset at pi (ring, 200 queries, one run): NN 0.340 / 0.210 with noise and
+  // 0.395 / 0.230 without, against the paper's 0.545 / 0.555; the volume adds words of its own
+  // (thin parts, ragged edges, holes), so it stays off.
   kTsdf = 1,
 };
 
