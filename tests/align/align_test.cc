@@ -263,8 +263,10 @@ TEST(Align, SymmetryRestartRecoversAHalfTurnedStart) {
     const StartChoice kept = SelectStart(v.src, v.m, starts, without);
     EXPECT_EQ(turned.start, 0);
     EXPECT_LE(turned.score_m, kept.score_m) << v.name << " axis " << axis;
-    // The selection is by residual alone: it fits about as well as the truth's own short ICP.
-    EXPECT_LT(turned.score_m, 1.1 * SelectStart(v.src, v.m, std::vector<Eigen::Isometry3d>{v.truth}, without).score_m)
+    // The selection is by residual alone: it fits about as well as the same start without the
+    // half turn (the same 5 deg / 3 mm off the truth, and the same short ICPs).
+    const Eigen::Isometry3d unturned = Pose(5, {0.3, 1, 0.2}, {0.003, 0, 0}) * v.truth;
+    EXPECT_LT(turned.score_m, 1.1 * SelectStart(v.src, v.m, std::vector<Eigen::Isometry3d>{unturned}, without).score_m)
         << v.name << " axis " << axis;
     // On the mug that fit is the true pose. (The generated fallback, three overlapping boxes with
     // buried faces sampled, has turned poses that fit as well: there only the residual is checked.)
