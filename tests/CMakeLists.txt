@@ -17,8 +17,10 @@ foreach(dir ${module_dirs})
       target_compile_definitions(${target} PRIVATE
         CAPGRASP_DEFAULT_SHARED_DATA="${CAPGRASP_DEFAULT_SHARED_DATA}"
         CAPGRASP_BINARY_DIR="${CMAKE_BINARY_DIR}")
+      # Labelled by module folder: `ctest -L align` runs one module's tests (test names are
+      # GoogleTest's Suite.Name, so `ctest -R align` would not find them).
       gtest_discover_tests(${target} DISCOVERY_TIMEOUT 60
-        PROPERTIES ENVIRONMENT "CAPGRASP_BINARY_DIR=${CMAKE_BINARY_DIR}")
+        PROPERTIES ENVIRONMENT "CAPGRASP_BINARY_DIR=${CMAKE_BINARY_DIR}" LABELS ${module})
     endif()
   endif()
 endforeach()
