@@ -142,7 +142,9 @@ the queries (macro in the JSON too). Classes of 2 or fewer members give no queri
                 of N^3 voxels, default 160, over the scan's estimated bounding sphere, after
                 any median or smoothing; alone, each frame's depth is replaced by the volume
                 ray-cast from its pose; with rerender, the volume is ray-cast in the
-                builder's camera at the database cap's views; query/tsdf.h).
+                builder's camera at the database cap's views; query/tsdf.h), dbomegaF
+                (scan mode: the database CapSets built at F x the query's Omega, F in
+                (0, 1]: caps of fewer lattice views, nearer the query's few frames).
                 Example: stop0.05,sift24,sift24+stop0.05,median5,rerender,tsdf+rerender
   --framing     scan mode: canonical framing of the release's views, when its parameters do
                 not record it (default: from the release, else silhouette)
@@ -248,6 +250,7 @@ struct Variant {
   bool rerender = false;     // scan queries: QueryViews::kRerendered
   double smooth_px = 0;      // scan queries: QueryCapOptions::depth_smooth_px
   int tsdf_resolution = 0;   // scan queries: QueryFusion::kTsdf with this many voxels a side (0: off)
+  double db_omega_scale = 1;  // scan queries: the database CapSets at this share of the query's Omega
   // Views a word must be seen in, for a cap of `members` views.
   int MinViews(std::size_t members) const {
     const int by_fraction = static_cast<int>(std::ceil(min_view_fraction * static_cast<double>(members) - 1e-9));
@@ -284,6 +287,9 @@ Variant ParseVariant(const std::string& text) {
       if (!(v.smooth_px > 0 && v.smooth_px <= 10)) throw UsageError{"--variants: " + tok + ": S in (0, 10] pixels"};
     } else if (tok == "rerender") {
       v.rerender = true;
+    } else if (tok.rfind("dbomega", 0) == 0) {
+      v.db_omega_scale = number(tok, 7);
+      if (!(v.db_omega_scale > 0 && v.db_omega_scale <= 1)) throw UsageError{"--variants: " + tok + ": F in (0, 1]"};
     } else if (tok.rfind("tsdf", 0) == 0) {
       v.tsdf_resolution = tok == "tsdf" ? capgrasp::TsdfOptions{}.resolution : static_cast<int>(number(tok, 4));
       if (v.tsdf_resolution < 16 || v.tsdf_resolution > 512) throw UsageError{"--variants: " + tok + ": N in [16, 512]"};
@@ -292,7 +298,7 @@ Variant ParseVariant(const std::string& text) {
       if (v.median_px < 3 || v.median_px % 2 == 0 || v.median_px > 15)
         throw UsageError{"--variants: " + tok + ": K odd in [3, 15]"};
     } else {
-      throw UsageError{"--variants: unknown token '" + tok + "' (paper, stopF, minvM, minfF, siftN, medianK, smoothS, rerender, tsdf, tsdfN)"};
+      throw UsageError{"--variants: unknown token '" + tok + "' (paper, stopF, minvM, minfF, siftN, medianK, smoothS, rerender, tsdf, tsdfN, dbomegaF)"};
     }
   }
   return v;
@@ -364,12 +370,16 @@ std::vector<std::vector<capgrasp::Bag>> LoadItemBags(capgrasp::store::ReleaseSto
 }
 
 std::vector<capgrasp::CapSet> MakeCapSets(const std::vector<std::vector<capgrasp::Bag>>& bags,
-                                          SolidAngle omega, int jobs, int min_views = 1) {
+                                          double omega_sr, int jobs, int min_views = 1) {
   std::vector<capgrasp::CapSet> sets(bags.size());
   capgrasp::ParallelFor(bags.size(), jobs, [&](std::size_t i) {
-    sets[i] = capgrasp::MakeCapSet(bags[i], omega, min_views);
+    sets[i] = capgrasp::MakeCapSet(bags[i], omega_sr, min_views);
   });
   return sets;
+}
+std::vector<capgrasp::CapSet> MakeCapSets(const std::vector<std::vector<capgrasp::Bag>>& bags,
+                                          SolidAngle omega, int jobs, int min_views = 1) {
+  return MakeCapSets(bags, capgrasp::Steradians(omega), jobs, min_views);
 }
 
 // The items' view bags from SIFT re-extracted on the release's stored canonical views with
@@ -890,6 +900,7 @@ int RunRetrieval(const std::vector<std::string>& argv) {
     for (const std::string& item : capgrasp::SplitString(*list, ',')) {
       Variant v = ParseVariant(item);
       if (v.median_px > 0 && mode != "scan") throw UsageError{"--variants: " + item + ": medianK is for --mode scan"};
+      if (v.db_omega_scale != 1 && mode != "scan") throw UsageError{"--variants: " + item + ": dbomegaF is for --mode scan"};
       if ((v.rerender || v.smooth_px > 0 || v.tsdf_resolution > 0) && mode != "scan")
         throw UsageError{"--variants: " + item + ": rerender, smoothS and tsdf are for --mode scan"};
       if ((v.rerender || v.tsdf_resolution > 0) && scan.camera == CameraKind::kBuilderViews)
@@ -1047,8 +1058,11 @@ int RunRetrieval(const std::vector<std::string>& argv) {
       for (std::size_t vi = 0; vi < variants.size(); ++vi) {
         const Variant& v = variants[vi];
         const auto& vcaps = caps[config_of[vi]];
-        const capgrasp::CapIndex index =
-            MakeIndex(MakeCapSets(vbags[vi], omega, jobs, v.MinViews(capgrasp::CapMembers(0, omega).size())));
+        // dbomegaF: the database caps of a smaller solid angle, nearer the query's few frames in
+        // word count (a ring of 5 frames against a cap of every lattice view within Omega).
+        const double db_omega_sr = v.db_omega_scale * capgrasp::Steradians(omega);
+        const capgrasp::CapIndex index = MakeIndex(
+            MakeCapSets(vbags[vi], db_omega_sr, jobs, v.MinViews(capgrasp::CapMembers(0, db_omega_sr).size())));
         std::vector<capgrasp::eval::QueryRanking> rankings(vcaps.size());
         std::atomic<long long> features{0}, empty{0}, words{0}, same_as_stored{0};
         std::vector<double> own_distance(vcaps.size(), 1.0);

@@ -290,6 +290,10 @@ TEST_F(EvalTool, ScanLadderDiagnosticsAreRecordedAsSuch) {
     EXPECT_TRUE(fs::exists(dir / "m0_pi_3_tsdf48+rerender_v0.png"));
   }
   EXPECT_EQ(RunTool(base + " --mode scan --variants tsdf8", dir, &err), 2);
+  EXPECT_EQ(RunTool(base + " --mode scan --variants dbomega1.5", dir, &err), 2);
+  EXPECT_NE(err.find("F in (0, 1]"), std::string::npos) << err;
+  EXPECT_EQ(RunTool(base + " --mode capset --variants dbomega0.5", dir, &err), 2);
+  EXPECT_NE(err.find("dbomegaF is for --mode scan"), std::string::npos) << err;
   EXPECT_EQ(RunTool(base + " --mode capset --variants tsdf", dir, &err), 2);
   EXPECT_EQ(RunTool(base + " --mode capset --scan-pictures " + dir.string(), dir, &err), 2);
   EXPECT_EQ(RunTool(base + " --mode scan --scan-camera builder-views --variants rerender", dir, &err), 2);
