@@ -292,7 +292,7 @@ Variant ParseVariant(const std::string& text) {
       if (!(v.db_omega_scale > 0 && v.db_omega_scale <= 1)) throw UsageError{"--variants: " + tok + ": F in (0, 1]"};
     } else if (tok.rfind("tsdf", 0) == 0) {
       v.tsdf_resolution = tok == "tsdf" ? capgrasp::TsdfOptions{}.resolution : static_cast<int>(number(tok, 4));
-      if (v.tsdf_resolution < 16 || v.tsdf_resolution > 512) throw UsageError{"--variants: " + tok + ": N in [16, 512]"};
+      if (v.tsdf_resolution < 16 || v.tsdf_resolution > 256) throw UsageError{"--variants: " + tok + ": N in [16, 256]"};
     } else if (tok.rfind("median", 0) == 0) {
       v.median_px = static_cast<int>(number(tok, 6));
       if (v.median_px < 3 || v.median_px % 2 == 0 || v.median_px > 15)
@@ -885,6 +885,9 @@ int RunRetrieval(const std::vector<std::string>& argv) {
   if (args.Has("--query") && mode != "capset") throw UsageError{"--query is for --mode capset"};
   if (auto d = args.Get("--scan-pictures")) {
     if (mode != "scan") throw UsageError{"--scan-pictures is for --mode scan"};
+    // The builder's own view function writes no query views (the release holds them).
+    if (scan.camera == CameraKind::kBuilderViews)
+      throw UsageError{"--scan-pictures needs frames (not --scan-camera builder-views)"};
     scan.pictures_dir = *d;
     if (!fs::is_directory(scan.pictures_dir))
       throw capgrasp::Error(capgrasp::ErrorKind::kIo, "--scan-pictures: no such directory " + *d);

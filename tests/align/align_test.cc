@@ -281,6 +281,10 @@ TEST(Align, SymmetryRestartRecoversAHalfTurnedStart) {
     }
   }
   EXPECT_THROW(SelectStart(v.src, v.m, std::vector<Eigen::Isometry3d>{}, AlignOptions{}), Error);
+  // No points to score with: an error, not start -1 (Align indexed its candidates with it).
+  AlignOptions no_points;
+  no_points.select_points = 0;
+  EXPECT_THROW(SelectStart(v.src, v.m, std::vector<Eigen::Isometry3d>{v.truth}, no_points), Error);
 }
 
 TEST(Align, TrimmedIcpResistsOutliers) {

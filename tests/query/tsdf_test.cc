@@ -133,6 +133,14 @@ TEST(TsdfVolume, RejectsBadInput) {
   small.width = small.height = 4;
   small.depth.assign(16, 0.5f);
   EXPECT_THROW(volume.Integrate(small, PinholeIntrinsics{}, Eigen::Isometry3d::Identity()), Error);
+  // One row: no 2 x 2 bilinear footprint (read out of bounds before it was rejected).
+  PinholeIntrinsics line_k;
+  line_k.height = 1;
+  DepthImage line;
+  line.width = line_k.width;
+  line.height = 1;
+  line.depth.assign(static_cast<std::size_t>(line_k.width), 0.5f);
+  EXPECT_THROW(volume.Integrate(line, line_k, Eigen::Isometry3d::Identity()), Error);
 }
 
 }  // namespace

@@ -486,6 +486,10 @@ StartChoice SelectStart(const AlignSource& source, const AlignModel& model, std:
     const IcpResult r = Icp(few, model, t, quick);
     if (score(r) < best.score_m) best = {i, r.transform, score(r)};
   }
+  // Every score infinite or NaN: no points to fit (select/screen points 0) or NaN points.
+  if (best.start < 0)
+    ThrowInvalid("alignment: no start hypothesis could be scored (AlignOptions select_points / screen_points "
+                 "must be > 0 and the source points finite)");
   return best;
 }
 

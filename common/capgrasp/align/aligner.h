@@ -229,17 +229,17 @@ RoughCandidate RoughAlign(const AlignSource& source, const AlignModel& model,
 IcpResult Icp(const OrientedPoints& source, const AlignModel& model,
               const Eigen::Isometry3d& initial, const IcpOptions& options);
 
-// The restart and selection stage of Align: each start turned by options.symmetry_turns,
-// screened (when there are more than refine_count hypotheses), the rest refined by the select
-// ICP; the smallest trimmed distance wins. Throws Error(kInvalidInput) for no starts.
 // The hypotheses SelectStart screens: each start turned by options.symmetry_turns (start
-// index, pose), repeats dropped (rotation within about 0.03 deg and the source centroid within
+// index, pose), repeats dropped (rotation within about 0.04 deg and the source centroid within
 // 1e-4 model radii of an earlier one): the 4 principal-axes starts are closed under the turns of
 // the model's principal frame, so their 96 turned poses are the same 24 (measured: 168 -> 96
 // hypotheses, the alignment 0.8 of the time).
 std::vector<std::pair<int, Eigen::Isometry3d>> StartHypotheses(const AlignSource& source, const AlignModel& model,
                                                                 std::span<const Eigen::Isometry3d> starts,
                                                                 const AlignOptions& options);
+// The restart and selection stage of Align: the StartHypotheses screened (when there are more
+// than refine_count), the rest refined by the select ICP; the smallest options.select_score
+// wins. Throws Error(kInvalidInput) for no starts, or when no hypothesis can be scored.
 struct StartChoice {
   int start = -1;                                             // index into the starts
   Eigen::Isometry3d pose = Eigen::Isometry3d::Identity();     // after the select ICP

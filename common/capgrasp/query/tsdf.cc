@@ -9,8 +9,9 @@
 namespace capgrasp {
 
 void TsdfOptions::Validate() const {
-  if (resolution < 16 || resolution > 512)
-    ThrowInvalid("TsdfOptions.resolution = " + std::to_string(resolution) + ": must be in [16, 512]");
+  // Two float grids: 256^3 is 128 MiB per query, the most a server should hold per call.
+  if (resolution < 16 || resolution > 256)
+    ThrowInvalid("TsdfOptions.resolution = " + std::to_string(resolution) + ": must be in [16, 256]");
   if (!(half_side_radii >= 1 && half_side_radii <= 3)) ThrowInvalid("TsdfOptions.half_side_radii must be in [1, 3]");
   if (!(truncation_voxels >= 1 && truncation_voxels <= 20))
     ThrowInvalid("TsdfOptions.truncation_voxels must be in [1, 20]");
@@ -89,6 +90,10 @@ void TsdfVolume::Integrate(const DepthImage& depth, const PinholeIntrinsics& int
       depth.depth.size() != static_cast<std::size_t>(depth.width) * depth.height)
     ThrowInvalid("TsdfVolume::Integrate: depth image " + std::to_string(depth.width) + "x" +
                  std::to_string(depth.height) + " does not match the intrinsics");
+  // The bilinear footprint needs a 2 x 2 neighbourhood.
+  if (depth.width < 2 || depth.height < 2)
+    ThrowInvalid("TsdfVolume::Integrate: depth image " + std::to_string(depth.width) + "x" +
+                 std::to_string(depth.height) + " is smaller than 2x2");
   ValidateRigidPose(camera_to_world, "TsdfVolume::Integrate camera_to_world");
   const PixelNormals pixels = ComputePixelNormals(depth, intrinsics);
   const Eigen::Isometry3d world_to_camera = camera_to_world.inverse();
@@ -127,6 +132,8 @@ void TsdfVolume::Integrate(const DepthImage& depth, const PinholeIntrinsics& int
           sum_d += bw[c] * dc;
           sum_pw += bw[c] * pixels.weight[idx[c]];
         }
+        // At the border a clamped blend can give the only valid neighbours zero weight.
+        if (!(sum_w > 0)) continue;
         const double d = sum_d / sum_w;
         // Distance along the surface normal (depth difference times cos(incidence)), so the
         // band is trunc thick whatever the angle this frame saw the surface at: a band measured

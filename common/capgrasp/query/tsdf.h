@@ -34,7 +34,7 @@
 namespace capgrasp {
 
 struct TsdfOptions {
-  // Voxels per side of the cube, in [16, 512] (160: 1.2 mm voxels for a 8.5 cm radius).
+  // Voxels per side of the cube, in [16, 256] (two float grids: 128 MiB at 256) (160: 1.2 mm voxels for a 8.5 cm radius).
   int resolution = 160;
   // Half the cube's side in estimated bounding radii, in [1, 3].
   double half_side_radii = 1.1;
