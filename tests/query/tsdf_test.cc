@@ -120,6 +120,37 @@ TEST(TsdfVolume, AThinSheetAboveABlockKeepsItsFace) {
   }
 }
 
+TEST(TsdfVolume, NoVoxelIsWrittenFromZeroWeightPixelsAtTheImageBorder) {
+  // A plane filling a small frame whose first column saw nothing, the volume reaching past the
+  // image border: a voxel projecting left of column 0's centre has only column 1 valid, with
+  // bilinear weight 0 (it once became 0/0 = NaN and every ray through it missed).
+  PinholeIntrinsics k;
+  k.width = 64;
+  k.height = 48;
+  k.fx = k.fy = 400;
+  k.cx = 31.5;
+  k.cy = 23.5;
+  DepthImage depth;
+  depth.width = k.width;
+  depth.height = k.height;
+  depth.depth.assign(static_cast<std::size_t>(k.width) * k.height, 0.6f);
+  for (int v = 0; v < k.height; ++v) depth.depth[static_cast<std::size_t>(v) * k.width] = 0;
+  const Eigen::Isometry3d pose = LookAt(Eigen::Vector3d(0, 0, 0.6), Eigen::Vector3d::Zero());
+  TsdfVolume volume(Eigen::Vector3d::Zero(), 0.1, TsdfOptions{.resolution = 64});
+  volume.Integrate(depth, k, pose);
+  int not_finite = 0, seen = 0;
+  const double h = volume.voxel_m();
+  for (int i = 0; i < 64; ++i)
+    for (int j = 0; j < 64; ++j)
+      for (int l = 0; l < 64; ++l) {
+        const double w = volume.WeightAt(h * Eigen::Vector3d(i - 31.5, j - 31.5, l - 31.5));
+        not_finite += !std::isfinite(w);
+        seen += w > 0;
+      }
+  EXPECT_EQ(not_finite, 0);
+  EXPECT_GT(seen, 1000);  // the plane's band was written
+}
+
 TEST(TsdfVolume, RejectsBadInput) {
   TsdfOptions o;
   o.resolution = 8;
