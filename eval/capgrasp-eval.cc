@@ -401,9 +401,8 @@ std::vector<std::vector<capgrasp::Bag>> ReextractedViewBags(
         throw capgrasp::Error(capgrasp::ErrorKind::kDatabase,
                               "model '" + items[i].model_name + "' view " + std::to_string(views[k].view_index) +
                                   ": stored image is not an 8-bit PNG");
-      const capgrasp::ViewFeatures f = capgrasp::ExtractSift(img, sift);
-      out[i][views[k].view_index] =
-          capgrasp::Bag::FromCodewords(quantiser.size(), quantiser.Nearest(f.descriptors));
+      int features = 0;
+      out[i][views[k].view_index] = capgrasp::CanonicalViewBag(img, quantiser, sift, &features);
     });
     progress.Advance();
   }
@@ -603,6 +602,19 @@ int NearestLatticeView(const std::array<Eigen::Vector3d, capgrasp::kNumViews>& l
 
 // Cameras AT the model's own lattice: the stored directions of the cap members of the lattice
 // view `v` (the centre first); a diagnostic layout (the database cap's exact views).
+// Per query (model i, centre k: index i * centres + k), the lattice view of the model nearest
+// that scan centre direction; computed once, the queries of every variant and Omega use it.
+std::vector<int> CentreLatticeViews(const std::vector<capgrasp::Mesh>& meshes,
+                                    const std::vector<std::array<Eigen::Vector3d, capgrasp::kNumViews>>& lattices,
+                                    int centres) {
+  std::vector<int> views;
+  for (std::size_t i = 0; i < meshes.size(); ++i) {
+    const capgrasp::MeshStats stats = capgrasp::ComputeMeshStats(meshes[i]);
+    for (int k = 0; k < centres; ++k) views.push_back(NearestLatticeView(lattices[i], ScanCentre(stats, k)));
+  }
+  return views;
+}
+
 std::vector<Eigen::Vector3d> LatticeCameraDirections(
     const std::array<Eigen::Vector3d, capgrasp::kNumViews>& lattice, int v, SolidAngle omega) {
   std::vector<Eigen::Vector3d> dirs = {lattice[v]};
@@ -978,6 +990,8 @@ int RunRetrieval(const std::vector<std::string>& argv) {
       progress.Advance();
     }
   }
+  const std::vector<int> centre_views =
+      lattices.empty() ? std::vector<int>{} : CentreLatticeViews(meshes, lattices, scan.centres);
 
   if (mode == "capset") {
     for (const Variant& v : variants) {
@@ -999,9 +1013,7 @@ int RunRetrieval(const std::vector<std::string>& argv) {
           std::vector<capgrasp::eval::QueryRanking> rankings(items.size() * c);
           capgrasp::ParallelFor(rankings.size(), jobs, [&](std::size_t q) {
             const std::size_t i = q / c;
-            const int k = static_cast<int>(q % c);
-            const int view = NearestLatticeView(lattices[i], ScanCentre(capgrasp::ComputeMeshStats(meshes[i]), k));
-            const capgrasp::Bag& cap = sets[i].caps[sets[i].caps.size() == 1 ? 0 : view];
+            const capgrasp::Bag& cap = sets[i].caps[sets[i].caps.size() == 1 ? 0 : centre_views[q]];
             rankings[q].query_item = static_cast<int>(i);
             for (const auto& m : index.MatchAll(cap)) rankings[q].results.push_back({m.model, m.distance});
           });
@@ -1080,12 +1092,10 @@ int RunRetrieval(const std::vector<std::string>& argv) {
           rankings[q].query_item = static_cast<int>(i);
           for (const auto& m : index.MatchAll(cap)) rankings[q].results.push_back({m.model, m.distance});
           own_distance[q] = rankings[q].results[i].distance;
-          if (!lattices.empty()) {
-            // The query's model's stored cap at the lattice view nearest the scan's centre.
-            const int k = static_cast<int>(q % scan.centres);
-            const int view = NearestLatticeView(lattices[i], ScanCentre(capgrasp::ComputeMeshStats(meshes[i]), k));
-            if (cap == capgrasp::MakeCap(vbags[vi][i], view, capgrasp::Steradians(omega), min_views)) ++same_as_stored;
-          }
+          // The query's model's stored cap at the lattice view nearest the scan's centre.
+          if (!centre_views.empty() &&
+              cap == capgrasp::MakeCap(vbags[vi][i], centre_views[q], capgrasp::Steradians(omega), min_views))
+            ++same_as_stored;
         });
         double mean_own = 0;
         for (double d : own_distance) mean_own += d / static_cast<double>(own_distance.size());
