@@ -8,6 +8,7 @@
 #include <Eigen/Core>
 #include <Eigen/Geometry>
 #include <algorithm>
+#include <cctype>
 #include <array>
 #include <atomic>
 #include <cmath>
@@ -38,6 +39,7 @@
 #include "capgrasp/features/bag.h"
 #include "capgrasp/features/codebook.h"
 #include "capgrasp/features/sift.h"
+#include "capgrasp/features/weighted_distance.h"
 #include "capgrasp/geometry/mesh.h"
 #include "capgrasp/geometry/stats.h"
 #include "capgrasp/query/scan_cameras.h"
@@ -144,7 +146,13 @@ the queries (macro in the JSON too). Classes of 2 or fewer members give no queri
                 ray-cast from its pose; with rerender, the volume is ray-cast in the
                 builder's camera at the database cap's views; query/tsdf.h), dbomegaF
                 (scan mode: the database CapSets built at F x the query's Omega, F in
-                (0, 1]: caps of fewer lattice views, nearer the query's few frames).
+                (0, 1]: caps of fewer lattice views, nearer the query's few frames), idf
+                (words weighted log(N / n) over the N database caps of the search's Omega,
+                n of which hold the word, in a weighted Jaccard; features/weighted_distance.h),
+                tverskyB (database-only words weigh B in (0, 1] in the distance: Tversky's
+                ratio, forgiving database words a partial query did not see), maK (each
+                SIFT feature adds the words of its K nearest codewords, both sides: multiple
+                assignment against quantisation noise; database views re-extracted).
                 Example: stop0.05,sift24,sift24+stop0.05,median5,rerender,tsdf+rerender
   --framing     scan mode: canonical framing of the release's views, when its parameters do
                 not record it (default: from the release, else silhouette)
@@ -246,11 +254,26 @@ struct Variant {
   int min_views = 1;
   double min_view_fraction = 0;
   int sift_max = 0;          // 0: the release's features
+  int words_per_feature = 1;  // maK: each feature to its K nearest codewords, both sides
   int median_px = 0;
   bool rerender = false;     // scan queries: QueryViews::kRerendered
   double smooth_px = 0;      // scan queries: QueryCapOptions::depth_smooth_px
   int tsdf_resolution = 0;   // scan queries: QueryFusion::kTsdf with this many voxels a side (0: off)
   double db_omega_scale = 1;  // scan queries: the database CapSets at this share of the query's Omega
+  bool idf = false;           // idf: words weighted log(N / n) over the database caps (weighted_distance.h)
+  double tversky_beta = 1;    // tverskyB: database-only words weigh B (1: Jaccard)
+  bool PaperDistance() const { return !idf && tversky_beta == 1; }
+  // The distance options for a database of caps (idf needs them).
+  capgrasp::CapDistanceOptions Distance(const std::vector<capgrasp::CapSet>& sets) const {
+    capgrasp::CapDistanceOptions o;
+    o.beta = tversky_beta;
+    if (idf) {
+      std::vector<capgrasp::Bag> all;
+      for (const auto& s : sets) all.insert(all.end(), s.caps.begin(), s.caps.end());
+      o.weights = capgrasp::IdfWeights(all);
+    }
+    return o;
+  }
   // Views a word must be seen in, for a cap of `members` views.
   int MinViews(std::size_t members) const {
     const int by_fraction = static_cast<int>(std::ceil(min_view_fraction * static_cast<double>(members) - 1e-9));
@@ -290,6 +313,14 @@ Variant ParseVariant(const std::string& text) {
     } else if (tok.rfind("dbomega", 0) == 0) {
       v.db_omega_scale = number(tok, 7);
       if (!(v.db_omega_scale > 0 && v.db_omega_scale <= 1)) throw UsageError{"--variants: " + tok + ": F in (0, 1]"};
+    } else if (tok.rfind("ma", 0) == 0 && tok.size() > 2 && std::isdigit(static_cast<unsigned char>(tok[2]))) {
+      v.words_per_feature = static_cast<int>(number(tok, 2));
+      if (v.words_per_feature < 1 || v.words_per_feature > 16) throw UsageError{"--variants: " + tok + ": K in [1, 16]"};
+    } else if (tok == "idf") {
+      v.idf = true;
+    } else if (tok.rfind("tversky", 0) == 0) {
+      v.tversky_beta = number(tok, 7);
+      if (!(v.tversky_beta > 0 && v.tversky_beta <= 1)) throw UsageError{"--variants: " + tok + ": B in (0, 1]"};
     } else if (tok.rfind("tsdf", 0) == 0) {
       v.tsdf_resolution = tok == "tsdf" ? capgrasp::TsdfOptions{}.resolution : static_cast<int>(number(tok, 4));
       if (v.tsdf_resolution < 16 || v.tsdf_resolution > 256) throw UsageError{"--variants: " + tok + ": N in [16, 256]"};
@@ -298,7 +329,7 @@ Variant ParseVariant(const std::string& text) {
       if (v.median_px < 3 || v.median_px % 2 == 0 || v.median_px > 15)
         throw UsageError{"--variants: " + tok + ": K odd in [3, 15]"};
     } else {
-      throw UsageError{"--variants: unknown token '" + tok + "' (paper, stopF, minvM, minfF, siftN, medianK, smoothS, rerender, tsdf, tsdfN, dbomegaF)"};
+      throw UsageError{"--variants: unknown token '" + tok + "' (paper, stopF, minvM, minfF, siftN, medianK, smoothS, rerender, tsdf, tsdfN, dbomegaF, idf, tverskyB, maK)"};
     }
   }
   return v;
@@ -386,9 +417,12 @@ std::vector<capgrasp::CapSet> MakeCapSets(const std::vector<std::vector<capgrasp
 // `sift` (a variant's keypoint cap), quantised on the release's codebook.
 std::vector<std::vector<capgrasp::Bag>> ReextractedViewBags(
     capgrasp::store::ReleaseStore& release, const std::vector<Item>& items,
-    const capgrasp::Quantiser& quantiser, const capgrasp::SiftOptions& sift, int jobs, bool quiet) {
+    const capgrasp::Quantiser& quantiser, const capgrasp::SiftOptions& sift, int jobs, bool quiet,
+    int words_per_feature = 1) {
   std::vector<std::vector<capgrasp::Bag>> out(items.size());
-  capgrasp::Progress progress("sift max " + std::to_string(sift.max_features), items.size(), quiet);
+  capgrasp::Progress progress("sift max " + std::to_string(sift.max_features) + ", words per feature " +
+                                  std::to_string(words_per_feature),
+                              items.size(), quiet);
   for (std::size_t i = 0; i < items.size(); ++i) {
     const auto views = release.Views(items[i].model_id);  // the database: one thread
     if (views.size() != static_cast<std::size_t>(capgrasp::kNumViews))
@@ -402,7 +436,7 @@ std::vector<std::vector<capgrasp::Bag>> ReextractedViewBags(
                               "model '" + items[i].model_name + "' view " + std::to_string(views[k].view_index) +
                                   ": stored image is not an 8-bit PNG");
       int features = 0;
-      out[i][views[k].view_index] = capgrasp::CanonicalViewBag(img, quantiser, sift, &features);
+      out[i][views[k].view_index] = capgrasp::CanonicalViewBag(img, quantiser, sift, &features, words_per_feature);
     });
     progress.Advance();
   }
@@ -417,13 +451,13 @@ class VariantBags {
   VariantBags(capgrasp::store::ReleaseStore& release, const std::vector<Item>& items,
               std::vector<std::vector<capgrasp::Bag>> paper, int jobs, bool quiet)
       : release_(release), items_(items), jobs_(jobs), quiet_(quiet) {
-    bags_[0] = std::move(paper);
+    bags_[{0, 1}] = std::move(paper);
   }
-  const std::vector<std::vector<capgrasp::Bag>>& Paper() { return bags_.at(0); }
+  const std::vector<std::vector<capgrasp::Bag>>& Paper() { return bags_.at({0, 1}); }
   // View bags of a variant (stopwords removed).
   std::vector<std::vector<capgrasp::Bag>> ViewBags(const Variant& v, const capgrasp::Quantiser* quantiser,
                                                    const capgrasp::SiftOptions& release_sift) {
-    std::vector<std::vector<capgrasp::Bag>> bags = Base(v.sift_max, quantiser, release_sift);
+    std::vector<std::vector<capgrasp::Bag>> bags = Base(v.sift_max, v.words_per_feature, quantiser, release_sift);
     if (v.stop_fraction > 0) {
       const capgrasp::Bag keep = Mask(v);
       for (auto& model : bags)
@@ -433,7 +467,7 @@ class VariantBags {
   }
   // The stopword keep-mask of a variant (all words when it has none).
   capgrasp::Bag Mask(const Variant& v) {
-    const auto& base = bags_.at(v.sift_max);
+    const auto& base = bags_.at({v.sift_max, v.words_per_feature});
     const int bits = base.front().front().num_bits();
     if (v.stop_fraction <= 0) {
       capgrasp::Bag all(bits);
@@ -446,21 +480,24 @@ class VariantBags {
   }
 
  private:
-  const std::vector<std::vector<capgrasp::Bag>>& Base(int sift_max, const capgrasp::Quantiser* quantiser,
+  const std::vector<std::vector<capgrasp::Bag>>& Base(int sift_max, int words_per_feature,
+                                                      const capgrasp::Quantiser* quantiser,
                                                       const capgrasp::SiftOptions& release_sift) {
-    if (auto it = bags_.find(sift_max); it != bags_.end()) return it->second;
+    if (auto it = bags_.find({sift_max, words_per_feature}); it != bags_.end()) return it->second;
     if (!quantiser)
-      throw capgrasp::Error(capgrasp::ErrorKind::kInvalidInput, "siftN variants need the release's codebook");
+      throw capgrasp::Error(capgrasp::ErrorKind::kInvalidInput, "siftN and maK variants need the release's codebook");
     capgrasp::SiftOptions sift = release_sift;
     sift.max_features = sift_max;
-    return bags_[sift_max] = ReextractedViewBags(release_, items_, *quantiser, sift, jobs_, quiet_);
+    return bags_[{sift_max, words_per_feature}] =
+               ReextractedViewBags(release_, items_, *quantiser, sift, jobs_, quiet_, words_per_feature);
   }
 
   capgrasp::store::ReleaseStore& release_;
   const std::vector<Item>& items_;
   int jobs_;
   bool quiet_;
-  std::map<int, std::vector<std::vector<capgrasp::Bag>>> bags_;  // by sift_max (0: stored)
+  // by (sift_max, words_per_feature); (0, 1): the stored bags
+  std::map<std::pair<int, int>, std::vector<std::vector<capgrasp::Bag>>> bags_;
 };
 
 capgrasp::CapIndex MakeIndex(const std::vector<capgrasp::CapSet>& sets) {
@@ -469,13 +506,31 @@ capgrasp::CapIndex MakeIndex(const std::vector<capgrasp::CapSet>& sets) {
   return index;
 }
 
+// Every model's distance to `cap`: eq. 1 by the popcount index, or by the weighted distance of
+// a variant (idf, tverskyB) when it has one.
+void RankAll(const capgrasp::CapIndex& index, const std::optional<capgrasp::WeightedCapIndex>& weighted,
+             const capgrasp::Bag& cap, capgrasp::eval::QueryRanking* ranking) {
+  if (weighted) {
+    const std::vector<double> d = weighted->DistancesTo(cap);
+    for (std::size_t m = 0; m < d.size(); ++m) ranking->results.push_back({static_cast<int>(m), d[m]});
+  } else {
+    for (const auto& m : index.MatchAll(cap)) ranking->results.push_back({m.model, m.distance});
+  }
+}
+
 RetrievalResult CapSetRetrieval(const capgrasp::eval::Labels& labels,
                                 const std::vector<std::vector<capgrasp::Bag>>& bags,
                                 SolidAngle omega, const capgrasp::eval::RetrievalOptions& options,
                                 int jobs, bool quiet, int min_views = 1,
-                                double* words_per_cap = nullptr) {
+                                double* words_per_cap = nullptr,
+                                const capgrasp::CapDistanceOptions& distance = {}) {
   const std::vector<capgrasp::CapSet> sets = MakeCapSets(bags, omega, jobs, min_views);
   const capgrasp::CapIndex index = MakeIndex(sets);
+  std::optional<capgrasp::WeightedCapIndex> weighted;
+  if (!distance.IsJaccard()) {
+    weighted.emplace(distance);
+    for (const auto& s : sets) weighted->Add(s);
+  }
   if (words_per_cap) {
     double total = 0, caps = 0;
     for (const auto& set : sets)
@@ -486,8 +541,12 @@ RetrievalResult CapSetRetrieval(const capgrasp::eval::Labels& labels,
   std::vector<double> matrix(n * n);
   capgrasp::Progress progress("capset " + std::string(capgrasp::SolidAngleName(omega)), n, quiet);
   capgrasp::ParallelFor(n, jobs, [&](std::size_t q) {
-    const std::vector<capgrasp::CapMatch> matches = index.MatchAll(sets[q]);
-    for (const auto& m : matches) matrix[q * n + m.model] = m.distance;
+    if (weighted) {
+      const std::vector<double> d = weighted->DistancesTo(sets[q]);
+      std::copy(d.begin(), d.end(), matrix.begin() + static_cast<std::ptrdiff_t>(q * n));
+    } else {
+      for (const auto& m : index.MatchAll(sets[q])) matrix[q * n + m.model] = m.distance;
+    }
     progress.Advance();
   });
   progress.Finish();
@@ -728,7 +787,8 @@ std::vector<std::vector<capgrasp::QueryCap>> ScanQueries(
                 configs[cfg].framing == capgrasp::Framing::kSphere
                     ? v.image8
                     : capgrasp::MakeSilhouetteView(v.depth, v.frame.intrinsics, configs[cfg].canonical).image8;
-            q.frame_bags.push_back(capgrasp::CanonicalViewBag(image8, quantiser, configs[cfg].sift, &q.features));
+            q.frame_bags.push_back(capgrasp::CanonicalViewBag(image8, quantiser, configs[cfg].sift, &q.features,
+                                                                  configs[cfg].words_per_feature));
             q.cap |= q.frame_bags.back();
           }
           caps[cfg][i * c + k] = std::move(q);
@@ -957,7 +1017,7 @@ int RunRetrieval(const std::vector<std::string>& argv) {
   if (mode != "baselines") bags.emplace(release, items, LoadItemBags(release, items), jobs, quiet);
   std::optional<capgrasp::Codebook> codebook;
   std::optional<capgrasp::Quantiser> quantiser;
-  if (mode == "scan" || std::any_of(variants.begin(), variants.end(), [](const Variant& v) { return v.sift_max > 0; })) {
+  if (mode == "scan" || std::any_of(variants.begin(), variants.end(), [](const Variant& v) { return v.sift_max > 0 || v.words_per_feature > 1; })) {
     codebook = capgrasp::store::LoadCodebook(release.db());
     if (!codebook)
       throw capgrasp::Error(capgrasp::ErrorKind::kInvalidInput,
@@ -1007,6 +1067,11 @@ int RunRetrieval(const std::vector<std::string>& argv) {
           // view nearest each scan centre direction) against every CapSet (eq. 1), no sensor.
           const std::vector<capgrasp::CapSet> sets = MakeCapSets(vbags, omega, jobs, min_views);
           const capgrasp::CapIndex index = MakeIndex(sets);
+          std::optional<capgrasp::WeightedCapIndex> weighted;
+          if (!v.PaperDistance()) {
+            weighted.emplace(v.Distance(sets));
+            for (const auto& s : sets) weighted->Add(s);
+          }
           for (const auto& set : sets)
             for (const auto& cap : set.caps) words += cap.Count() / static_cast<double>(set.caps.size() * sets.size());
           const int c = scan.centres;
@@ -1015,7 +1080,7 @@ int RunRetrieval(const std::vector<std::string>& argv) {
             const std::size_t i = q / c;
             const capgrasp::Bag& cap = sets[i].caps[sets[i].caps.size() == 1 ? 0 : centre_views[q]];
             rankings[q].query_item = static_cast<int>(i);
-            for (const auto& m : index.MatchAll(cap)) rankings[q].results.push_back({m.model, m.distance});
+            RankAll(index, weighted, cap, &rankings[q]);
           });
           records.push_back({"capset", "capset", std::string(capgrasp::SolidAngleName(omega)),
                              capgrasp::eval::EvaluateRankings(labels, rankings, options),
@@ -1025,7 +1090,9 @@ int RunRetrieval(const std::vector<std::string>& argv) {
                              v.name, "single-cap"});
           continue;
         }
-        RetrievalResult result = CapSetRetrieval(labels, vbags, omega, options, jobs, quiet, min_views, &words);
+        capgrasp::CapDistanceOptions distance;
+        if (!v.PaperDistance()) distance = v.Distance(MakeCapSets(vbags, omega, jobs, min_views));
+        RetrievalResult result = CapSetRetrieval(labels, vbags, omega, options, jobs, quiet, min_views, &words, distance);
         records.push_back({"capset", "capset", std::string(capgrasp::SolidAngleName(omega)),
                            std::move(result), Fixed(words, 1) + note_words, v.name, "capset"});
       }
@@ -1038,14 +1105,15 @@ int RunRetrieval(const std::vector<std::string>& argv) {
     // Distinct query-side options (keypoint cap, median) of the variants: one cap build each.
     std::vector<capgrasp::QueryCapOptions> configs;
     std::vector<std::size_t> config_of;
-    std::vector<std::tuple<int, int, bool, double, int>> keys;
+    std::vector<std::tuple<int, int, bool, double, int, int>> keys;
     for (const Variant& v : variants) {
-      const std::tuple<int, int, bool, double, int> key{v.sift_max, v.median_px, v.rerender, v.smooth_px,
-                                                        v.tsdf_resolution};
+      const std::tuple<int, int, bool, double, int, int> key{v.sift_max, v.median_px, v.rerender, v.smooth_px,
+                                                             v.tsdf_resolution, v.words_per_feature};
       auto it = std::find(keys.begin(), keys.end(), key);
       if (it == keys.end()) {
         capgrasp::QueryCapOptions o = release_query;
         if (v.sift_max > 0) o.sift.max_features = v.sift_max;
+        o.words_per_feature = v.words_per_feature;
         o.depth_median_px = v.median_px;
         o.depth_smooth_px = v.smooth_px;
         o.views = v.rerender ? capgrasp::QueryViews::kRerendered : capgrasp::QueryViews::kSensorFrames;
@@ -1076,8 +1144,14 @@ int RunRetrieval(const std::vector<std::string>& argv) {
         // dbomegaF: the database caps of a smaller solid angle, nearer the query's few frames in
         // word count (a ring of 5 frames against a cap of every lattice view within Omega).
         const double db_omega_sr = v.db_omega_scale * capgrasp::Steradians(omega);
-        const capgrasp::CapIndex index = MakeIndex(
-            MakeCapSets(vbags[vi], db_omega_sr, jobs, v.MinViews(capgrasp::CapMembers(0, db_omega_sr).size())));
+        const std::vector<capgrasp::CapSet> db_sets =
+            MakeCapSets(vbags[vi], db_omega_sr, jobs, v.MinViews(capgrasp::CapMembers(0, db_omega_sr).size()));
+        const capgrasp::CapIndex index = MakeIndex(db_sets);
+        std::optional<capgrasp::WeightedCapIndex> weighted;
+        if (!v.PaperDistance()) {
+          weighted.emplace(v.Distance(db_sets));
+          for (const auto& s : db_sets) weighted->Add(s);
+        }
         std::vector<capgrasp::eval::QueryRanking> rankings(vcaps.size());
         std::atomic<long long> features{0}, empty{0}, words{0}, same_as_stored{0};
         std::vector<double> own_distance(vcaps.size(), 1.0);
@@ -1090,7 +1164,7 @@ int RunRetrieval(const std::vector<std::string>& argv) {
           if (cap.Empty()) ++empty;
           const std::size_t i = q / scan.centres;
           rankings[q].query_item = static_cast<int>(i);
-          for (const auto& m : index.MatchAll(cap)) rankings[q].results.push_back({m.model, m.distance});
+          RankAll(index, weighted, cap, &rankings[q]);
           own_distance[q] = rankings[q].results[i].distance;
           // The query's model's stored cap at the lattice view nearest the scan's centre.
           if (!centre_views.empty() &&

@@ -208,14 +208,16 @@ TEST_F(EvalTool, VariantsAreMeasuredBesideThePaper) {
   const std::string cmd = "retrieval --db " + (dir / "r.db").string() + " --classes " +
                           (dir / "c.cla").string() +
                           " --mode capset --omega pi,4pi --baselines none --quiet"
-                          " --variants minv2,stop0.5,paper --json " + (dir / "o.json").string() +
+                          " --variants minv2,stop0.5,paper,idf --json " + (dir / "o.json").string() +
                           " --plot " + (dir / "o.png").string();
   ASSERT_EQ(RunTool(cmd, dir, &err, &out), 0) << err;
   std::ifstream f(dir / "o.json");
   const nlohmann::json j = nlohmann::json::parse(f);
-  ASSERT_EQ(j["records"].size(), 6u);  // paper once, first
-  const char* variants[3] = {"paper", "minv2", "stop0.5"};
-  for (int i = 0; i < 6; ++i) {
+  ASSERT_EQ(j["records"].size(), 8u);  // paper once, first
+  // idf: the class words are shared by a third of the caps, each view's own word by few, so
+  // class-mates still rank first under the weighted distance.
+  const char* variants[4] = {"paper", "minv2", "stop0.5", "idf"};
+  for (int i = 0; i < 8; ++i) {
     const auto& r = j["records"][i];
     EXPECT_EQ(r["variant"], variants[i / 2]);
     EXPECT_EQ(r["omega"], i % 2 ? "4pi" : "pi");
@@ -295,6 +297,10 @@ TEST_F(EvalTool, ScanLadderDiagnosticsAreRecordedAsSuch) {
   EXPECT_EQ(RunTool(base + " --mode capset --variants dbomega0.5", dir, &err), 2);
   EXPECT_NE(err.find("dbomegaF is for --mode scan"), std::string::npos) << err;
   EXPECT_EQ(RunTool(base + " --mode capset --variants tsdf", dir, &err), 2);
+  EXPECT_EQ(RunTool(base + " --mode capset --variants tversky1.5", dir, &err), 2);
+  EXPECT_NE(err.find("B in (0, 1]"), std::string::npos) << err;
+  EXPECT_EQ(RunTool(base + " --mode capset --variants ma0", dir, &err), 2);
+  EXPECT_NE(err.find("K in [1, 16]"), std::string::npos) << err;
   EXPECT_EQ(RunTool(base + " --mode capset --scan-pictures " + dir.string(), dir, &err), 2);
   EXPECT_EQ(RunTool(base + " --mode scan --scan-camera builder-views --variants rerender", dir, &err), 2);
   EXPECT_NE(err.find("need frames"), std::string::npos) << err;

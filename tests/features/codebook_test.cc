@@ -1,5 +1,7 @@
 #include <gtest/gtest.h>
 
+#include <algorithm>
+#include <cmath>
 #include <random>
 
 #include "capgrasp/features/codebook.h"
@@ -64,6 +66,31 @@ TEST(Codebook, QuantiseIsTheExactNearestWord) {
   }
   EXPECT_EQ(Quantiser(cb).Nearest(desc, 1), got);
   EXPECT_TRUE(Quantise(cb, {}, 1).empty());
+}
+
+TEST(Codebook, NearestWordsAreTheKNearestInOrder) {
+  std::mt19937_64 rng(5);
+  Codebook cb;
+  cb.words = FloatRows(50, 128);
+  for (float& v : cb.words.data) v = static_cast<float>(rng() % 200);
+  std::vector<std::uint8_t> desc(20 * 128);
+  for (auto& b : desc) b = static_cast<std::uint8_t>(rng() % 200);
+  const Quantiser q(cb);
+  const auto three = q.NearestWords(desc, 3);
+  ASSERT_EQ(three.size(), 60u);
+  for (int i = 0; i < 20; ++i) {
+    std::vector<std::pair<double, int>> d;
+    for (int w = 0; w < 50; ++w) {
+      double s = 0;
+      for (int k = 0; k < 128; ++k) s += std::pow(double(desc[i * 128 + k]) - cb.words.row(w)[k], 2);
+      d.push_back({s, w});
+    }
+    std::sort(d.begin(), d.end());
+    for (int j = 0; j < 3; ++j) EXPECT_EQ(three[i * 3 + j], d[j].second) << "feature " << i << " rank " << j;
+  }
+  EXPECT_EQ(q.NearestWords(desc, 1), q.Nearest(desc));
+  EXPECT_THROW(q.NearestWords(desc, 0), Error);
+  EXPECT_THROW(q.NearestWords(desc, 51), Error);
 }
 
 TEST(Codebook, KMeansFindsSeparatedClusters) {

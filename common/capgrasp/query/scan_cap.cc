@@ -38,6 +38,8 @@ void QueryCapOptions::Validate() const {
   if (!(sphere_distance_factor > 1)) ThrowInvalid("QueryCapOptions.sphere_distance_factor must be > 1");
   if (!(mesh_max_jump_px > 0)) ThrowInvalid("QueryCapOptions.mesh_max_jump_px must be > 0");
   if (fusion == QueryFusion::kTsdf) tsdf.Validate();
+  if (words_per_feature < 1 || words_per_feature > 16)
+    ThrowInvalid("QueryCapOptions.words_per_feature = " + std::to_string(words_per_feature) + ": must be in [1, 16]");
   if (!(depth_smooth_px >= 0 && depth_smooth_px <= 10))
     ThrowInvalid("QueryCapOptions.depth_smooth_px must be in [0, 10] (0: off)");
   if (depth_median_px != 0 && (depth_median_px < 3 || depth_median_px % 2 == 0 || depth_median_px > 15))
@@ -111,11 +113,11 @@ std::vector<Eigen::Vector3d> BackProject(const DepthFrame& frame, int stride) {
 }
 
 Bag CanonicalViewBag(const cv::Mat& image8, const Quantiser& quantiser, const SiftOptions& sift,
-                     int* features) {
+                     int* features, int words_per_feature) {
   const ViewFeatures f = ExtractSift(image8, sift);
   *features += f.count();
   if (f.count() == 0) return Bag(quantiser.size());
-  return Bag::FromCodewords(quantiser.size(), quantiser.Nearest(f.descriptors));
+  return Bag::FromCodewords(quantiser.size(), quantiser.NearestWords(f.descriptors, words_per_feature));
 }
 
 DepthImage SmoothDepth(const DepthImage& depth, double sigma_px, double max_jump_px,
@@ -270,7 +272,7 @@ void AddRerenderedViews(std::span<const DepthFrame> frames, const Quantiser& qua
     q->view_directions.push_back(dir.normalized());
     q->canonical_views.push_back(image8);
     q->frame_bags.push_back(depth.CountHits() == 0 ? Bag(quantiser.size())
-                                                   : CanonicalViewBag(image8, quantiser, options.sift, &q->features));
+                                                   : CanonicalViewBag(image8, quantiser, options.sift, &q->features, options.words_per_feature));
     q->cap |= q->frame_bags.back();
   }
 }
@@ -351,7 +353,7 @@ QueryCap BuildQueryCap(std::span<const DepthFrame> frames,
     }
     q.canonical_views.push_back(view.image8);
     if (view.pixels == 0) continue;
-    q.frame_bags.back() = CanonicalViewBag(view.image8, quantiser, options.sift, &q.features);
+    q.frame_bags.back() = CanonicalViewBag(view.image8, quantiser, options.sift, &q.features, options.words_per_feature);
     q.cap |= q.frame_bags.back();
   }
   return q;

@@ -85,6 +85,9 @@ struct QueryCapOptions {
   double depth_smooth_px = 0;
   QueryViews views = QueryViews::kSensorFrames;
   QueryFusion fusion = QueryFusion::kNone;
+  // Beyond the paper (1 = the paper's): each feature adds the words of its this many nearest
+  // codewords (Quantiser::NearestWords); the database's view bags must be made alike.
+  int words_per_feature = 1;
   TsdfOptions tsdf;  // kTsdf: the volume (its max_jump_px is taken from mesh_max_jump_px)
   // kRerendered (and the smoothing's gate): neighbouring pixels are joined into triangles when their depths differ by
   // less than this many pixel footprints (z / f): steeper than about 83 degrees is a jump.
@@ -109,10 +112,11 @@ struct QueryCap {
   std::vector<Eigen::Vector3d> points;   // object points (world, metres), every 2nd pixel
 };
 
-// The bag of one canonical 8-bit view: its SIFT features (`sift`) quantised on `quantiser`;
+// The bag of one canonical 8-bit view: its SIFT features (`sift`) quantised on `quantiser`
+// (each to its words_per_feature nearest codewords);
 // adds the feature count to *features. An empty bag for a view without features.
 Bag CanonicalViewBag(const cv::Mat& image8, const Quantiser& quantiser, const SiftOptions& sift,
-                     int* features);
+                     int* features, int words_per_feature = 1);
 
 // The masked median of QueryCapOptions::depth_median_px on a CV_16UC1 millimetre image
 // (window: odd, >= 3; 0 and missing pixels never enter a median).

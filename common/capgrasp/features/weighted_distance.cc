@@ -1,0 +1,112 @@
+#include "capgrasp/features/weighted_distance.h"
+
+#include <algorithm>
+#include <bit>
+#include <cmath>
+#include <limits>
+#include <string>
+
+#include "capgrasp/util/error.h"
+
+namespace capgrasp {
+
+void CapDistanceOptions::Validate(int num_bits) const {
+  if (!weights.empty() && static_cast<int>(weights.size()) != num_bits)
+    throw Error(ErrorKind::kInvalidInput, "cap distance: " + std::to_string(weights.size()) +
+                                              " word weights for bags of " + std::to_string(num_bits) + " bits");
+  for (std::size_t j = 0; j < weights.size(); ++j)
+    if (!(weights[j] >= 0 && std::isfinite(weights[j])))
+      throw Error(ErrorKind::kInvalidInput, "cap distance: weight of word " + std::to_string(j) + " is not a finite value >= 0");
+  if (!(alpha > 0 && std::isfinite(alpha))) throw Error(ErrorKind::kInvalidInput, "cap distance: alpha must be > 0");
+  if (!(beta > 0 && std::isfinite(beta))) throw Error(ErrorKind::kInvalidInput, "cap distance: beta must be > 0");
+}
+
+std::vector<double> IdfWeights(std::span<const Bag> caps) {
+  if (caps.empty()) throw Error(ErrorKind::kInvalidInput, "IdfWeights: no caps");
+  const int bits = caps.front().num_bits();
+  std::vector<int> n(static_cast<std::size_t>(bits), 0);
+  for (const Bag& c : caps) {
+    if (c.num_bits() != bits)
+      throw Error(ErrorKind::kInvalidInput, "IdfWeights: caps of " + std::to_string(c.num_bits()) + " and " +
+                                                std::to_string(bits) + " bits");
+    const auto& w = c.words();
+    for (std::size_t k = 0; k < w.size(); ++k)
+      for (std::uint64_t x = w[k]; x; x &= x - 1) ++n[k * 64 + static_cast<std::size_t>(std::countr_zero(x))];
+  }
+  std::vector<double> out(n.size());
+  const double total = static_cast<double>(caps.size());
+  for (std::size_t j = 0; j < n.size(); ++j) out[j] = std::log(total / std::max(1, n[j]));
+  return out;
+}
+
+namespace {
+
+// w(A n B), or |A n B| without weights.
+double WeightedIntersection(const Bag& a, const Bag& b, const std::vector<double>& weights) {
+  const auto& x = a.words();
+  const auto& y = b.words();
+  if (weights.empty()) {
+    int count = 0;
+    for (std::size_t k = 0; k < x.size(); ++k) count += std::popcount(x[k] & y[k]);
+    return count;
+  }
+  double sum = 0;
+  for (std::size_t k = 0; k < x.size(); ++k)
+    for (std::uint64_t m = x[k] & y[k]; m; m &= m - 1)
+      sum += weights[k * 64 + static_cast<std::size_t>(std::countr_zero(m))];
+  return sum;
+}
+
+}  // namespace
+
+double WeightedCount(const Bag& a, const CapDistanceOptions& options) {
+  if (options.weights.empty()) return a.Count();
+  return WeightedIntersection(a, a, options.weights);
+}
+
+double CapDistance(const Bag& query, double query_weight, const Bag& cap, double cap_weight,
+                   const CapDistanceOptions& options) {
+  if (query.num_bits() != cap.num_bits())
+    throw Error(ErrorKind::kInvalidInput, "cap distance: bags of " + std::to_string(query.num_bits()) + " and " +
+                                              std::to_string(cap.num_bits()) + " bits");
+  const double i = WeightedIntersection(query, cap, options.weights);
+  const double denominator = i + options.alpha * (query_weight - i) + options.beta * (cap_weight - i);
+  // Empty bags (or only zero-weight words on both sides): no evidence of similarity.
+  if (!(denominator > 0)) return 1.0;
+  return std::clamp(1.0 - i / denominator, 0.0, 1.0);
+}
+
+double CapDistance(const Bag& query, const Bag& cap, const CapDistanceOptions& options) {
+  return CapDistance(query, WeightedCount(query, options), cap, WeightedCount(cap, options), options);
+}
+
+void WeightedCapIndex::Add(const CapSet& set) {
+  if (set.caps.empty()) throw Error(ErrorKind::kInvalidInput, "WeightedCapIndex: a CapSet without caps");
+  if (sets_.empty()) options_.Validate(set.caps.front().num_bits());
+  std::vector<double> w;
+  for (const Bag& c : set.caps) w.push_back(WeightedCount(c, options_));
+  sets_.push_back(set);
+  cap_weights_.push_back(std::move(w));
+}
+
+std::vector<double> WeightedCapIndex::DistancesTo(const Bag& query) const {
+  const double qw = WeightedCount(query, options_);
+  std::vector<double> out(sets_.size(), 1.0);
+  for (std::size_t m = 0; m < sets_.size(); ++m)
+    for (std::size_t c = 0; c < sets_[m].caps.size(); ++c)
+      out[m] = std::min(out[m], CapDistance(query, qw, sets_[m].caps[c], cap_weights_[m][c], options_));
+  return out;
+}
+
+std::vector<double> WeightedCapIndex::DistancesTo(const CapSet& query) const {
+  std::vector<double> qw;
+  for (const Bag& c : query.caps) qw.push_back(WeightedCount(c, options_));
+  std::vector<double> out(sets_.size(), 1.0);
+  for (std::size_t m = 0; m < sets_.size(); ++m)
+    for (std::size_t q = 0; q < query.caps.size(); ++q)
+      for (std::size_t c = 0; c < sets_[m].caps.size(); ++c)
+        out[m] = std::min(out[m], CapDistance(query.caps[q], qw[q], sets_[m].caps[c], cap_weights_[m][c], options_));
+  return out;
+}
+
+}  // namespace capgrasp

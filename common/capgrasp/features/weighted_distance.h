@@ -1,0 +1,58 @@
+// Cap distances beyond the paper's Jaccard (eq. 3), measured against it and never the default.
+//
+// Two generalisations, both reducing to eq. 3 at their defaults:
+// - word weights: each codeword counts w_j instead of 1 (IdfWeights: w_j = log(N / n_j) over N
+//   caps of which n_j hold word j, as text retrieval weighs terms; a word in every cap weighs 0,
+//   so saturated words stop deciding the ranking);
+// - Tversky's asymmetric ratio: with I = w(A n B), a = w(A \ B), b = w(B \ A) for a query cap
+//   A and a database cap B, D = 1 - I / (I + alpha a + beta b). alpha = beta = 1 is Jaccard;
+//   beta < 1 forgives database words the query did not see (a scan's few frames against a cap
+//   of every lattice view within Omega).
+// D(empty, empty) = 1 as in eq. 3. Values; thread-safe.
+#pragma once
+
+#include <span>
+#include <vector>
+
+#include "capgrasp/features/bag.h"
+
+namespace capgrasp {
+
+struct CapDistanceOptions {
+  std::vector<double> weights;  // per codeword, >= 0; empty: every word weighs 1
+  double alpha = 1;             // weight of query-only words, > 0
+  double beta = 1;              // weight of database-only words, > 0
+  bool IsJaccard() const { return weights.empty() && alpha == 1 && beta == 1; }
+  // Throws Error(kInvalidInput) naming the bad field (weights of the wrong length or negative).
+  void Validate(int num_bits) const;
+};
+
+// w_j = log(N / max(1, n_j)) over the given caps (all of num_bits bits); throws for no caps.
+std::vector<double> IdfWeights(std::span<const Bag> caps);
+
+// Weighted size w(A) (|A| without weights).
+double WeightedCount(const Bag& a, const CapDistanceOptions& options);
+
+// D(query, cap) as above; query_weight / cap_weight are WeightedCount of each (precomputed by
+// callers that compare one cap many times).
+double CapDistance(const Bag& query, const Bag& cap, const CapDistanceOptions& options);
+double CapDistance(const Bag& query, double query_weight, const Bag& cap, double cap_weight,
+                   const CapDistanceOptions& options);
+
+// A database of CapSets for the weighted distance: eq. 1 (a query cap) and eq. 2 (a query
+// CapSet: min over pairs) for every model, in model order.
+class WeightedCapIndex {
+ public:
+  explicit WeightedCapIndex(CapDistanceOptions options) : options_(std::move(options)) {}
+  void Add(const CapSet& set);
+  int size() const { return static_cast<int>(sets_.size()); }
+  std::vector<double> DistancesTo(const Bag& query) const;
+  std::vector<double> DistancesTo(const CapSet& query) const;
+
+ private:
+  CapDistanceOptions options_;
+  std::vector<CapSet> sets_;
+  std::vector<std::vector<double>> cap_weights_;
+};
+
+}  // namespace capgrasp
