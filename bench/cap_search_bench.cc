@@ -75,7 +75,10 @@ void BM_WeightedCapSearch(benchmark::State& state) {
     auto res = index.DistancesTo(queries[q++ % queries.size()]);
     benchmark::DoNotOptimize(res.data());
   }
-  state.counters["caps"] = static_cast<double>(models) * capgrasp::kNumViews;
+  const double caps = static_cast<double>(models) * capgrasp::kNumViews;
+  state.counters["caps"] = caps;
+  state.counters["caps_per_second"] =
+      benchmark::Counter(caps * state.iterations(), benchmark::Counter::kIsRate);
 }
 BENCHMARK(BM_WeightedCapSearch)->Arg(1667)->Unit(benchmark::kMillisecond);
 

@@ -147,8 +147,10 @@ the queries (macro in the JSON too). Classes of 2 or fewer members give no queri
                 builder's camera at the database cap's views; query/tsdf.h), dbomegaF
                 (scan mode: the database CapSets built at F x the query's Omega, F in
                 (0, 1]: caps of fewer lattice views, nearer the query's few frames), idf
-                (words weighted log(N / n) over the N database caps of the search's Omega,
-                n of which hold the word, in a weighted Jaccard; features/weighted_distance.h),
+                (words weighted log(N / n) over the N database caps searched, n of which
+                hold the word (0 for words in none), in a weighted Jaccard: the caps at the
+                search's Omega, at F x Omega with dbomegaF, after minvM / minfF / stopF;
+                features/weighted_distance.h),
                 tverskyB (database-only words weigh B in (0, 1] in the distance: Tversky's
                 ratio, forgiving database words a partial query did not see), maK (each
                 SIFT feature adds the words of its K nearest codewords, both sides: multiple
@@ -248,6 +250,8 @@ struct Record {
 // sides, quantised on the release's codebook), medianK (scan queries: masked K x K median of
 // the sensor depth before the canonical view).
 
+std::string Fixed(double v, int digits = 3);
+
 struct Variant {
   std::string name = "paper";
   double stop_fraction = 0;  // 0: no stopwords
@@ -263,6 +267,12 @@ struct Variant {
   bool idf = false;           // idf: words weighted log(N / n) over the database caps (weighted_distance.h)
   double tversky_beta = 1;    // tverskyB: database-only words weigh B (1: Jaccard)
   bool PaperDistance() const { return !idf && tversky_beta == 1; }
+  // For record notes: the distance when it is not the paper's Jaccard.
+  std::string DistanceNote() const {
+    if (PaperDistance()) return "";
+    return std::string("; distance: ") + (idf ? "idf-weighted " : "") +
+           (tversky_beta == 1 ? "Jaccard" : "Tversky, database-only words x " + Fixed(tversky_beta, 2));
+  }
   // The distance options for a database of caps (idf needs them).
   capgrasp::CapDistanceOptions Distance(const std::vector<capgrasp::CapSet>& sets) const {
     capgrasp::CapDistanceOptions o;
@@ -314,8 +324,10 @@ Variant ParseVariant(const std::string& text) {
       v.db_omega_scale = number(tok, 7);
       if (!(v.db_omega_scale > 0 && v.db_omega_scale <= 1)) throw UsageError{"--variants: " + tok + ": F in (0, 1]"};
     } else if (tok.rfind("ma", 0) == 0 && tok.size() > 2 && std::isdigit(static_cast<unsigned char>(tok[2]))) {
-      v.words_per_feature = static_cast<int>(number(tok, 2));
-      if (v.words_per_feature < 1 || v.words_per_feature > 16) throw UsageError{"--variants: " + tok + ": K in [1, 16]"};
+      const double k = number(tok, 2);
+      v.words_per_feature = static_cast<int>(k);
+      if (k != v.words_per_feature || v.words_per_feature < 1 || v.words_per_feature > 16)
+        throw UsageError{"--variants: " + tok + ": K in [1, 16], whole"};
     } else if (tok == "idf") {
       v.idf = true;
     } else if (tok.rfind("tversky", 0) == 0) {
@@ -487,7 +499,7 @@ class VariantBags {
     if (!quantiser)
       throw capgrasp::Error(capgrasp::ErrorKind::kInvalidInput, "siftN and maK variants need the release's codebook");
     capgrasp::SiftOptions sift = release_sift;
-    sift.max_features = sift_max;
+    if (sift_max > 0) sift.max_features = sift_max;
     return bags_[{sift_max, words_per_feature}] =
                ReextractedViewBags(release_, items_, *quantiser, sift, jobs_, quiet_, words_per_feature);
   }
@@ -503,6 +515,15 @@ class VariantBags {
 capgrasp::CapIndex MakeIndex(const std::vector<capgrasp::CapSet>& sets) {
   capgrasp::CapIndex index(sets.front().caps.front().num_bits());
   for (const auto& s : sets) index.Add(s);
+  return index;
+}
+
+// The weighted index of a variant with a distance of its own (idf, tverskyB) over the caps it
+// searches; none for the paper's Jaccard.
+std::optional<capgrasp::WeightedCapIndex> WeightedFor(const Variant& v, const std::vector<capgrasp::CapSet>& sets) {
+  if (v.PaperDistance()) return std::nullopt;
+  std::optional<capgrasp::WeightedCapIndex> index(std::in_place, v.Distance(sets));
+  for (const auto& s : sets) index->Add(s);
   return index;
 }
 
@@ -522,15 +543,10 @@ RetrievalResult CapSetRetrieval(const capgrasp::eval::Labels& labels,
                                 const std::vector<std::vector<capgrasp::Bag>>& bags,
                                 SolidAngle omega, const capgrasp::eval::RetrievalOptions& options,
                                 int jobs, bool quiet, int min_views = 1,
-                                double* words_per_cap = nullptr,
-                                const capgrasp::CapDistanceOptions& distance = {}) {
+                                double* words_per_cap = nullptr, const Variant& variant = {}) {
   const std::vector<capgrasp::CapSet> sets = MakeCapSets(bags, omega, jobs, min_views);
   const capgrasp::CapIndex index = MakeIndex(sets);
-  std::optional<capgrasp::WeightedCapIndex> weighted;
-  if (!distance.IsJaccard()) {
-    weighted.emplace(distance);
-    for (const auto& s : sets) weighted->Add(s);
-  }
+  const std::optional<capgrasp::WeightedCapIndex> weighted = WeightedFor(variant, sets);
   if (words_per_cap) {
     double total = 0, caps = 0;
     for (const auto& set : sets)
@@ -878,7 +894,7 @@ RetrievalResult DescriptorRetrieval(const capgrasp::eval::Labels& labels,
 
 // ---------------------------------------------------------------------------------------------
 
-std::string Fixed(double v, int digits = 3) {
+std::string Fixed(double v, int digits) {
   std::ostringstream s;
   s << std::fixed << std::setprecision(digits) << v;
   return s.str();
@@ -1067,11 +1083,7 @@ int RunRetrieval(const std::vector<std::string>& argv) {
           // view nearest each scan centre direction) against every CapSet (eq. 1), no sensor.
           const std::vector<capgrasp::CapSet> sets = MakeCapSets(vbags, omega, jobs, min_views);
           const capgrasp::CapIndex index = MakeIndex(sets);
-          std::optional<capgrasp::WeightedCapIndex> weighted;
-          if (!v.PaperDistance()) {
-            weighted.emplace(v.Distance(sets));
-            for (const auto& s : sets) weighted->Add(s);
-          }
+          const std::optional<capgrasp::WeightedCapIndex> weighted = WeightedFor(v, sets);
           for (const auto& set : sets)
             for (const auto& cap : set.caps) words += cap.Count() / static_cast<double>(set.caps.size() * sets.size());
           const int c = scan.centres;
@@ -1086,15 +1098,13 @@ int RunRetrieval(const std::vector<std::string>& argv) {
                              capgrasp::eval::EvaluateRankings(labels, rankings, options),
                              std::to_string(rankings.size()) + " queries: the model's stored cap at the lattice view "
                              "nearest each of " + std::to_string(c) + " scan centre directions, eq. 1; " +
-                             Fixed(words, 1) + note_words,
+                             Fixed(words, 1) + note_words + v.DistanceNote(),
                              v.name, "single-cap"});
           continue;
         }
-        capgrasp::CapDistanceOptions distance;
-        if (!v.PaperDistance()) distance = v.Distance(MakeCapSets(vbags, omega, jobs, min_views));
-        RetrievalResult result = CapSetRetrieval(labels, vbags, omega, options, jobs, quiet, min_views, &words, distance);
+        RetrievalResult result = CapSetRetrieval(labels, vbags, omega, options, jobs, quiet, min_views, &words, v);
         records.push_back({"capset", "capset", std::string(capgrasp::SolidAngleName(omega)),
-                           std::move(result), Fixed(words, 1) + note_words, v.name, "capset"});
+                           std::move(result), Fixed(words, 1) + note_words + v.DistanceNote(), v.name, "capset"});
       }
     }
   } else if (mode == "scan") {
@@ -1147,11 +1157,7 @@ int RunRetrieval(const std::vector<std::string>& argv) {
         const std::vector<capgrasp::CapSet> db_sets =
             MakeCapSets(vbags[vi], db_omega_sr, jobs, v.MinViews(capgrasp::CapMembers(0, db_omega_sr).size()));
         const capgrasp::CapIndex index = MakeIndex(db_sets);
-        std::optional<capgrasp::WeightedCapIndex> weighted;
-        if (!v.PaperDistance()) {
-          weighted.emplace(v.Distance(db_sets));
-          for (const auto& s : db_sets) weighted->Add(s);
-        }
+        const std::optional<capgrasp::WeightedCapIndex> weighted = WeightedFor(v, db_sets);
         std::vector<capgrasp::eval::QueryRanking> rankings(vcaps.size());
         std::atomic<long long> features{0}, empty{0}, words{0}, same_as_stored{0};
         std::vector<double> own_distance(vcaps.size(), 1.0);
@@ -1179,6 +1185,7 @@ int RunRetrieval(const std::vector<std::string>& argv) {
                                " words per query, " + std::to_string(empty.load()) + " empty caps, " +
                                std::to_string(mismatches.load()) + " with an estimated Omega other than " + name +
                                ", mean eq. 1 distance to the own model's CapSet " + Fixed(mean_own) +
+                               v.DistanceNote() +
                                (lattices.empty() ? ""
                                                  : ", " + std::to_string(same_as_stored.load()) +
                                                        " equal to the own model's stored cap at the nearest lattice view");
@@ -1209,13 +1216,15 @@ int RunRetrieval(const std::vector<std::string>& argv) {
   std::cout << "retrieval on " << items.size() << " models, " << labels.class_names.size()
             << " classes (" << cla_path.filename().string() << "), query's own model " << own << "\n";
   for (const std::string& n : notes) std::cout << n << "\n";
-  std::cout << std::left << std::setw(9) << "method" << std::setw(20) << "variant" << std::setw(12) << "mode" << std::setw(7)
+  int variant_width = 20;
+  for (const Record& r : records) variant_width = std::max(variant_width, static_cast<int>(r.variant.size()) + 1);
+  std::cout << std::left << std::setw(9) << "method" << std::setw(variant_width) << "variant" << std::setw(12) << "mode" << std::setw(7)
             << "omega" << std::right << std::setw(8) << "queries" << std::setw(7) << "nn"
             << std::setw(7) << "ft" << std::setw(7) << "st" << std::setw(7) << "e" << std::setw(7)
             << "dcg" << std::setw(9) << "P@0.05" << "\n";
   for (const Record& r : records) {
     const auto& s = r.result.micro;
-    std::cout << std::left << std::setw(9) << r.method << std::setw(20) << (r.method == "capset" ? r.variant : "-")
+    std::cout << std::left << std::setw(9) << r.method << std::setw(variant_width) << (r.method == "capset" ? r.variant : "-")
               << std::setw(12) << r.mode << std::setw(7)
               << r.omega << std::right << std::setw(8) << r.result.queries.size() << std::setw(7)
               << Fixed(s.nn) << std::setw(7) << Fixed(s.first_tier) << std::setw(7)

@@ -227,6 +227,7 @@ TEST_F(EvalTool, VariantsAreMeasuredBesideThePaper) {
   // The minv2 4pi cap: the 6 class words only; the paper's: 6 + all 60 per-view words.
   EXPECT_NE(j["records"][3]["note"].get<std::string>().find("6.0 words per database cap"), std::string::npos);
   EXPECT_NE(j["records"][1]["note"].get<std::string>().find("66.0 words per database cap"), std::string::npos);
+  EXPECT_NE(j["records"][7]["note"].get<std::string>().find("distance: idf-weighted Jaccard"), std::string::npos);
 }
 
 TEST_F(EvalTool, ScanModeRunsEndToEnd) {
@@ -238,16 +239,35 @@ TEST_F(EvalTool, ScanModeRunsEndToEnd) {
   const std::string cmd = "retrieval --db " + (dir / "r.db").string() + " --classes " +
                           (dir / "c.cla").string() +
                           " --mode scan --omega 0,pi --scan-centres 1 --baselines none --quiet"
-                          " --jobs 2 --json " + (dir / "o.json").string() + " --plot " +
+                          " --variants idf+tversky0.5 --jobs 2 --json " + (dir / "o.json").string() + " --plot " +
                           (dir / "o.png").string();
   ASSERT_EQ(RunTool(cmd, dir, &err, &out), 0) << err;
   std::ifstream f(dir / "o.json");
   const nlohmann::json j = nlohmann::json::parse(f);
-  ASSERT_EQ(j["records"].size(), 2u);
+  ASSERT_EQ(j["records"].size(), 4u);  // per Omega: paper, then the variant
   EXPECT_EQ(j["records"][0]["mode"], "scan");
-  EXPECT_EQ(j["records"][1]["omega"], "pi");
+  EXPECT_EQ(j["records"][2]["omega"], "pi");
   EXPECT_EQ(j["records"][0]["queries"], 9);
   EXPECT_EQ(j["records"][0]["precision_at_recall"].size(), 20u);
+  // The variant's search really used its own distance: the same queries get other distances
+  // to their own models, and the note names it.
+  auto own_distance = [](const nlohmann::json& r) {
+    const std::string note = r["note"].get<std::string>();
+    const std::string key = "distance to the own model's CapSet ";
+    const auto at = note.find(key);
+    return at == std::string::npos ? std::string() : note.substr(at + key.size(), 5);
+  };
+  for (int omega = 0; omega < 2; ++omega) {
+    const auto& paper = j["records"][2 * omega];
+    const auto& variant = j["records"][2 * omega + 1];
+    EXPECT_EQ(paper["variant"], "paper");
+    EXPECT_EQ(variant["variant"], "idf+tversky0.5");
+    EXPECT_FALSE(own_distance(paper).empty());
+    EXPECT_NE(own_distance(paper), own_distance(variant)) << variant["note"];
+    EXPECT_NE(variant["note"].get<std::string>().find("distance: idf-weighted Tversky, database-only words x 0.50"),
+              std::string::npos)
+        << variant["note"];
+  }
 }
 
 TEST_F(EvalTool, ScanLadderDiagnosticsAreRecordedAsSuch) {

@@ -88,7 +88,9 @@ TEST(Codebook, NearestWordsAreTheKNearestInOrder) {
     std::sort(d.begin(), d.end());
     for (int j = 0; j < 3; ++j) EXPECT_EQ(three[i * 3 + j], d[j].second) << "feature " << i << " rank " << j;
   }
-  EXPECT_EQ(q.NearestWords(desc, 1), q.Nearest(desc));
+  // The brute force's first word is the packed kernel's nearest.
+  const auto nearest = q.Nearest(desc);
+  for (int i = 0; i < 20; ++i) EXPECT_EQ(three[i * 3], nearest[i]) << "feature " << i;
   EXPECT_THROW(q.NearestWords(desc, 0), Error);
   EXPECT_THROW(q.NearestWords(desc, 51), Error);
 }

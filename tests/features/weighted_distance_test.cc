@@ -50,9 +50,38 @@ TEST(WeightedDistance, IdfWeighsWordsByTheCapsHoldingThem) {
   EXPECT_DOUBLE_EQ(w[0], 0.0);
   EXPECT_DOUBLE_EQ(w[1], std::log(2.0));
   EXPECT_DOUBLE_EQ(w[2], std::log(4.0));
-  EXPECT_DOUBLE_EQ(w[3], std::log(4.0));  // unseen words count as seen once
+  EXPECT_DOUBLE_EQ(w[3], 0.0);  // a word in no cap can match nothing: no weight
   EXPECT_THROW(IdfWeights(std::vector<Bag>{}), Error);
   EXPECT_THROW(IdfWeights(std::vector<Bag>{Bag(4), Bag(8)}), Error);
+}
+
+TEST(WeightedDistance, IdfRanksARareSharedWordAboveACommonOne) {
+  // Word 0 is in every cap, word 1 only in y's. For the query {0, 1} Jaccard ranks z first
+  // (shares word 0 with the smallest union), idf ranks y first: it alone shares the rare
+  // word, and word 0 weighs log(3 / 3) = 0.
+  const int bits = 16;
+  const CapSet x{.omega_sr = 1, .caps = {BagOf(bits, {0, 2, 3})}};
+  const CapSet y{.omega_sr = 1, .caps = {BagOf(bits, {0, 1, 4, 5, 7, 8})}};
+  const CapSet z{.omega_sr = 1, .caps = {BagOf(bits, {0})}};
+  const std::vector<Bag> all = {x.caps[0], y.caps[0], z.caps[0]};
+  const Bag q = BagOf(bits, {0, 1});
+  WeightedCapIndex jaccard{CapDistanceOptions{}};
+  CapDistanceOptions idf;
+  idf.weights = IdfWeights(all);
+  WeightedCapIndex weighted(idf);
+  for (const CapSet* s : {&x, &y, &z}) {
+    jaccard.Add(*s);
+    weighted.Add(*s);
+  }
+  const std::vector<double> dj = jaccard.DistancesTo(q);
+  const std::vector<double> dw = weighted.DistancesTo(q);
+  EXPECT_NEAR(dj[0], 1.0 - 1.0 / 4.0, 1e-15);
+  EXPECT_NEAR(dj[1], 1.0 - 2.0 / 6.0, 1e-15);
+  EXPECT_NEAR(dj[2], 1.0 - 1.0 / 2.0, 1e-15);
+  // idf: x and z share only the weightless word; y: I = log 3, b = 4 log 3: 1 - 1/5.
+  EXPECT_DOUBLE_EQ(dw[0], 1.0);
+  EXPECT_DOUBLE_EQ(dw[2], 1.0);
+  EXPECT_NEAR(dw[1], 0.8, 1e-12);
 }
 
 TEST(WeightedDistance, IndexGivesEquationsOneAndTwo) {
@@ -81,6 +110,14 @@ TEST(WeightedDistance, IndexGivesEquationsOneAndTwo) {
   bad.weights.assign(7, 1.0);
   WeightedCapIndex wrong(bad);
   EXPECT_THROW(wrong.Add(m0), Error);
+  // A cap or query of another size than the weights is refused, not read past the end.
+  CapDistanceOptions fits;
+  fits.weights.assign(bits, 1.0);
+  WeightedCapIndex sized(fits);
+  sized.Add(m0);
+  EXPECT_THROW(sized.Add(CapSet{.omega_sr = 1, .caps = {Bag(bits + 64)}}), Error);
+  EXPECT_THROW(sized.DistancesTo(Bag(bits + 64)), Error);
+  EXPECT_THROW(CapDistance(Bag(bits + 64), Bag(bits + 64), fits), Error);
   bad.weights.clear();
   bad.beta = 0;
   WeightedCapIndex wrong_beta(bad);

@@ -71,6 +71,31 @@ TEST(BuildQueryCap, TheCapIsTheOrOfItsFramesBags) {
   }
 }
 
+TEST(BuildQueryCap, MoreWordsPerFeatureKeepTheNearestWords) {
+  const Mesh box = MakeBox({0.2, 0.12, 0.08});
+  const EmbreeDevice device("threads=1");
+  const EmbreeScene scene(device, box);
+  const PinholeIntrinsics k;
+  const Eigen::Isometry3d pose = LookAt(Eigen::Vector3d(0.5, 0.3, 0.4), Eigen::Vector3d::Zero());
+  const std::vector<DepthFrame> frames = {{RenderSensorView(scene, k, pose, SensorNoise{}, 1), k, pose}};
+  const Quantiser q = RandomQuantiser();
+  QueryCapOptions o;
+  o.framing = Framing::kSphere;
+  const QueryCap one = BuildQueryCap(frames, q, o);
+  o.words_per_feature = 2;
+  const QueryCap two = BuildQueryCap(frames, q, o);
+  ASSERT_GT(one.features, 0);
+  EXPECT_EQ(one.features, two.features);  // the same SIFT features, more words each
+  Bag both = one.cap;
+  both &= two.cap;
+  EXPECT_EQ(both, one.cap);             // every nearest word is still there
+  EXPECT_GT(two.cap.Count(), one.cap.Count());
+  for (int bad : {0, 17}) {
+    o.words_per_feature = bad;
+    EXPECT_THROW(o.Validate(), Error) << bad;
+  }
+}
+
 TEST(BuildQueryCap, TsdfFusionGivesViewsNearerTheNoiseFreeOnes) {
   // A box seen by the benchmark's ring (pi) with and without sensor noise: the fused sensor
   // frames' canonical views (sphere framing) differ less from the noise-free paper's views than

@@ -123,8 +123,6 @@ double JaccardDistance(const Bag& a, const Bag& b) {
   return JaccardFromCounts(IntersectionCount(a, b), UnionCount(a, b));
 }
 
-namespace {
-// Per word, in how many of `bags` it is present.
 std::vector<int> WordCounts(std::span<const Bag> bags, const char* what) {
   if (bags.empty()) ThrowInvalid(std::string(what) + ": no bags");
   std::vector<int> counts(static_cast<std::size_t>(bags[0].num_bits()), 0);
@@ -137,7 +135,6 @@ std::vector<int> WordCounts(std::span<const Bag> bags, const char* what) {
   }
   return counts;
 }
-}  // namespace
 
 Bag WordsInAtLeast(std::span<const Bag> bags, int min_count) {
   if (min_count < 1) ThrowInvalid("WordsInAtLeast: min_count " + std::to_string(min_count) + " < 1");

@@ -64,6 +64,10 @@ inline double JaccardFromCounts(int intersection, int union_count) {
 // Throws for min_count < 1, no bags, or bags of different sizes.
 Bag WordsInAtLeast(std::span<const Bag> bags, int min_count);
 
+// Per word, in how many of `bags` it is present. Throws (naming `what`) for no bags or bags of
+// different sizes.
+std::vector<int> WordCounts(std::span<const Bag> bags, const char* what);
+
 // Keep-mask without stopwords: the words present in at most `max_fraction` of `bags` (the
 // database's view bags). max_fraction in (0, 1]; 1 keeps every word.
 Bag StopwordFreeMask(std::span<const Bag> bags, double max_fraction);

@@ -318,7 +318,7 @@ std::vector<int> Quantiser::NearestWords(std::span<const std::uint8_t> descripto
   if (k < 1 || static_cast<std::size_t>(k) > c.rows)
     ThrowInvalid("Quantiser::NearestWords: k = " + std::to_string(k) + " not in [1, " + std::to_string(c.rows) + "]");
   if (descriptors.size() % static_cast<std::size_t>(d) != 0)
-    ThrowInvalid("Quantise: " + std::to_string(descriptors.size()) +
+    ThrowInvalid("Quantiser::NearestWords: " + std::to_string(descriptors.size()) +
                  " bytes is not a whole number of " + std::to_string(d) + "-byte descriptors");
   const std::size_t n = descriptors.size() / static_cast<std::size_t>(d);
   std::vector<int> out;

@@ -3,7 +3,6 @@
 #include <algorithm>
 #include <bit>
 #include <cmath>
-#include <limits>
 #include <string>
 
 #include "capgrasp/util/error.h"
@@ -17,31 +16,31 @@ void CapDistanceOptions::Validate(int num_bits) const {
   for (std::size_t j = 0; j < weights.size(); ++j)
     if (!(weights[j] >= 0 && std::isfinite(weights[j])))
       throw Error(ErrorKind::kInvalidInput, "cap distance: weight of word " + std::to_string(j) + " is not a finite value >= 0");
-  if (!(alpha > 0 && std::isfinite(alpha))) throw Error(ErrorKind::kInvalidInput, "cap distance: alpha must be > 0");
-  if (!(beta > 0 && std::isfinite(beta))) throw Error(ErrorKind::kInvalidInput, "cap distance: beta must be > 0");
+  if (!(alpha > 0 && std::isfinite(alpha)))
+    throw Error(ErrorKind::kInvalidInput, "cap distance: alpha = " + std::to_string(alpha) + ": must be > 0");
+  if (!(beta > 0 && std::isfinite(beta)))
+    throw Error(ErrorKind::kInvalidInput, "cap distance: beta = " + std::to_string(beta) + ": must be > 0");
 }
 
 std::vector<double> IdfWeights(std::span<const Bag> caps) {
   if (caps.empty()) throw Error(ErrorKind::kInvalidInput, "IdfWeights: no caps");
-  const int bits = caps.front().num_bits();
-  std::vector<int> n(static_cast<std::size_t>(bits), 0);
-  for (const Bag& c : caps) {
-    if (c.num_bits() != bits)
-      throw Error(ErrorKind::kInvalidInput, "IdfWeights: caps of " + std::to_string(c.num_bits()) + " and " +
-                                                std::to_string(bits) + " bits");
-    const auto& w = c.words();
-    for (std::size_t k = 0; k < w.size(); ++k)
-      for (std::uint64_t x = w[k]; x; x &= x - 1) ++n[k * 64 + static_cast<std::size_t>(std::countr_zero(x))];
-  }
-  std::vector<double> out(n.size());
+  const std::vector<int> n = WordCounts(caps, "IdfWeights");
+  std::vector<double> out(n.size(), 0.0);
   const double total = static_cast<double>(caps.size());
-  for (std::size_t j = 0; j < n.size(); ++j) out[j] = std::log(total / std::max(1, n[j]));
+  for (std::size_t j = 0; j < n.size(); ++j)
+    if (n[j] > 0) out[j] = std::log(total / n[j]);
   return out;
 }
 
 namespace {
 
-// w(A n B), or |A n B| without weights.
+void CheckFits(const Bag& a, const std::vector<double>& weights) {
+  if (!weights.empty() && static_cast<int>(weights.size()) != a.num_bits())
+    throw Error(ErrorKind::kInvalidInput, "cap distance: " + std::to_string(weights.size()) +
+                                              " word weights for a bag of " + std::to_string(a.num_bits()) + " bits");
+}
+
+// w(A n B), or |A n B| without weights. Callers check the sizes.
 double WeightedIntersection(const Bag& a, const Bag& b, const std::vector<double>& weights) {
   const auto& x = a.words();
   const auto& y = b.words();
@@ -60,6 +59,7 @@ double WeightedIntersection(const Bag& a, const Bag& b, const std::vector<double
 }  // namespace
 
 double WeightedCount(const Bag& a, const CapDistanceOptions& options) {
+  CheckFits(a, options.weights);
   if (options.weights.empty()) return a.Count();
   return WeightedIntersection(a, a, options.weights);
 }
@@ -69,6 +69,7 @@ double CapDistance(const Bag& query, double query_weight, const Bag& cap, double
   if (query.num_bits() != cap.num_bits())
     throw Error(ErrorKind::kInvalidInput, "cap distance: bags of " + std::to_string(query.num_bits()) + " and " +
                                               std::to_string(cap.num_bits()) + " bits");
+  CheckFits(query, options.weights);
   const double i = WeightedIntersection(query, cap, options.weights);
   const double denominator = i + options.alpha * (query_weight - i) + options.beta * (cap_weight - i);
   // Empty bags (or only zero-weight words on both sides): no evidence of similarity.
@@ -83,8 +84,14 @@ double CapDistance(const Bag& query, const Bag& cap, const CapDistanceOptions& o
 void WeightedCapIndex::Add(const CapSet& set) {
   if (set.caps.empty()) throw Error(ErrorKind::kInvalidInput, "WeightedCapIndex: a CapSet without caps");
   if (sets_.empty()) options_.Validate(set.caps.front().num_bits());
+  const int bits = sets_.empty() ? set.caps.front().num_bits() : sets_.front().caps.front().num_bits();
   std::vector<double> w;
-  for (const Bag& c : set.caps) w.push_back(WeightedCount(c, options_));
+  for (const Bag& c : set.caps) {
+    if (c.num_bits() != bits)
+      throw Error(ErrorKind::kInvalidInput, "WeightedCapIndex: a cap of " + std::to_string(c.num_bits()) +
+                                                " bits in an index of " + std::to_string(bits));
+    w.push_back(WeightedCount(c, options_));
+  }
   sets_.push_back(set);
   cap_weights_.push_back(std::move(w));
 }

@@ -3,7 +3,8 @@
 // Two generalisations, both reducing to eq. 3 at their defaults:
 // - word weights: each codeword counts w_j instead of 1 (IdfWeights: w_j = log(N / n_j) over N
 //   caps of which n_j hold word j, as text retrieval weighs terms; a word in every cap weighs 0,
-//   so saturated words stop deciding the ranking);
+//   so saturated words stop deciding the ranking; a word in none weighs 0 too: it can match
+//   nothing, and a weight would only add the same amount to every model's denominator);
 // - Tversky's asymmetric ratio: with I = w(A n B), a = w(A \ B), b = w(B \ A) for a query cap
 //   A and a database cap B, D = 1 - I / (I + alpha a + beta b). alpha = beta = 1 is Jaccard;
 //   beta < 1 forgives database words the query did not see (a scan's few frames against a cap
@@ -12,6 +13,7 @@
 #pragma once
 
 #include <span>
+#include <utility>
 #include <vector>
 
 #include "capgrasp/features/bag.h"
@@ -27,20 +29,24 @@ struct CapDistanceOptions {
   void Validate(int num_bits) const;
 };
 
-// w_j = log(N / max(1, n_j)) over the given caps (all of num_bits bits); throws for no caps.
+// w_j = log(N / n_j) over the given caps (all of num_bits bits), 0 where n_j = 0; throws for
+// no caps or caps of different sizes.
 std::vector<double> IdfWeights(std::span<const Bag> caps);
 
-// Weighted size w(A) (|A| without weights).
+// Weighted size w(A) (|A| without weights). Throws when the weights do not fit the bag.
 double WeightedCount(const Bag& a, const CapDistanceOptions& options);
 
 // D(query, cap) as above; query_weight / cap_weight are WeightedCount of each (precomputed by
-// callers that compare one cap many times).
+// callers that compare one cap many times). Throws for bags of different sizes or weights that
+// do not fit them.
 double CapDistance(const Bag& query, const Bag& cap, const CapDistanceOptions& options);
 double CapDistance(const Bag& query, double query_weight, const Bag& cap, double cap_weight,
                    const CapDistanceOptions& options);
 
 // A database of CapSets for the weighted distance: eq. 1 (a query cap) and eq. 2 (a query
-// CapSet: min over pairs) for every model, in model order.
+// CapSet: min over pairs) for every model, in model order. By brute force over set bits: about
+// 14 times the popcount CapIndex's time (bench/cap_search_bench.cc), an option for evaluation
+// and small databases. Add throws for bad options or caps of another size than the first.
 class WeightedCapIndex {
  public:
   explicit WeightedCapIndex(CapDistanceOptions options) : options_(std::move(options)) {}
