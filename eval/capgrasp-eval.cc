@@ -32,6 +32,7 @@
 #include <vector>
 
 #include "capgrasp/build/sources.h"
+#include "capgrasp/eval/consensus.h"
 #include "capgrasp/eval/d2.h"
 #include "capgrasp/eval/plot.h"
 #include "capgrasp/eval/retrieval_measures.h"
@@ -151,7 +152,10 @@ the queries (macro in the JSON too). Classes of 2 or fewer members give no queri
                 hold the word (0 for words in none), in a weighted Jaccard: the caps at the
                 search's Omega, at F x Omega with dbomegaF, after minvM / minfF / stopF;
                 features/weighted_distance.h),
-                tverskyB (database-only words weigh B in (0, 1] in the distance: Tversky's
+                consK (scan mode: each query's K nearest models, its own left out, vote on
+                the others by their eq. 2 distance: D' = (D + mean vote) / 2, query expansion
+                on the database's own structure), tverskyB (database-only words weigh B in
+                (0, 1] in the distance: Tversky's
                 ratio, forgiving database words a partial query did not see), maK (each
                 SIFT feature adds the words of its K nearest codewords, both sides: multiple
                 assignment against quantisation noise; database views re-extracted).
@@ -266,6 +270,7 @@ struct Variant {
   double db_omega_scale = 1;  // scan queries: the database CapSets at this share of the query's Omega
   bool idf = false;           // idf: words weighted log(N / n) over the database caps (weighted_distance.h)
   double tversky_beta = 1;    // tverskyB: database-only words weigh B (1: Jaccard)
+  int consensus_k = 0;        // consK (scan mode): re-ranked by the K nearest models' consensus
   bool PaperDistance() const { return !idf && tversky_beta == 1; }
   // For record notes: the distance when it is not the paper's Jaccard.
   std::string DistanceNote() const {
@@ -328,6 +333,11 @@ Variant ParseVariant(const std::string& text) {
       v.words_per_feature = static_cast<int>(k);
       if (k != v.words_per_feature || v.words_per_feature < 1 || v.words_per_feature > 16)
         throw UsageError{"--variants: " + tok + ": K in [1, 16], whole"};
+    } else if (tok.rfind("cons", 0) == 0) {
+      const double k = number(tok, 4);
+      v.consensus_k = static_cast<int>(k);
+      if (k != v.consensus_k || v.consensus_k < 1 || v.consensus_k > 20)
+        throw UsageError{"--variants: " + tok + ": K in [1, 20], whole"};
     } else if (tok == "idf") {
       v.idf = true;
     } else if (tok.rfind("tversky", 0) == 0) {
@@ -341,7 +351,7 @@ Variant ParseVariant(const std::string& text) {
       if (v.median_px < 3 || v.median_px % 2 == 0 || v.median_px > 15)
         throw UsageError{"--variants: " + tok + ": K odd in [3, 15]"};
     } else {
-      throw UsageError{"--variants: unknown token '" + tok + "' (paper, stopF, minvM, minfF, siftN, medianK, smoothS, rerender, tsdf, tsdfN, dbomegaF, idf, tverskyB, maK)"};
+      throw UsageError{"--variants: unknown token '" + tok + "' (paper, stopF, minvM, minfF, siftN, medianK, smoothS, rerender, tsdf, tsdfN, dbomegaF, idf, tverskyB, maK, consK)"};
     }
   }
   return v;
@@ -537,6 +547,24 @@ void RankAll(const capgrasp::CapIndex& index, const std::optional<capgrasp::Weig
   } else {
     for (const auto& m : index.MatchAll(cap)) ranking->results.push_back({m.model, m.distance});
   }
+}
+
+// consK (eval/consensus.h): the database's eq. 2 distances in the variant's distance, then the
+// scan queries re-ranked by their K nearest models' votes.
+void ReRankByConsensus(const std::vector<capgrasp::CapSet>& sets, const capgrasp::CapIndex& index,
+                       const std::optional<capgrasp::WeightedCapIndex>& weighted, int k, int jobs,
+                       std::vector<capgrasp::eval::QueryRanking>* rankings) {
+  const std::size_t n = sets.size();
+  std::vector<double> d2(n * n, 1.0);
+  capgrasp::ParallelFor(n, jobs, [&](std::size_t t) {
+    if (weighted) {
+      const std::vector<double> d = weighted->DistancesTo(sets[t]);
+      std::copy(d.begin(), d.end(), d2.begin() + static_cast<std::ptrdiff_t>(t * n));
+    } else {
+      for (const auto& m : index.MatchAll(sets[t])) d2[t * n + m.model] = m.distance;
+    }
+  });
+  capgrasp::eval::ReRankByConsensus(d2, n, k, rankings);
 }
 
 RetrievalResult CapSetRetrieval(const capgrasp::eval::Labels& labels,
@@ -991,6 +1019,9 @@ int RunRetrieval(const std::vector<std::string>& argv) {
     for (const std::string& item : capgrasp::SplitString(*list, ',')) {
       Variant v = ParseVariant(item);
       if (v.median_px > 0 && mode != "scan") throw UsageError{"--variants: " + item + ": medianK is for --mode scan"};
+      if (v.consensus_k > 0 && mode != "scan") throw UsageError{"--variants: " + item + ": consK is for --mode scan"};
+      if (v.consensus_k > 0 && keep)
+        throw UsageError{"--variants: " + item + ": consK leaves the query's own model out; not with --keep-own-model"};
       if (v.db_omega_scale != 1 && mode != "scan") throw UsageError{"--variants: " + item + ": dbomegaF is for --mode scan"};
       if ((v.rerender || v.smooth_px > 0 || v.tsdf_resolution > 0) && mode != "scan")
         throw UsageError{"--variants: " + item + ": rerender, smoothS and tsdf are for --mode scan"};
@@ -1177,6 +1208,7 @@ int RunRetrieval(const std::vector<std::string>& argv) {
               cap == capgrasp::MakeCap(vbags[vi][i], centre_views[q], capgrasp::Steradians(omega), min_views))
             ++same_as_stored;
         });
+        if (v.consensus_k > 0) ReRankByConsensus(db_sets, index, weighted, v.consensus_k, jobs, &rankings);
         double mean_own = 0;
         for (double d : own_distance) mean_own += d / static_cast<double>(own_distance.size());
         std::string rec_note = std::to_string(vcaps.size()) + " queries, " +

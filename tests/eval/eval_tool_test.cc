@@ -239,14 +239,14 @@ TEST_F(EvalTool, ScanModeRunsEndToEnd) {
   const std::string cmd = "retrieval --db " + (dir / "r.db").string() + " --classes " +
                           (dir / "c.cla").string() +
                           " --mode scan --omega 0,pi --scan-centres 1 --baselines none --quiet"
-                          " --variants idf+tversky0.5 --jobs 2 --json " + (dir / "o.json").string() + " --plot " +
+                          " --variants idf+tversky0.5,cons2 --jobs 2 --json " + (dir / "o.json").string() + " --plot " +
                           (dir / "o.png").string();
   ASSERT_EQ(RunTool(cmd, dir, &err, &out), 0) << err;
   std::ifstream f(dir / "o.json");
   const nlohmann::json j = nlohmann::json::parse(f);
-  ASSERT_EQ(j["records"].size(), 4u);  // per Omega: paper, then the variant
+  ASSERT_EQ(j["records"].size(), 6u);  // per Omega: paper, then the variants
   EXPECT_EQ(j["records"][0]["mode"], "scan");
-  EXPECT_EQ(j["records"][2]["omega"], "pi");
+  EXPECT_EQ(j["records"][3]["omega"], "pi");
   EXPECT_EQ(j["records"][0]["queries"], 9);
   EXPECT_EQ(j["records"][0]["precision_at_recall"].size(), 20u);
   // The variant's search really used its own distance: the same queries get other distances
@@ -258,8 +258,10 @@ TEST_F(EvalTool, ScanModeRunsEndToEnd) {
     return at == std::string::npos ? std::string() : note.substr(at + key.size(), 5);
   };
   for (int omega = 0; omega < 2; ++omega) {
-    const auto& paper = j["records"][2 * omega];
-    const auto& variant = j["records"][2 * omega + 1];
+    const auto& paper = j["records"][3 * omega];
+    const auto& variant = j["records"][3 * omega + 1];
+    EXPECT_EQ(j["records"][3 * omega + 2]["variant"], "cons2");
+    EXPECT_EQ(j["records"][3 * omega + 2]["queries"], 9);
     EXPECT_EQ(paper["variant"], "paper");
     EXPECT_EQ(variant["variant"], "idf+tversky0.5");
     EXPECT_FALSE(own_distance(paper).empty());
@@ -319,6 +321,10 @@ TEST_F(EvalTool, ScanLadderDiagnosticsAreRecordedAsSuch) {
   EXPECT_EQ(RunTool(base + " --mode capset --variants tsdf", dir, &err), 2);
   EXPECT_EQ(RunTool(base + " --mode capset --variants tversky1.5", dir, &err), 2);
   EXPECT_NE(err.find("B in (0, 1]"), std::string::npos) << err;
+  EXPECT_EQ(RunTool(base + " --mode capset --variants cons3", dir, &err), 2);
+  EXPECT_NE(err.find("consK is for --mode scan"), std::string::npos) << err;
+  EXPECT_EQ(RunTool(base + " --mode scan --keep-own-model --variants cons3", dir, &err), 2);
+  EXPECT_NE(err.find("not with --keep-own-model"), std::string::npos) << err;
   EXPECT_EQ(RunTool(base + " --mode capset --variants ma0", dir, &err), 2);
   EXPECT_NE(err.find("K in [1, 16]"), std::string::npos) << err;
   EXPECT_EQ(RunTool(base + " --mode capset --scan-pictures " + dir.string(), dir, &err), 2);
