@@ -549,6 +549,17 @@ void RankAll(const capgrasp::CapIndex& index, const std::optional<capgrasp::Weig
   }
 }
 
+// Eq. 2 from a query CapSet to every model (row[m]), in the variant's distance.
+void CapSetDistances(const capgrasp::CapIndex& index, const std::optional<capgrasp::WeightedCapIndex>& weighted,
+                     const capgrasp::CapSet& query, double* row) {
+  if (weighted) {
+    const std::vector<double> d = weighted->DistancesTo(query);
+    std::copy(d.begin(), d.end(), row);
+  } else {
+    for (const auto& m : index.MatchAll(query)) row[m.model] = m.distance;
+  }
+}
+
 // consK (eval/consensus.h): the database's eq. 2 distances in the variant's distance, then the
 // scan queries re-ranked by their K nearest models' votes.
 void ReRankByConsensus(const std::vector<capgrasp::CapSet>& sets, const capgrasp::CapIndex& index,
@@ -557,12 +568,7 @@ void ReRankByConsensus(const std::vector<capgrasp::CapSet>& sets, const capgrasp
   const std::size_t n = sets.size();
   std::vector<double> d2(n * n, 1.0);
   capgrasp::ParallelFor(n, jobs, [&](std::size_t t) {
-    if (weighted) {
-      const std::vector<double> d = weighted->DistancesTo(sets[t]);
-      std::copy(d.begin(), d.end(), d2.begin() + static_cast<std::ptrdiff_t>(t * n));
-    } else {
-      for (const auto& m : index.MatchAll(sets[t])) d2[t * n + m.model] = m.distance;
-    }
+    CapSetDistances(index, weighted, sets[t], &d2[t * n]);
   });
   capgrasp::eval::ReRankByConsensus(d2, n, k, rankings);
 }
@@ -585,12 +591,7 @@ RetrievalResult CapSetRetrieval(const capgrasp::eval::Labels& labels,
   std::vector<double> matrix(n * n);
   capgrasp::Progress progress("capset " + std::string(capgrasp::SolidAngleName(omega)), n, quiet);
   capgrasp::ParallelFor(n, jobs, [&](std::size_t q) {
-    if (weighted) {
-      const std::vector<double> d = weighted->DistancesTo(sets[q]);
-      std::copy(d.begin(), d.end(), matrix.begin() + static_cast<std::ptrdiff_t>(q * n));
-    } else {
-      for (const auto& m : index.MatchAll(sets[q])) matrix[q * n + m.model] = m.distance;
-    }
+    CapSetDistances(index, weighted, sets[q], &matrix[q * n]);
     progress.Advance();
   });
   progress.Finish();
