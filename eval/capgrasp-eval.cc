@@ -537,27 +537,21 @@ std::optional<capgrasp::WeightedCapIndex> WeightedFor(const Variant& v, const st
   return index;
 }
 
-// Every model's distance to `cap`: eq. 1 by the popcount index, or by the weighted distance of
-// a variant (idf, tverskyB) when it has one.
-void RankAll(const capgrasp::CapIndex& index, const std::optional<capgrasp::WeightedCapIndex>& weighted,
-             const capgrasp::Bag& cap, capgrasp::eval::QueryRanking* ranking) {
-  if (weighted) {
-    const std::vector<double> d = weighted->DistancesTo(cap);
-    for (std::size_t m = 0; m < d.size(); ++m) ranking->results.push_back({static_cast<int>(m), d[m]});
-  } else {
-    for (const auto& m : index.MatchAll(cap)) ranking->results.push_back({m.model, m.distance});
-  }
+// Every model's distance to `query` (a cap: eq. 1; a CapSet: eq. 2), in model order: by the
+// popcount index, or by the weighted distance of a variant (idf, tverskyB) when it has one.
+template <class Query>
+std::vector<double> Distances(const capgrasp::CapIndex& index, const std::optional<capgrasp::WeightedCapIndex>& weighted,
+                              const Query& query) {
+  if (weighted) return weighted->DistancesTo(query);
+  std::vector<double> d;
+  for (const auto& m : index.MatchAll(query)) d.push_back(m.distance);  // model order
+  return d;
 }
 
-// Eq. 2 from a query CapSet to every model (row[m]), in the variant's distance.
-void CapSetDistances(const capgrasp::CapIndex& index, const std::optional<capgrasp::WeightedCapIndex>& weighted,
-                     const capgrasp::CapSet& query, double* row) {
-  if (weighted) {
-    const std::vector<double> d = weighted->DistancesTo(query);
-    std::copy(d.begin(), d.end(), row);
-  } else {
-    for (const auto& m : index.MatchAll(query)) row[m.model] = m.distance;
-  }
+void RankAll(const capgrasp::CapIndex& index, const std::optional<capgrasp::WeightedCapIndex>& weighted,
+             const capgrasp::Bag& cap, capgrasp::eval::QueryRanking* ranking) {
+  const std::vector<double> d = Distances(index, weighted, cap);
+  for (std::size_t m = 0; m < d.size(); ++m) ranking->results.push_back({static_cast<int>(m), d[m]});
 }
 
 // consK (eval/consensus.h): the database's eq. 2 distances in the variant's distance, then the
@@ -568,7 +562,8 @@ void ReRankByConsensus(const std::vector<capgrasp::CapSet>& sets, const capgrasp
   const std::size_t n = sets.size();
   std::vector<double> d2(n * n, 1.0);
   capgrasp::ParallelFor(n, jobs, [&](std::size_t t) {
-    CapSetDistances(index, weighted, sets[t], &d2[t * n]);
+    const std::vector<double> d = Distances(index, weighted, sets[t]);
+    std::copy(d.begin(), d.end(), d2.begin() + static_cast<std::ptrdiff_t>(t * n));
   });
   capgrasp::eval::ReRankByConsensus(d2, n, k, rankings);
 }
@@ -591,7 +586,8 @@ RetrievalResult CapSetRetrieval(const capgrasp::eval::Labels& labels,
   std::vector<double> matrix(n * n);
   capgrasp::Progress progress("capset " + std::string(capgrasp::SolidAngleName(omega)), n, quiet);
   capgrasp::ParallelFor(n, jobs, [&](std::size_t q) {
-    CapSetDistances(index, weighted, sets[q], &matrix[q * n]);
+    const std::vector<double> d = Distances(index, weighted, sets[q]);
+    std::copy(d.begin(), d.end(), matrix.begin() + static_cast<std::ptrdiff_t>(q * n));
     progress.Advance();
   });
   progress.Finish();
@@ -704,8 +700,6 @@ int NearestLatticeView(const std::array<Eigen::Vector3d, capgrasp::kNumViews>& l
   return best;
 }
 
-// Cameras AT the model's own lattice: the stored directions of the cap members of the lattice
-// view `v` (the centre first); a diagnostic layout (the database cap's exact views).
 // Per query (model i, centre k: index i * centres + k), the lattice view of the model nearest
 // that scan centre direction; computed once, the queries of every variant and Omega use it.
 std::vector<int> CentreLatticeViews(const std::vector<capgrasp::Mesh>& meshes,
@@ -719,6 +713,8 @@ std::vector<int> CentreLatticeViews(const std::vector<capgrasp::Mesh>& meshes,
   return views;
 }
 
+// Cameras AT the model's own lattice: the stored directions of the cap members of the lattice
+// view `v` (the centre first); a diagnostic layout (the database cap's exact views).
 std::vector<Eigen::Vector3d> LatticeCameraDirections(
     const std::array<Eigen::Vector3d, capgrasp::kNumViews>& lattice, int v, SolidAngle omega) {
   std::vector<Eigen::Vector3d> dirs = {lattice[v]};

@@ -23,8 +23,7 @@ void CapDistanceOptions::Validate(int num_bits) const {
 }
 
 std::vector<double> IdfWeights(std::span<const Bag> caps) {
-  if (caps.empty()) throw Error(ErrorKind::kInvalidInput, "IdfWeights: no caps");
-  const std::vector<int> n = WordCounts(caps, "IdfWeights");
+  const std::vector<int> n = WordCounts(caps, "IdfWeights");  // throws for no caps, mixed sizes
   std::vector<double> out(n.size(), 0.0);
   const double total = static_cast<double>(caps.size());
   for (std::size_t j = 0; j < n.size(); ++j)
@@ -42,13 +41,9 @@ void CheckFits(const Bag& a, const std::vector<double>& weights) {
 
 // w(A n B), or |A n B| without weights. Callers check the sizes.
 double WeightedIntersection(const Bag& a, const Bag& b, const std::vector<double>& weights) {
+  if (weights.empty()) return IntersectionCount(a, b);
   const auto& x = a.words();
   const auto& y = b.words();
-  if (weights.empty()) {
-    int count = 0;
-    for (std::size_t k = 0; k < x.size(); ++k) count += std::popcount(x[k] & y[k]);
-    return count;
-  }
   double sum = 0;
   for (std::size_t k = 0; k < x.size(); ++k)
     for (std::uint64_t m = x[k] & y[k]; m; m &= m - 1)
