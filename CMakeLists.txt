@@ -43,7 +43,7 @@ capgrasp_embed_schema(
 add_library(capgrasp_common INTERFACE)
 # A module's sources compile without waiting for the static libraries below it to link.
 set(CMAKE_OPTIMIZE_DEPENDENCIES ON)
-capgrasp_add_module(util LIBS Threads::Threads)
+capgrasp_add_module(util LIBS Threads::Threads nlohmann_json::nlohmann_json)
 # CAPGRASP_VERSION is seen by every module (the release file records it).
 target_compile_definitions(capgrasp_util PUBLIC CAPGRASP_VERSION="${PROJECT_VERSION}")
 capgrasp_add_module(geometry DEPS util LIBS Eigen3::Eigen PRIVATE_LIBS assimp::assimp)
@@ -61,7 +61,7 @@ capgrasp_add_module(features DEPS views LIBS ${OpenCV_LIBS}
 capgrasp_add_module(grasp DEPS hand LIBS nlohmann_json::nlohmann_json PRIVATE_LIBS Qhull::qhull_r)
 capgrasp_add_module(dynamics DEPS grasp hand PRIVATE_LIBS PkgConfig::ODE)
 capgrasp_add_module(query DEPS features views)
-capgrasp_add_module(store DEPS features grasp LIBS SQLite::SQLite3
+capgrasp_add_module(store DEPS query features grasp LIBS SQLite::SQLite3
   PRIVATE_LIBS nlohmann_json::nlohmann_json
   SOURCES ${CMAKE_BINARY_DIR}/generated/capgrasp/store/schema_sql.h
   PRIVATE_INCLUDES ${CMAKE_BINARY_DIR}/generated)

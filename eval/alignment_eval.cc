@@ -31,8 +31,7 @@
 #include "capgrasp/align/measures.h"
 #include "capgrasp/features/codebook.h"
 #include "capgrasp/query/scan_cameras.h"
-#include "capgrasp/store/features_store.h"
-#include "capgrasp/store/release_store.h"
+#include "capgrasp/store/grasp_database.h"
 #include "capgrasp/util/cli_args.h"
 #include "capgrasp/util/error.h"
 #include "capgrasp/util/parallel.h"
@@ -136,21 +135,6 @@ Eigen::Vector3d RandomDirection(std::uint64_t seed) {
   std::normal_distribution<double> g;
   Eigen::Vector3d d(g(rng), g(rng), g(rng));
   return d.norm() > 1e-9 ? Eigen::Vector3d(d.normalized()) : Eigen::Vector3d::UnitZ();
-}
-
-QueryCapOptions QueryOptions(store::ReleaseStore& release) {
-  QueryCapOptions o;
-  if (auto text = release.ParametersJson()) {
-    const auto params = nlohmann::json::parse(*text, nullptr, false);
-    if (params.is_object() && params.contains("framing") && params["framing"].is_string())
-      o.framing = ParseFraming(params["framing"].get<std::string>());
-    if (params.is_object() && params.contains("model_view_distance_factor"))
-      o.sphere_distance_factor = params["model_view_distance_factor"].get<double>();
-    if (params.is_object() && params.contains("sift") &&
-        params["sift"].contains("contrast_threshold"))
-      o.sift.contrast_threshold = params["sift"]["contrast_threshold"].get<double>();
-  }
-  return o;
 }
 
 std::vector<DepthFrame> RenderScan(const EmbreeScene& scene,
@@ -322,22 +306,19 @@ int RunAlignment(const std::vector<std::string>& argv) {
     throw UsageError{"--open3d: no such program " + open3d->string()};
   if (!fs::is_regular_file(db_path)) ThrowInvalid("--db: no such release file " + db_path.string());
 
-  auto release = store::ReleaseStore::OpenReadOnly(db_path);
-  const std::optional<Codebook> codebook = store::LoadCodebook(release.db());
-  if (!codebook)
+  const store::GraspDatabase db = store::GraspDatabase::Load(db_path, {.grasps = false});
+  if (!db.has_codebook())
     ThrowInvalid(db_path.string() + ": the release has no codebook (capgrasp-build --stages all)");
-  const Quantiser quantiser(*codebook);
-  const QueryCapOptions qopts = QueryOptions(release);
-  const auto all_bags = store::LoadAllViewBags(release.db());
+  const Quantiser& quantiser = db.quantiser();
+  const QueryCapOptions& qopts = db.query_options();
 
   // Models, prepared once (the database side: not part of an alignment's time).
-  std::vector<store::ModelRecord> records = release.Models();
+  std::vector<store::ModelRecord> records = db.models();
   if (static_cast<int>(records.size()) > max_models) records.resize(max_models);
   std::vector<Entry> entries(records.size());
   EmbreeDevice device("threads=1");
   {
     Progress progress("prepare models", records.size(), quiet);
-    std::mutex db_mutex;
     ParallelFor(records.size(), jobs, [&](std::size_t i) {
       Entry& e = entries[i];
       const auto& r = records[i];
@@ -346,21 +327,16 @@ int RunAlignment(const std::vector<std::string>& argv) {
       e.class_name = r.class_name.value_or("");
       e.stats = r.stats;
       std::vector<Eigen::Vector3d> dirs(kNumViews, Eigen::Vector3d::Zero());
-      {
-        std::lock_guard lock(db_mutex);
-        e.mesh = std::make_shared<const Mesh>(release.LoadMesh(r.model_id));
-        for (const auto& v : release.Views(r.model_id))
-          if (v.view_index >= 0 && v.view_index < kNumViews) dirs[v.view_index] = v.direction;
-      }
+      e.mesh = std::make_shared<const Mesh>(db.mesh(r.model_id));
+      for (const auto& v : db.views(r.model_id))
+        if (v.view_index >= 0 && v.view_index < kNumViews) dirs[v.view_index] = v.direction;
       for (int v = 0; v < kNumViews; ++v)
         if (dirs[v].isZero())
           ThrowInvalid("model '" + r.name + "' lacks view " + std::to_string(v) +
                        " (run capgrasp-build --stages render)");
-      std::vector<Bag> bags(kNumViews);
-      auto it = all_bags.find(r.model_id);
-      if (it == all_bags.end())
+      const std::vector<Bag>& bags = db.bags(r.model_id);
+      if (bags.empty())
         ThrowInvalid("model '" + r.name + "' has no view bags (run capgrasp-build --stages bags)");
-      for (const auto& vb : it->second) bags.at(vb.view_index) = vb.bag;
       const auto t0 = Clock::now();
       e.model = align::PrepareModel(device, *e.mesh, e.stats, dirs, bags);
       e.prep_seconds = Since(t0);
@@ -492,6 +468,11 @@ int RunAlignment(const std::vector<std::string>& argv) {
       {"candidate_views", ours.rough.candidate_views},
       {"symmetric_models",
        std::count_if(entries.begin(), entries.end(), [](const Entry& e) { return e.symmetric; })}};
+  // The query options implied by the release's parameters (GraspDatabase::query_options).
+  out["query_options"] = {{"framing", FramingName(qopts.framing)},
+                          {"canonical", nlohmann::json::parse(qopts.canonical.ToJson())},
+                          {"sphere_distance_factor", qopts.sphere_distance_factor},
+                          {"sift", nlohmann::json::parse(qopts.sift.ToJson())}};
   out["same_model"] = nlohmann::json::array();
   std::cout << "alignment on " << entries.size() << " models of " << db_path.filename().string()
             << ", " << scans_per << " scans per model and Omega, " << failed.load()

@@ -46,8 +46,7 @@
 #include "capgrasp/query/scan_cameras.h"
 #include "capgrasp/query/scan_cap.h"
 #include "capgrasp/release/sources.h"
-#include "capgrasp/store/features_store.h"
-#include "capgrasp/store/release_store.h"
+#include "capgrasp/store/grasp_database.h"
 #include "capgrasp/util/cli_args.h"
 #include "capgrasp/util/error.h"
 #include "capgrasp/util/parallel.h"
@@ -197,11 +196,11 @@ bool NameMatchesId(const std::string& name, const std::string& id) {
   return true;
 }
 
-std::vector<Item> MatchItems(capgrasp::store::ReleaseStore& release,
+std::vector<Item> MatchItems(const capgrasp::store::GraspDatabase& db,
                              const fs::path& cla,
                              std::vector<std::string>* missing) {
   const capgrasp::release::Classification classes = capgrasp::release::ReadClassification(cla);
-  const std::vector<capgrasp::store::ModelRecord> models = release.Models();
+  const std::vector<capgrasp::store::ModelRecord>& models = db.models();
   std::map<std::string, const capgrasp::store::ModelRecord*> by_name;
   for (const auto& m : models) by_name[m.name] = &m;
   std::vector<Item> items;
@@ -387,46 +386,25 @@ nlohmann::json ScoresJson(const capgrasp::eval::Scores& s) {
 // ---------------------------------------------------------------------------------------------
 // CapSets.
 
-std::vector<std::vector<capgrasp::Bag>> LoadItemBags(capgrasp::store::ReleaseStore& release,
+std::vector<std::vector<capgrasp::Bag>> LoadItemBags(const capgrasp::store::GraspDatabase& db,
                                                      const std::vector<Item>& items) {
   const char* hint = "run capgrasp-build --stages features,codebook,bags first";
-  std::int64_t rows = 0;
-  {
-    auto st = release.db().Prepare(
-        "SELECT count(*) FROM sqlite_master WHERE type = 'table' AND name = 'view_bags'");
-    if (st.Step() && st.Int(0) > 0) {
-      auto count = release.db().Prepare("SELECT count(*) FROM view_bags");
-      if (count.Step()) rows = count.Int(0);
-    }
-  }
-  if (rows == 0) {
+  if (std::none_of(db.models().begin(), db.models().end(), [&](const auto& m) {
+        return !db.bags(m.model_id).empty();
+      })) {
     throw capgrasp::Error(capgrasp::ErrorKind::kInvalidInput,
                           "the release has no view bags: " + std::string(hint));
   }
-  const auto all = capgrasp::store::LoadAllViewBags(release.db());
   std::vector<std::vector<capgrasp::Bag>> out;
   std::vector<std::string> lacking;
-  int bits = -1;
   for (const Item& item : items) {
-    auto it = all.find(item.model_id);
-    std::vector<capgrasp::Bag> bags(capgrasp::kNumViews);
-    int have = 0;
-    if (it != all.end()) {
-      for (const auto& vb : it->second) {
-        if (vb.view_index < 0 || vb.view_index >= capgrasp::kNumViews) continue;
-        bags[vb.view_index] = vb.bag;
-        ++have;
-        if (bits < 0) bits = vb.bag.num_bits();
-        if (vb.bag.num_bits() != bits) {
-          throw capgrasp::Error(capgrasp::ErrorKind::kDatabase,
-                                "model '" + item.model_name + "': bags of " +
-                                    std::to_string(vb.bag.num_bits()) + " bits, others " +
-                                    std::to_string(bits));
-        }
-      }
+    const std::vector<capgrasp::Bag>& bags = db.bags(item.model_id);
+    if (bags.size() != static_cast<std::size_t>(capgrasp::kNumViews)) {
+      lacking.push_back(item.model_name);
+      out.emplace_back(capgrasp::kNumViews);
+    } else {
+      out.push_back(bags);
     }
-    if (have != capgrasp::kNumViews) lacking.push_back(item.model_name);
-    out.push_back(std::move(bags));
   }
   if (!lacking.empty()) {
     std::string list;
@@ -458,20 +436,21 @@ std::vector<capgrasp::CapSet> MakeCapSets(const std::vector<std::vector<capgrasp
 
 // The items' view bags from SIFT re-extracted on the release's stored canonical views with
 // `sift` (a variant's keypoint cap), quantised on the release's codebook.
-std::vector<std::vector<capgrasp::Bag>> ReextractedViewBags(capgrasp::store::ReleaseStore& release,
-                                                            const std::vector<Item>& items,
-                                                            const capgrasp::Quantiser& quantiser,
-                                                            const capgrasp::SiftOptions& sift,
-                                                            int jobs,
-                                                            bool quiet,
-                                                            int words_per_feature = 1) {
+std::vector<std::vector<capgrasp::Bag>> ReextractedViewBags(
+    const capgrasp::store::GraspDatabase& db,
+    const std::vector<Item>& items,
+    const capgrasp::Quantiser& quantiser,
+    const capgrasp::SiftOptions& sift,
+    int jobs,
+    bool quiet,
+    int words_per_feature = 1) {
   std::vector<std::vector<capgrasp::Bag>> out(items.size());
   capgrasp::Progress progress("sift max " + std::to_string(sift.max_features) +
                                   ", words per feature " + std::to_string(words_per_feature),
                               items.size(),
                               quiet);
   for (std::size_t i = 0; i < items.size(); ++i) {
-    const auto views = release.Views(items[i].model_id);  // the database: one thread
+    const auto& views = db.views(items[i].model_id);
     if (views.size() != static_cast<std::size_t>(capgrasp::kNumViews))
       throw capgrasp::Error(capgrasp::ErrorKind::kInvalidInput,
                             "model '" + items[i].model_name + "' has " +
@@ -498,12 +477,12 @@ std::vector<std::vector<capgrasp::Bag>> ReextractedViewBags(capgrasp::store::Rel
 // stopword keep-mask of each (keypoint cap, fraction), from all the items' view bags.
 class VariantBags {
  public:
-  VariantBags(capgrasp::store::ReleaseStore& release,
+  VariantBags(const capgrasp::store::GraspDatabase& db,
               const std::vector<Item>& items,
               std::vector<std::vector<capgrasp::Bag>> paper,
               int jobs,
               bool quiet)
-      : release_(release), items_(items), jobs_(jobs), quiet_(quiet) {
+      : db_(db), items_(items), jobs_(jobs), quiet_(quiet) {
     bags_[{0, 1}] = std::move(paper);
   }
   const std::vector<std::vector<capgrasp::Bag>>& Paper() { return bags_.at({0, 1}); }
@@ -545,11 +524,11 @@ class VariantBags {
                             "siftN and maK variants need the release's codebook");
     capgrasp::SiftOptions sift = release_sift;
     if (sift_max > 0) sift.max_features = sift_max;
-    return bags_[{sift_max, words_per_feature}] = ReextractedViewBags(
-               release_, items_, *quantiser, sift, jobs_, quiet_, words_per_feature);
+    return bags_[{sift_max, words_per_feature}] =
+               ReextractedViewBags(db_, items_, *quantiser, sift, jobs_, quiet_, words_per_feature);
   }
 
-  capgrasp::store::ReleaseStore& release_;
+  const capgrasp::store::GraspDatabase& db_;
   const std::vector<Item>& items_;
   int jobs_;
   bool quiet_;
@@ -644,66 +623,14 @@ RetrievalResult CapSetRetrieval(const capgrasp::eval::Labels& labels,
 // ---------------------------------------------------------------------------------------------
 // Scan mode.
 
-// Query-cap options matching the release: its build parameters, where they record the framing,
-// the canonical view and SIFT options (searched by key anywhere in the JSON).
-const nlohmann::json* FindKey(const nlohmann::json& j, const std::string& key) {
-  if (j.is_object()) {
-    if (auto it = j.find(key); it != j.end()) return &*it;
-    for (const auto& [k, v] : j.items()) {
-      if (const nlohmann::json* hit = FindKey(v, key)) return hit;
-    }
-  }
-  return nullptr;
-}
-
-capgrasp::QueryCapOptions QueryOptionsFromRelease(capgrasp::store::ReleaseStore& release,
+// Query-cap options matching the release (its parameters), the framing overridden by --framing.
+capgrasp::QueryCapOptions QueryOptionsFromRelease(const capgrasp::store::GraspDatabase& db,
                                                   const std::optional<std::string>& framing_flag,
                                                   std::string* note) {
-  capgrasp::QueryCapOptions o;
-  nlohmann::json params;
-  if (auto text = release.ParametersJson()) params = nlohmann::json::parse(*text, nullptr, false);
-  std::vector<std::string> found;
-  if (const nlohmann::json* f = FindKey(params, "framing"); f && f->is_string()) {
-    o.framing = capgrasp::ParseFraming(f->get<std::string>());
-    found.push_back("framing");
-  }
-  if (const nlohmann::json* c = FindKey(params, "canonical"); c && c->is_object()) {
-    o.canonical.size = c->value("size", o.canonical.size);
-    o.canonical.fill = c->value("fill", o.canonical.fill);
-    o.canonical.depth_levels_per_pixel =
-        c->value("depth_levels_per_pixel", o.canonical.depth_levels_per_pixel);
-    o.canonical.min_pixels = c->value("min_pixels", o.canonical.min_pixels);
-    found.push_back("canonical");
-  }
-  if (const nlohmann::json* r = FindKey(params, "view_resolution");
-      r && r->is_number_integer() &&
-      std::find(found.begin(), found.end(), "canonical") == found.end()) {
-    o.canonical.size = r->get<int>();  // the builder's canonical views are its view size
-    found.push_back("view_resolution");
-  }
-  if (const nlohmann::json* d = FindKey(params, "distance_factor"); d && d->is_number()) {
-    o.sphere_distance_factor = d->get<double>();
-    found.push_back("distance_factor");
-  }
-  if (const nlohmann::json* s = FindKey(params, "sift"); s && s->is_object()) {
-    if (s->contains("sampling"))
-      o.sift.sampling = s->at("sampling") == "dense" ? capgrasp::SiftSampling::kDense
-                                                     : capgrasp::SiftSampling::kDetector;
-    o.sift.max_features = s->value("max_features", o.sift.max_features);
-    o.sift.octave_layers = s->value("octave_layers", o.sift.octave_layers);
-    o.sift.contrast_threshold = s->value("contrast_threshold", o.sift.contrast_threshold);
-    o.sift.edge_threshold = s->value("edge_threshold", o.sift.edge_threshold);
-    o.sift.sigma = s->value("sigma", o.sift.sigma);
-    o.sift.dense_step_px = s->value("dense_step_px", o.sift.dense_step_px);
-    o.sift.dense_size_px = s->value("dense_size_px", o.sift.dense_size_px);
-    found.push_back("sift");
-  }
+  capgrasp::QueryCapOptions o = db.query_options();
   if (framing_flag) o.framing = capgrasp::ParseFraming(*framing_flag);
-  *note = "query options: framing " + std::string(capgrasp::FramingName(o.framing)) +
-          (found.empty() ? " (release parameters record none of framing/canonical/sift: defaults)"
-                         : "");
-  o.canonical.Validate();
-  o.sift.Validate();
+  *note = "query options: framing " + std::string(capgrasp::FramingName(o.framing));
+  o.Validate();
   return o;
 }
 
@@ -714,26 +641,21 @@ Eigen::Vector3d ScanCentre(const capgrasp::MeshStats& stats, int k) {
 }
 
 // The stored view directions of every item (a rotated release's lattices are turned per
-// model), from the views table without its images.
+// model).
 std::vector<std::array<Eigen::Vector3d, capgrasp::kNumViews>> LatticeDirections(
-    capgrasp::store::ReleaseStore& release, const std::vector<Item>& items) {
-  std::map<std::int64_t, std::size_t> index;
-  for (std::size_t i = 0; i < items.size(); ++i) index[items[i].model_id] = i;
+    const capgrasp::store::GraspDatabase& db, const std::vector<Item>& items) {
   std::vector<std::array<Eigen::Vector3d, capgrasp::kNumViews>> out(items.size());
-  std::vector<int> have(items.size(), 0);
-  auto st = release.db().Prepare("SELECT model_id, view_index, dir_x, dir_y, dir_z FROM views");
-  while (st.Step()) {
-    auto it = index.find(st.Int(0));
-    const std::int64_t v = st.Int(1);
-    if (it == index.end() || v < 0 || v >= capgrasp::kNumViews) continue;
-    out[it->second][v] = Eigen::Vector3d(st.Double(2), st.Double(3), st.Double(4)).normalized();
-    ++have[it->second];
-  }
   for (std::size_t i = 0; i < items.size(); ++i) {
-    if (have[i] != capgrasp::kNumViews)
+    int have = 0;
+    for (const auto& v : db.views(items[i].model_id)) {
+      if (v.view_index < 0 || v.view_index >= capgrasp::kNumViews) continue;
+      out[i][v.view_index] = v.direction.normalized();
+      ++have;
+    }
+    if (have != capgrasp::kNumViews)
       throw capgrasp::Error(
           capgrasp::ErrorKind::kInvalidInput,
-          "model '" + items[i].model_name + "' has " + std::to_string(have[i]) +
+          "model '" + items[i].model_name + "' has " + std::to_string(have) +
               " stored view directions, not 60: the lattice diagnostics need its views");
   }
   return out;
@@ -1144,9 +1066,16 @@ int RunRetrieval(const std::vector<std::string>& argv) {
   if (!fs::is_regular_file(cla_path))
     throw capgrasp::Error(capgrasp::ErrorKind::kInvalidInput,
                           "--classes: no such file " + cla_path.string());
-  auto release = capgrasp::store::ReleaseStore::OpenReadOnly(db_path);
+  const bool reextract = std::any_of(variants.begin(), variants.end(), [](const Variant& v) {
+    return v.sift_max > 0 || v.words_per_feature > 1;
+  });
+  const capgrasp::store::GraspDatabase db = capgrasp::store::GraspDatabase::Load(
+      db_path,
+      {.meshes = mode == "scan" || zernike || d2 || query_kind == "single-cap",
+       .grasps = false,
+       .view_images = reextract});
   std::vector<std::string> missing;
-  const std::vector<Item> items = MatchItems(release, cla_path, &missing);
+  const std::vector<Item> items = MatchItems(db, cla_path, &missing);
   if (items.empty())
     throw capgrasp::Error(capgrasp::ErrorKind::kInvalidInput,
                           "none of the models of " + cla_path.string() + " is in " +
@@ -1165,43 +1094,34 @@ int RunRetrieval(const std::vector<std::string>& argv) {
   std::vector<Record> records;
   std::vector<std::string> notes;
   std::optional<VariantBags> bags;
-  if (mode != "baselines") bags.emplace(release, items, LoadItemBags(release, items), jobs, quiet);
-  std::optional<capgrasp::Codebook> codebook;
-  std::optional<capgrasp::Quantiser> quantiser;
-  if (mode == "scan" || std::any_of(variants.begin(), variants.end(), [](const Variant& v) {
-        return v.sift_max > 0 || v.words_per_feature > 1;
-      })) {
-    codebook = capgrasp::store::LoadCodebook(release.db());
-    if (!codebook)
+  if (mode != "baselines") bags.emplace(db, items, LoadItemBags(db, items), jobs, quiet);
+  const capgrasp::Quantiser* quantiser = nullptr;
+  if (mode == "scan" || reextract) {
+    if (!db.has_codebook())
       throw capgrasp::Error(
           capgrasp::ErrorKind::kInvalidInput,
           "the release has no codebook: run capgrasp-build --stages features,codebook,bags first");
-    quantiser.emplace(*codebook);
+    quantiser = &db.quantiser();
   }
   std::string query_note;
   const capgrasp::QueryCapOptions release_query =
       mode == "baselines" ? capgrasp::QueryCapOptions{}
-                          : QueryOptionsFromRelease(release, args.Get("--framing"), &query_note);
+                          : QueryOptionsFromRelease(db, args.Get("--framing"), &query_note);
 
   std::vector<capgrasp::Mesh> meshes;
   // Stored view directions: the single-cap query and the lattice camera layout stand on them.
   std::vector<std::array<Eigen::Vector3d, capgrasp::kNumViews>> lattices;
   if (query_kind == "single-cap" || (mode == "scan" && scan.layout == CameraLayout::kLattice))
-    lattices = LatticeDirections(release, items);
+    lattices = LatticeDirections(db, items);
   if (mode == "scan") {
     // The builder's view options (resolution, distance) for the database-camera diagnostics.
-    nlohmann::json params;
-    if (auto text = release.ParametersJson()) params = nlohmann::json::parse(*text, nullptr, false);
-    if (const nlohmann::json* r = FindKey(params, "view_resolution"); r && r->is_number_integer())
-      scan.view_resolution = r->get<int>();
-    if (const nlohmann::json* d = FindKey(params, "model_view_distance_factor");
-        d && d->is_number())
-      scan.distance_factor = d->get<double>();
+    scan.view_resolution = db.parameters().view_resolution;
+    scan.distance_factor = db.parameters().distance_factor;
   }
   if (mode == "scan" || zernike || d2 || query_kind == "single-cap") {
     capgrasp::Progress progress("load meshes", items.size(), quiet);
     for (const Item& it : items) {
-      meshes.push_back(release.LoadMesh(it.model_id));
+      meshes.push_back(db.mesh(it.model_id));
       progress.Advance();
     }
   }
@@ -1210,7 +1130,7 @@ int RunRetrieval(const std::vector<std::string>& argv) {
 
   if (mode == "capset") {
     for (const Variant& v : variants) {
-      const auto vbags = bags->ViewBags(v, quantiser ? &*quantiser : nullptr, release_query.sift);
+      const auto vbags = bags->ViewBags(v, quantiser, release_query.sift);
       for (SolidAngle omega : omegas) {
         const int min_views = v.MinViews(capgrasp::CapMembers(0, omega).size());
         double words = 0;
@@ -1297,7 +1217,7 @@ int RunRetrieval(const std::vector<std::string>& argv) {
     std::vector<std::vector<std::vector<capgrasp::Bag>>> vbags;
     std::vector<capgrasp::Bag> masks;
     for (const Variant& v : variants) {
-      vbags.push_back(bags->ViewBags(v, &*quantiser, release_query.sift));
+      vbags.push_back(bags->ViewBags(v, quantiser, release_query.sift));
       masks.push_back(bags->Mask(v));
     }
     for (SolidAngle omega : omegas) {

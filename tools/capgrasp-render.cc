@@ -28,8 +28,7 @@
 #include "capgrasp/geometry/units.h"
 #include "capgrasp/grasp/wrench_space.h"
 #include "capgrasp/hand/hand_model.h"
-#include "capgrasp/store/grasps_store.h"
-#include "capgrasp/store/release_store.h"
+#include "capgrasp/store/grasp_database.h"
 #include "capgrasp/util/cli_args.h"
 #include "capgrasp/util/error.h"
 #include "capgrasp/util/strings.h"
@@ -115,20 +114,22 @@ Eigen::Vector3d Vector3(const std::string& text, const std::string& flag) {
   return {v[0], v[1], v[2]};
 }
 
+// The model of a release named or numbered `wanted` (--model).
+const capgrasp::store::ModelRecord& FindModel(const capgrasp::store::GraspDatabase& db,
+                                              const std::string& wanted) {
+  if (const capgrasp::store::ModelRecord* m = db.FindModel(wanted)) return *m;
+  throw capgrasp::Error(
+      capgrasp::ErrorKind::kInvalidInput,
+      "--model: no model named or numbered '" + wanted + "' in " + db.path().string());
+}
+
 // The mesh to render: a file (--mesh, --units), or a model of a release (--db, --model NAME
 // or id), which is already in metres at scale 1.0.
 capgrasp::Mesh LoadArgsMesh(const Args& args) {
   if (args.Has("--db") || args.Has("--model")) {
     if (args.Has("--mesh")) throw UsageError{"give either --mesh or --db with --model"};
-    auto release = capgrasp::store::ReleaseStore::OpenReadOnly(args.Required("--db"));
-    const std::string wanted = args.Required("--model");
-    for (const auto& model : release.Models()) {
-      if (model.name == wanted || std::to_string(model.model_id) == wanted)
-        return release.LoadMesh(model.model_id);
-    }
-    throw capgrasp::Error(
-        capgrasp::ErrorKind::kInvalidInput,
-        "--model: no model named or numbered '" + wanted + "' in " + args.Required("--db"));
+    const auto db = capgrasp::store::GraspDatabase::Load(args.Required("--db"), {.grasps = false});
+    return db.mesh(FindModel(db, args.Required("--model")).model_id);
   }
   capgrasp::MeshLoadOptions options;
   if (auto units = args.Get("--units")) options.units = capgrasp::ParseLengthUnit(*units);
@@ -339,18 +340,11 @@ GraspSource GraspFromRelease(const std::string& db,
                              const std::string& model_name,
                              double scale,
                              int rank) {
-  auto release = capgrasp::store::ReleaseStore::OpenReadOnly(db);
-  std::optional<capgrasp::store::ModelRecord> model;
-  for (const auto& m : release.Models()) {
-    if (m.name == model_name || std::to_string(m.model_id) == model_name) model = m;
-  }
-  if (!model) {
-    throw capgrasp::Error(capgrasp::ErrorKind::kInvalidInput,
-                          "--model: no model named or numbered '" + model_name + "' in " + db);
-  }
+  const auto release = capgrasp::store::GraspDatabase::Load(db);
+  const capgrasp::store::ModelRecord* model = &FindModel(release, model_name);
   std::optional<capgrasp::store::InstanceRecord> instance;
   std::string scales;
-  for (const auto& i : release.Instances(model->model_id)) {
+  for (const auto& i : release.instances(model->model_id)) {
     if (std::abs(i.scale - scale) <= 1e-9 * std::max(1.0, scale)) instance = i;
     scales += (scales.empty() ? "" : ", ") + Num(i.scale);
   }
@@ -359,18 +353,11 @@ GraspSource GraspFromRelease(const std::string& db,
                           db + ": model '" + model->name + "' has no instance at scale " +
                               Num(scale) + " (scales: " + scales + ")");
   }
-  const std::optional<std::string> parameters = release.ParametersJson();
-  const nlohmann::json p = parameters ? nlohmann::json::parse(*parameters) : nlohmann::json();
-  if (!p.contains("grasps") || !p["grasps"].contains("hand") || !p["grasps"]["hand"].is_string()) {
-    throw capgrasp::Error(capgrasp::ErrorKind::kInvalidInput,
-                          db + ": the release parameters name no grasp hand (grasps.hand)");
-  }
   GraspSource out;
-  out.hand = p["grasps"]["hand"].get<std::string>();
+  out.hand = release.parameters().grasps.hand;
   const capgrasp::HandModel hand = capgrasp::LoadHand(out.hand);
   std::string ranks;
-  for (const capgrasp::store::StoredGrasp& stored :
-       capgrasp::store::LoadGrasps(release.db(), instance->instance_id)) {
+  for (const capgrasp::store::StoredGrasp& stored : release.grasps(instance->instance_id)) {
     ranks += (ranks.empty() ? "" : ", ") + std::to_string(stored.rank);
     if (stored.rank != rank) continue;
     const capgrasp::PlannedGrasp& g = stored.grasp;
@@ -391,7 +378,7 @@ GraspSource GraspFromRelease(const std::string& db,
     e.state = std::string(capgrasp::ClosureStateName(g.result.quality.state));
     e.epsilon = g.result.quality.epsilon;
     e.volume = g.result.quality.volume;
-    out.mesh = release.LoadMesh(model->model_id);
+    out.mesh = release.mesh(model->model_id);
     out.mesh.Scale(instance->scale);
     out.mesh_name = db + "#" + model->name + "@" + Num(instance->scale);
     return out;

@@ -14,6 +14,7 @@
 #include "capgrasp/geometry/mesh.h"
 #include "capgrasp/geometry/stats.h"
 #include "capgrasp/store/features_store.h"
+#include "capgrasp/store/release_parameters.h"
 #include "capgrasp/store/release_store.h"
 #include "capgrasp/views/viewpoints.h"
 #include "test_support.h"
@@ -48,7 +49,9 @@ int RunTool(const std::string& args,
 // With `bags`, each model gets 60 view bags that share class-specific codewords.
 void MakeRelease(const fs::path& dir, bool bags) {
   auto release = store::ReleaseStore::OpenForWriting(dir / "r.db");
-  release.InitRelease(R"({"test":1})", "[]");
+  store::ReleaseParameters parameters;  // what capgrasp-eval reads back (GraspDatabase)
+  parameters.framing = Framing::kSilhouette;
+  release.InitRelease(parameters.ToJson(), "[]");
   if (bags) {  // a codebook of 128 arbitrary words (scan mode quantises with it)
     Codebook codebook;
     codebook.method = CodebookMethod::kKMeans;

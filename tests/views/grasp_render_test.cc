@@ -17,6 +17,7 @@
 #include "capgrasp/grasp/collision.h"
 #include "capgrasp/grasp/planner.h"
 #include "capgrasp/store/grasps_store.h"
+#include "capgrasp/store/release_parameters.h"
 #include "capgrasp/store/release_store.h"
 #include "capgrasp/util/error.h"
 #include "capgrasp/views/embree_scene.h"
@@ -336,7 +337,7 @@ std::filesystem::path WriteRelease(const std::filesystem::path& dir) {
   const Mesh box = MakeBox({0.06, 0.06, 0.12});
   const auto path = dir / "release.db";
   auto release = store::ReleaseStore::OpenForWriting(path);
-  release.InitRelease(R"({"grasps": {"hand": "barrett", "mu": 0.5}})", "[]");
+  release.InitRelease(store::ReleaseParameters{}.ToJson(), "[]");  // grasps.hand: barrett
   store::ModelRecord model;
   model.name = "box";
   model.source_path = "/data/box.off";

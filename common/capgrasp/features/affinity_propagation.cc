@@ -227,24 +227,27 @@ SparseSimilarity InducedSubgraph(const SparseSimilarity& graph,
   return sub;
 }
 
-struct AffinityPropagation::PassStats {
-  std::size_t exemplars = 0;
-  std::size_t changed = 0;
-};
-
 AffinityPropagation::AffinityPropagation(SparseSimilarity graph,
                                          const AffinityPropagationOptions& options)
     : g_(std::move(graph)), opt_(options) {
   opt_.Validate();
   g_.Validate();
-  jobs_ = opt_.jobs > 0 ? opt_.jobs : HardwareJobs();
+  if (opt_.pool) {
+    pool_ = opt_.pool;
+  } else {
+    own_pool_ = std::make_unique<ThreadPool>(opt_.jobs);
+    pool_ = own_pool_.get();
+  }
+  jobs_ = pool_->size();
+  stats_.resize(static_cast<std::size_t>(jobs_));
+  scratch_.resize(static_cast<std::size_t>(jobs_));
   const std::size_t n = g_.n;
   // Tie-breaking noise, a pure function of (seed, row, column).
   double sum_abs = 0;
   for (float s : g_.sim) sum_abs += std::abs(s);
   const double mean_abs = g_.nnz() ? sum_abs / static_cast<double>(g_.nnz()) : 0.0;
   if (opt_.tie_noise > 0) {
-    ParallelFor((n + kRowChunk - 1) / kRowChunk, jobs_, [&](std::size_t c) {
+    pool_->ParallelFor((n + kRowChunk - 1) / kRowChunk, [&](std::size_t c) {
       const std::size_t i1 = std::min(n, (c + 1) * kRowChunk);
       for (std::size_t i = c * kRowChunk; i < i1; ++i) {
         for (std::uint64_t e = g_.row_begin[i]; e < g_.row_begin[i + 1]; ++e) {
@@ -311,12 +314,13 @@ AffinityPropagation::PassStats AffinityPropagation::Pass(double preference,
   const float p = static_cast<float>(preference);
   const double cap = 4.0 * (max_abs_sim_ + std::abs(preference)) + 1.0;
   const float fscale = static_cast<float>(scale);
-  std::vector<PassStats> stats(static_cast<std::size_t>(jobs_));
+  std::vector<PassStats>& stats = stats_;
+  std::fill(stats.begin(), stats.end(), PassStats{});
   const std::size_t chunks = (n + kRowChunk - 1) / kRowChunk;
   static const RowKernels kernels = ChooseKernels();
   const float fcap = static_cast<float>(cap);
-  std::vector<std::vector<float>> scratch(static_cast<std::size_t>(jobs_));
-  ParallelForWorker(chunks, jobs_, [&](std::size_t c, int w) {
+  std::vector<std::vector<float>>& scratch = scratch_;
+  pool_->ParallelForWorker(chunks, [&](std::size_t c, int w) {
     std::int64_t* acc = acc_.data() + static_cast<std::size_t>(w) * n;
     PassStats& st = stats[static_cast<std::size_t>(w)];
     std::vector<float>& v = scratch[static_cast<std::size_t>(w)];
@@ -370,7 +374,7 @@ AffinityPropagation::PassStats AffinityPropagation::Pass(double preference,
   });
   if (update_r) {
     // Column sums for the next sweep (fixed point: exact and order-independent).
-    ParallelFor(chunks, jobs_, [&](std::size_t c) {
+    pool_->ParallelFor(chunks, [&](std::size_t c) {
       const std::size_t k1 = std::min(n, (c + 1) * kRowChunk);
       for (std::size_t k = c * kRowChunk; k < k1; ++k) {
         std::int64_t sum = 0;

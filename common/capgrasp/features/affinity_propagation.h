@@ -20,9 +20,11 @@
 
 #include <cstddef>
 #include <cstdint>
+#include <memory>
 #include <vector>
 
 #include "capgrasp/features/nearest.h"
+#include "capgrasp/util/thread_pool.h"
 
 namespace capgrasp {
 
@@ -56,6 +58,9 @@ struct AffinityPropagationOptions {
   std::uint64_t seed = 1;
   // Threads; <= 0 uses every hardware thread. Results do not depend on it.
   int jobs = 0;
+  // The caller's pool: every loop runs on it (jobs is then its size). Without one, the object
+  // makes its own pool of `jobs` threads once, for its lifetime (never per iteration).
+  ThreadPool* pool = nullptr;
 
   // Throws Error(kInvalidInput) naming the bad field and value.
   void Validate() const;
@@ -95,7 +100,10 @@ class AffinityPropagation {
   double MinSimilarity() const;
 
  private:
-  struct PassStats;
+  struct PassStats {
+    std::size_t exemplars = 0;
+    std::size_t changed = 0;
+  };
   PassStats Pass(double preference, bool update_a, bool update_r, double scale);
 
   SparseSimilarity g_;
@@ -104,7 +112,11 @@ class AffinityPropagation {
   std::vector<float> rdiag_, adiag_, colsum_, base_;
   std::vector<std::uint8_t> exemplar_;
   std::vector<std::int64_t> acc_;  // jobs x n fixed-point column sums
-  int jobs_ = 1;
+  std::unique_ptr<ThreadPool> own_pool_;
+  ThreadPool* pool_ = nullptr;               // opt_.pool or own_pool_
+  int jobs_ = 1;                             // pool_->size()
+  std::vector<PassStats> stats_;             // per participant, reused by every pass
+  std::vector<std::vector<float>> scratch_;  // per participant, reused by every pass
   std::size_t max_in_degree_ = 0;
   double max_abs_sim_ = 0;
   bool have_r_ = false;    // responsibilities exist

@@ -9,6 +9,7 @@
 #include <sstream>
 
 #include "capgrasp/util/error.h"
+#include "capgrasp/util/json_fields.h"
 #include "capgrasp/util/parallel.h"
 #include "capgrasp/util/progress.h"
 #include "capgrasp/views/viewpoints.h"
@@ -105,6 +106,43 @@ void CodebookOptions::Validate() const {
     bad("preference_subsample", preference_subsample, "in [0, 1)");
   CodebookMethodName(method);
   TrainingSelectionName(training);
+}
+
+CodebookOptions CodebookOptions::FromJson(const std::string& json, const std::string& where) {
+  const nlohmann::json j = ParseJsonObject(json, where);
+  JsonFields f(j, where);
+  CodebookOptions o;
+  o.method = ParseCodebookMethod(f.Get<std::string>("method"));
+  o.target_words = f.Get<int>("target_words");
+  const std::string training = f.Get<std::string>("training");
+  if (training == TrainingSelectionName(TrainingSelection::kObbFaceViews))
+    o.training = TrainingSelection::kObbFaceViews;
+  else if (training == TrainingSelectionName(TrainingSelection::kAllViews))
+    o.training = TrainingSelection::kAllViews;
+  else
+    ThrowInvalid(f.Path("training") + ": unknown training selection '" + training + "'");
+  o.seed = f.Get<std::uint64_t>("seed");
+  if (const int dims = f.Get<int>("dims"); dims != kSiftDims)
+    ThrowInvalid(f.Path("dims") + ": " + std::to_string(dims) + ", this build reads " +
+                 std::to_string(kSiftDims));
+  o.max_iterations = f.Get<int>("max_iterations");
+  if (o.method == CodebookMethod::kAffinityPropagation) {
+    o.knn = f.Get<int>("knn");
+    if (const auto s = f.Get<std::string>("knn_search"); s != "exact")
+      ThrowInvalid(f.Path("knn_search") + ": unknown search '" + s + "'");
+    o.damping = f.Get<double>("damping");
+    o.convergence_iterations = f.Get<int>("convergence_iterations");
+    o.tolerance = f.Get<double>("tolerance");
+    o.max_preference_runs = f.Get<int>("max_preference_runs");
+    o.warm_start = f.Get<bool>("warm_start");
+    o.probe_window = f.Get<int>("probe_window");
+    o.preference_subsample = f.Get<double>("preference_subsample");
+  } else if (const auto init = f.Get<std::string>("init"); init != "kmeans++") {
+    ThrowInvalid(f.Path("init") + ": unknown initialisation '" + init + "'");
+  }
+  f.Done();
+  o.Validate();
+  return o;
 }
 
 std::string CodebookOptions::ToJson() const {
@@ -294,7 +332,8 @@ Codebook BuildCodebook(std::span<const std::uint8_t> descriptors,
                           .max_iterations = options.max_iterations,
                           .convergence_iterations = options.convergence_iterations,
                           .seed = options.seed,
-                          .jobs = options.jobs},
+                          .jobs = options.jobs,
+                          .pool = options.pool},
                          progress);
     cb.stats.iterations = res.best.iterations;
     cb.stats.converged = res.best.converged;

@@ -22,6 +22,7 @@
 namespace capgrasp {
 
 class Progress;
+class ThreadPool;
 
 inline constexpr int kSiftDims = 128;
 
@@ -59,6 +60,9 @@ struct CodebookOptions {
   TrainingSelection training = TrainingSelection::kObbFaceViews;
   // Threads; <= 0 uses every hardware thread. Results do not depend on it.
   int jobs = 0;
+  // The caller's pool for affinity propagation's loops (jobs is then its size there); not
+  // recorded. Without one, each AP object makes its own pool once.
+  ThreadPool* pool = nullptr;
   // AP: iterations a search probe's word count must hold steady (0: convergence_iterations);
   // the accepted run always goes to convergence.
   int probe_window = 50;
@@ -70,6 +74,10 @@ struct CodebookOptions {
   void Validate() const;
   // Every field that changes the codebook, as a JSON object (stored with the codebook).
   std::string ToJson() const;
+  // The inverse of ToJson (the fields of the recorded method; the others and jobs keep their
+  // defaults). A missing, unknown or mistyped key throws Error(kInvalidInput) naming
+  // `where`.key; the result is validated.
+  static CodebookOptions FromJson(const std::string& json, const std::string& where = "codebook");
 };
 
 struct CodebookStats {

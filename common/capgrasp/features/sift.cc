@@ -9,6 +9,7 @@
 #include <tuple>
 
 #include "capgrasp/util/error.h"
+#include "capgrasp/util/json_fields.h"
 
 namespace capgrasp {
 
@@ -36,6 +37,32 @@ void SiftOptions::Validate() const {
   if (dense_step_px < 1) bad("dense_step_px", dense_step_px, ">= 1");
   if (!(dense_size_px > 0)) bad("dense_size_px", dense_size_px, "> 0");
   SiftSamplingName(sampling);
+}
+
+SiftOptions SiftOptions::FromJson(const std::string& json, const std::string& where) {
+  const nlohmann::json j = ParseJsonObject(json, where);
+  JsonFields f(j, where);
+  SiftOptions o;
+  const std::string sampling = f.Get<std::string>("sampling");
+  if (sampling == SiftSamplingName(SiftSampling::kDetector)) {
+    o.sampling = SiftSampling::kDetector;
+    o.max_features = f.Get<int>("max_features");
+    o.octave_layers = f.Get<int>("octave_layers");
+    o.contrast_threshold = f.Get<double>("contrast_threshold");
+    o.edge_threshold = f.Get<double>("edge_threshold");
+    o.sigma = f.Get<double>("sigma");
+  } else if (sampling == SiftSamplingName(SiftSampling::kDense)) {
+    o.sampling = SiftSampling::kDense;
+    o.dense_step_px = f.Get<int>("dense_step_px");
+    o.dense_size_px = f.Get<double>("dense_size_px");
+  } else {
+    ThrowInvalid(f.Path("sampling") + ": unknown sampling '" + sampling + "'");
+  }
+  if (const auto d = f.Get<std::string>("descriptor"); d != "opencv_sift_uint8")
+    ThrowInvalid(f.Path("descriptor") + ": unknown descriptor '" + d + "'");
+  f.Done();
+  o.Validate();
+  return o;
 }
 
 std::string SiftOptions::ToJson() const {

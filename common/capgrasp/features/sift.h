@@ -47,6 +47,10 @@ struct SiftOptions {
   void Validate() const;
   // Every field as a JSON object (the release records it with the features).
   std::string ToJson() const;
+  // The inverse of ToJson (the fields of the recorded sampling; the others keep their
+  // defaults). A missing, unknown or mistyped key throws Error(kInvalidInput) naming
+  // `where`.key; the result is validated.
+  static SiftOptions FromJson(const std::string& json, const std::string& where = "sift");
 };
 
 struct SiftKeypoint {

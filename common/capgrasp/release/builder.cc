@@ -2,250 +2,23 @@
 
 #include <algorithm>
 #include <chrono>
-#include <cmath>
+#include <cstdio>
 #include <nlohmann/json.hpp>
-#include <numbers>
-#include <opencv2/core/utility.hpp>
 #include <opencv2/imgcodecs.hpp>
-#include <random>
-#include <set>
 #include <sstream>
 
-#include "capgrasp/features/bag.h"
-#include "capgrasp/geometry/load.h"
 #include "capgrasp/geometry/scales.h"
-#include "capgrasp/geometry/stats.h"
-#include "capgrasp/grasp/planner.h"
-#include "capgrasp/hand/hand_model.h"
-#include "capgrasp/release/sources.h"
-#include "capgrasp/store/features_store.h"
-#include "capgrasp/store/grasps_store.h"
+#include "capgrasp/release/per_model_stage.h"
 #include "capgrasp/util/error.h"
 #include "capgrasp/util/parallel.h"
-#include "capgrasp/util/progress.h"
 #include "capgrasp/util/strings.h"
 #include "capgrasp/views/contact_sheet.h"
-#include "capgrasp/views/embree_scene.h"
 #include "capgrasp/views/model_views.h"
 #include "capgrasp/views/viewpoints.h"
 
 namespace capgrasp::release {
 namespace fs = std::filesystem;
 namespace {
-
-double Seconds(std::chrono::steady_clock::time_point since) {
-  return std::chrono::duration<double>(std::chrono::steady_clock::now() - since).count();
-}
-
-// Runs work() on `jobs` threads over batches, calling commit() on this thread in index order,
-// so the release's rows come out in the same order whatever the thread timing.
-template <typename Out>
-void OrderedBatches(std::size_t n,
-                    int jobs,
-                    const std::function<Out(std::size_t)>& work,
-                    const std::function<void(std::size_t, Out&)>& commit) {
-  const std::size_t batch = static_cast<std::size_t>(std::max(4, 2 * jobs));
-  for (std::size_t begin = 0; begin < n; begin += batch) {
-    const std::size_t end = std::min(n, begin + batch);
-    std::vector<Out> results(end - begin);
-    ParallelFor(end - begin, jobs, [&](std::size_t k) { results[k] = work(begin + k); });
-    for (std::size_t k = 0; k < results.size(); ++k) commit(begin + k, results[k]);
-  }
-}
-
-// A per-model stage over `ids`, a batch at a time: load(id) reads a model's inputs on this thread
-// (the connection is single-threaded), work(inputs) runs on `jobs` threads, and store(id,
-// output, seconds) writes on this thread in id order. An exception from work() rejects that model
-// for `stage` with its message; the other models go on. Returns how many were stored.
-template <typename Input, typename Output>
-std::size_t PerModelStage(store::ReleaseStore& release,
-                          const std::vector<std::int64_t>& ids,
-                          const std::string& stage,
-                          int jobs,
-                          Progress& progress,
-                          const std::function<Input(std::int64_t)>& load,
-                          const std::function<Output(const Input&)>& work,
-                          const std::function<void(std::int64_t, Output&, double)>& store) {
-  struct Result {
-    Output output;
-    double seconds = 0;
-    std::string error;
-  };
-  std::size_t done = 0;
-  const std::size_t batch = static_cast<std::size_t>(std::max(4, 2 * jobs));
-  for (std::size_t begin = 0; begin < ids.size(); begin += batch) {
-    const std::size_t end = std::min(ids.size(), begin + batch);
-    std::vector<Input> inputs;
-    for (std::size_t i = begin; i < end; ++i) inputs.push_back(load(ids[i]));
-    OrderedBatches<Result>(
-        end - begin,
-        jobs,
-        [&](std::size_t k) {
-          const auto t0 = std::chrono::steady_clock::now();
-          Result r;
-          try {
-            r.output = work(inputs[k]);
-          } catch (const std::exception& e) {
-            r.error = e.what();
-          }
-          r.seconds = Seconds(t0);
-          return r;
-        },
-        [&](std::size_t k, Result& r) {
-          const auto id = ids[begin + k];
-          if (r.error.empty()) {
-            store(id, r.output, r.seconds);
-            ++done;
-          } else {
-            const auto m = release.Model(id);
-            release.InsertReject({m.source_path, m.name, stage, r.error});
-          }
-          progress.Advance();
-        });
-  }
-  return done;
-}
-
-struct IngestResult {
-  bool ok = false;
-  std::string reason;
-  store::ModelRecord model;
-  Mesh mesh;
-  double seconds = 0;
-};
-
-IngestResult Ingest(const SourceItem& item) {
-  const auto start = std::chrono::steady_clock::now();
-  IngestResult r;
-  try {
-    MeshLoadOptions load;
-    load.units = item.units;
-    // Unitless or catalog-sized meshes are rescaled after loading; only bound them loosely.
-    if (!IsMetric(item.units) || item.size_m) {
-      load.max_extent_m = 1e12;
-      load.min_extent_m = 1e-12;
-    }
-    r.mesh = LoadMesh(item.path, load);
-    double factor = MetresPerUnit(item.units);
-    MeshStats stats = ComputeMeshStats(r.mesh);
-    double rescale = 1.0;
-    if (item.size_m) {
-      rescale = *item.size_m / stats.aabb_size().maxCoeff();
-    } else if (!IsMetric(item.units)) {
-      rescale = kToyReferenceRadiusM / stats.sphere_radius_m;
-    }
-    if (rescale != 1.0) {
-      r.mesh.Scale(rescale);
-      factor *= rescale;
-      ValidateMesh(r.mesh, MeshLoadOptions{}, item.path.string());
-      stats = ComputeMeshStats(r.mesh);
-    }
-    r.model.name = item.name;
-    r.model.class_name = item.class_name;
-    r.model.source_path = item.path.string();
-    r.model.units = item.units;
-    r.model.metres_per_unit = factor;
-    r.model.mass_kg = item.mass_kg;
-    r.model.stats = stats;
-    r.ok = true;
-  } catch (const std::exception& e) {
-    // Any failure on one file (bad data, out of memory on an absurd file) rejects that file
-    // only; the build goes on with the others.
-    r.reason = e.what();
-    r.mesh = Mesh{};
-  }
-  r.seconds = Seconds(start);
-  return r;
-}
-
-// A uniformly random rotation (Shoemake's quaternion) drawn from the seed and the model's name,
-// so every rebuild turns each model the same way.
-Eigen::Matrix3d RandomRotation(std::uint64_t seed, const std::string& name) {
-  std::uint64_t h = seed ^ 0x9E3779B97F4A7C15ull;
-  for (unsigned char c : name) h = (h ^ c) * 0x100000001B3ull;  // FNV-1a
-  std::mt19937_64 rng(h);
-  std::uniform_real_distribution<double> u(0.0, 1.0);
-  const double u1 = u(rng), u2 = u(rng), u3 = u(rng);
-  const double a = std::sqrt(1 - u1), b = std::sqrt(u1);
-  const Eigen::Quaterniond q(a * std::sin(2 * std::numbers::pi * u2),
-                             a * std::cos(2 * std::numbers::pi * u2),
-                             b * std::sin(2 * std::numbers::pi * u3),
-                             b * std::cos(2 * std::numbers::pi * u3));
-  return q.normalized().toRotationMatrix();
-}
-
-struct RenderResult {
-  bool ok = false;
-  std::string reason;
-  std::vector<store::ViewRecord> views;
-  double seconds = 0;
-};
-
-std::vector<std::uint8_t> EncodePng(const cv::Mat& image, const std::string& what) {
-  std::vector<std::uint8_t> png;
-  if (!cv::imencode(".png", image, png))
-    ThrowInternal(__FILE__, __LINE__, "PNG encoding failed: " + what);
-  return png;
-}
-
-RenderResult Render(const EmbreeDevice& device,
-                    const Mesh& mesh,
-                    const store::ModelRecord& model,
-                    const BuildOptions& options) {
-  const auto start = std::chrono::steady_clock::now();
-  RenderResult r;
-  try {
-    EmbreeScene scene(device, mesh);
-    ModelViewOptions view_options;
-    view_options.resolution = options.view_resolution;
-    view_options.jobs = 1;  // models already run in parallel
-    std::vector<ModelView> views;
-    if (options.view_rotation_seed) {
-      // The model turned by a random rotation = its view lattice turned by the inverse: view i
-      // looks from R d_i. Cap membership is unchanged (angles between views are kept).
-      const Eigen::Matrix3d rotation = RandomRotation(*options.view_rotation_seed, model.name);
-      for (int i = 0; i < kNumViews; ++i)
-        views.push_back(RenderModelView(scene,
-                                        model.stats.sphere_center,
-                                        model.stats.sphere_radius_m,
-                                        rotation * ViewDirections()[i],
-                                        view_options,
-                                        i));
-    } else {
-      views = RenderModelViews(
-          scene, model.stats.sphere_center, model.stats.sphere_radius_m, view_options);
-    }
-    for (const auto& v : views) {
-      store::ViewRecord rec;
-      rec.model_id = model.model_id;
-      rec.view_index = v.index;
-      rec.direction = v.direction;
-      rec.width = v.image8.cols;
-      rec.height = v.image8.rows;
-      rec.camera_distance_m = v.frame.distance_m;
-      rec.fov_rad = 2 * std::atan(v.frame.intrinsics.width / (2 * v.frame.intrinsics.fx));
-      if (v.pixels > 0) {
-        rec.depth_min_m = v.depth_min_m;
-        rec.depth_max_m = v.depth_max_m;
-      }
-      rec.pixels = v.pixels;
-      const cv::Mat image8 =
-          options.framing == Framing::kSphere
-              ? v.image8
-              : MakeSilhouetteView(v.depth,
-                                   v.frame.intrinsics,
-                                   CanonicalViewOptions{.size = options.view_resolution})
-                    .image8;
-      rec.image_png = EncodePng(image8, model.name);
-      r.views.push_back(std::move(rec));
-    }
-    r.ok = true;
-  } catch (const std::exception& e) {
-    r.reason = e.what();
-  }
-  r.seconds = Seconds(start);
-  return r;
-}
 
 std::string SafeFileName(std::string s) {
   for (char& c : s)
@@ -277,33 +50,23 @@ void DumpViews(store::ReleaseStore& release, const fs::path& dir) {
   }
 }
 
-// Models still missing `stage`, less those that failed it before (listed in rejects): a
-// rerun does not retry a reject.
-std::vector<std::int64_t> ModelsToDo(store::ReleaseStore& release, const std::string& stage) {
-  std::set<std::string> failed;
-  for (const auto& r : release.Rejects())
-    if (r.stage == stage) failed.insert(r.source_path);
-  std::vector<std::int64_t> ids;
-  for (auto id : release.ModelsMissingStage(stage))
-    if (failed.empty() || !failed.count(release.Model(id).source_path)) ids.push_back(id);
-  return ids;
-}
-
 }  // namespace
+
+std::vector<std::string> AllStages() {
+  std::vector<std::string> names;
+  for (const auto& stage : Stages()) names.emplace_back(stage->name());
+  return names;
+}
 
 std::vector<std::string> ParseStages(const std::string& text) {
   const auto items = SplitString(text, ',');
   if (items.size() == 1 && items[0] == "all") return AllStages();
   std::vector<std::string> out;
   for (const auto& s : items) {
-    if (std::find(AllStages().begin(), AllStages().end(), s) == AllStages().end()) {
-      std::string known;
-      for (const auto& k : AllStages()) known += (known.empty() ? "" : ", ") + k;
-      ThrowInvalid("--stages: unknown stage '" + s + "' (known: " + known + ", all)");
-    }
+    FindStage(s);  // throws naming an unknown stage
     if (std::find(out.begin(), out.end(), s) == out.end()) out.push_back(s);
   }
-  if (out.empty()) ThrowInvalid("--stages: empty list");
+  if (out.empty()) ThrowInvalid("stages: empty list");
   // Pipeline order, whatever order they were given in.
   std::vector<std::string> ordered;
   for (const auto& s : AllStages())
@@ -311,31 +74,30 @@ std::vector<std::string> ParseStages(const std::string& text) {
   return ordered;
 }
 
+store::ReleaseParameters ReleaseParametersFor(const BuildOptions& options) {
+  store::ReleaseParameters p;
+  p.scales = options.scales;
+  p.view_resolution = options.view_resolution;
+  p.views = kNumViews;
+  p.toy_reference_radius_m = kToyReferenceRadiusM;
+  p.distance_factor = ModelViewOptions{}.distance_factor;
+  p.directory_units = options.directory_units;
+  p.classes = options.classes ? fs::absolute(*options.classes).string() : std::string();
+  p.framing = options.framing;
+  p.view_rotation_seed = options.view_rotation_seed;
+  p.canonical = CanonicalViewOptions{.size = options.view_resolution};
+  p.sift = options.sift;
+  p.codebook = options.codebook;
+  p.grasps = {.hand = options.hand,
+              .mu = options.mu,
+              .grasps_per_instance = options.grasps_per_instance,
+              .seed = options.grasp_seed,
+              .trials = options.grasp_trials};
+  return p;
+}
+
 std::string ParametersJson(const BuildOptions& options) {
-  nlohmann::ordered_json j;
-  j["scales"] = options.scales;
-  j["view_resolution"] = options.view_resolution;
-  j["views"] = kNumViews;
-  j["toy_reference_radius_m"] = kToyReferenceRadiusM;
-  j["distance_factor"] = ModelViewOptions{}.distance_factor;
-  j["directory_units"] = LengthUnitName(options.directory_units);
-  j["classes"] = options.classes ? fs::absolute(*options.classes).string() : std::string();
-  j["framing"] = FramingName(options.framing);
-  j["view_rotation_seed"] = options.view_rotation_seed ? nlohmann::json(*options.view_rotation_seed)
-                                                       : nlohmann::json(nullptr);
-  const CanonicalViewOptions canonical{.size = options.view_resolution};
-  j["canonical"] = {{"size", canonical.size},
-                    {"fill", canonical.fill},
-                    {"depth_levels_per_pixel", canonical.depth_levels_per_pixel},
-                    {"min_pixels", canonical.min_pixels}};
-  j["sift"] = nlohmann::json::parse(options.sift.ToJson());
-  j["codebook"] = nlohmann::json::parse(options.codebook.ToJson());
-  j["grasps"] = {{"hand", options.hand},
-                 {"mu", options.mu},
-                 {"grasps_per_instance", options.grasps_per_instance},
-                 {"seed", options.grasp_seed},
-                 {"trials", options.grasp_trials}};
-  return j.dump();
+  return ReleaseParametersFor(options).ToJson();
 }
 
 std::string BuildReport::Text() const {
@@ -379,296 +141,39 @@ BuildReport RunBuild(const BuildOptions& options) {
   std::vector<Eigen::Vector3d> dirs(ViewDirections().begin(), ViewDirections().end());
   release.EnsureViewpoints(dirs);
 
-  auto has = [&](const char* stage) {
-    return std::find(options.stages.begin(), options.stages.end(), stage) != options.stages.end();
+  ThreadPool pool(jobs);  // the build's only threads (Embree's BVH builds aside)
+  StageContext context{options, release, pool, jobs, report};
+  auto requested = [&](const Stage& stage) {
+    return std::find(options.stages.begin(), options.stages.end(), stage.name()) !=
+           options.stages.end();
   };
-
-  if (has("ingest")) {
-    const auto start = std::chrono::steady_clock::now();
-    SourceOptions so;
-    so.directory_units = options.directory_units;
-    so.classes = options.classes;
-    Sources found = DiscoverSources(options.inputs, so);
-    report.ignored_files = found.ignored_files;
-    const auto known = release.KnownSources();
-    for (const auto& r : found.rejects)
-      if (!known.count(r.path)) release.InsertReject({r.path, r.name, "ingest", r.reason});
-    std::vector<SourceItem> todo;
-    for (auto& item : found.items)
-      if (!known.count(item.path.string())) todo.push_back(std::move(item));
-    Progress progress("ingest", todo.size(), options.quiet);
-    std::size_t done = 0;
-    OrderedBatches<IngestResult>(
-        todo.size(),
-        jobs,
-        [&](std::size_t i) { return Ingest(todo[i]); },
-        [&](std::size_t i, IngestResult& r) {
-          if (r.ok) {
-            release.InsertModel(r.model, r.mesh, options.scales, r.seconds);
-            ++done;
-          } else {
-            release.InsertReject({todo[i].path.string(), todo[i].name, "ingest", r.reason});
-          }
-          r = IngestResult{};  // free the mesh
-          progress.Advance();
-        });
-    progress.Finish();
-    report.models_added = done;
-    report.timings.push_back({"ingest", Seconds(start), done});
-  }
-
-  if (has("render")) {
-    const auto start = std::chrono::steady_clock::now();
-    EmbreeDevice device("threads=" + std::to_string(jobs));
-    const auto ids = ModelsToDo(release, "render");
-    Progress progress("render", ids.size(), options.quiet);
-    std::vector<store::ModelRecord> models;
-    std::vector<Mesh> meshes;
-    std::size_t done = 0;
-    // Meshes are read by this thread (the connection is single-threaded), a batch at a time.
-    const std::size_t batch = static_cast<std::size_t>(std::max(4, 2 * jobs));
-    for (std::size_t begin = 0; begin < ids.size(); begin += batch) {
-      const std::size_t end = std::min(ids.size(), begin + batch);
-      models.clear();
-      meshes.clear();
-      for (std::size_t i = begin; i < end; ++i) {
-        models.push_back(release.Model(ids[i]));
-        meshes.push_back(release.LoadMesh(ids[i]));
-      }
-      OrderedBatches<RenderResult>(
-          end - begin,
-          jobs,
-          [&](std::size_t k) { return Render(device, meshes[k], models[k], options); },
-          [&](std::size_t k, RenderResult& r) {
-            if (r.ok) {
-              release.InsertViews(models[k].model_id, r.views, r.seconds);
-              ++done;
-            } else {
-              release.InsertReject({models[k].source_path, models[k].name, "render", r.reason});
-            }
-            progress.Advance();
-          });
+  for (const auto& stage : Stages()) {
+    if (!requested(*stage)) continue;
+    // Past ingest, a release without models has nothing to work on.
+    if (!stage->depends_on().empty() && release.Count("models") == 0) {
+      report.rejects = release.Rejects();
+      return report;
     }
-    progress.Finish();
-    report.timings.push_back({"render", Seconds(start), done});
+    const auto start = std::chrono::steady_clock::now();
+    const std::size_t done = stage->Run(context);
+    report.timings.push_back({std::string(stage->name()), SecondsSince(start), done});
   }
-
   if (release.Count("models") == 0) {
     report.rejects = release.Rejects();
-    return report;  // nothing usable: the later stages have nothing to work on
-  }
-
-  if (has("features")) {
-    const auto start = std::chrono::steady_clock::now();
-    options.sift.Validate();
-    // The builder parallelises over models; OpenCV's own pool on top of that oversubscribes
-    // the cores (SIFT on one 256 x 256 view: 58 ms with it, 22 ms without, on 2 loaded cores).
-    cv::setNumThreads(1);
-    const auto unrendered = release.ModelsMissingStage("render");  // ascending
-    std::vector<std::int64_t> ids;  // models with views and without features
-    for (auto id : ModelsToDo(release, store::kFeaturesStage))
-      if (!std::binary_search(unrendered.begin(), unrendered.end(), id)) ids.push_back(id);
-    Progress progress("features", ids.size(), options.quiet);
-    const std::size_t done =
-        PerModelStage<std::vector<store::ViewRecord>, std::vector<ViewFeatures>>(
-            release,
-            ids,
-            store::kFeaturesStage,
-            jobs,
-            progress,
-            [&](std::int64_t id) { return release.Views(id); },
-            [&](const std::vector<store::ViewRecord>& views) {
-              std::vector<ViewFeatures> features;
-              for (const auto& v : views) {
-                const cv::Mat img = cv::imdecode(v.image_png, cv::IMREAD_UNCHANGED);
-                if (img.empty() || img.type() != CV_8UC1)
-                  ThrowDatabase("view " + std::to_string(v.view_index) + " of model " +
-                                std::to_string(v.model_id) + " is not an 8-bit PNG");
-                ViewFeatures f = ExtractSift(img, options.sift);
-                f.view_index = v.view_index;
-                features.push_back(std::move(f));
-              }
-              return features;
-            },
-            [&](std::int64_t id, std::vector<ViewFeatures>& features, double seconds) {
-              store::InsertViewFeatures(release.db(), id, features, seconds);
-            });
-    progress.Finish();
-    report.timings.push_back({"features", Seconds(start), done});
-  }
-
-  if (has("codebook")) {
-    const auto start = std::chrono::steady_clock::now();
-    std::size_t done = 0;
-    const bool have_codebook = store::LoadCodebook(release.db()).has_value();
-    if (have_codebook) {
-      // Models that got features after the codebook was trained would be bagged against words
-      // that never saw them: a clean build would differ, so refuse.
-      const auto untrained = release.ModelsMissingStage("codebook");
-      const auto featureless = release.ModelsMissingStage(store::kFeaturesStage);
-      std::size_t stale = 0;
-      for (auto id : untrained)
-        if (!std::binary_search(featureless.begin(), featureless.end(), id)) ++stale;
-      if (stale > 0)
-        ThrowInvalid("codebook: " + std::to_string(stale) +
-                     " models got their features after this release's codebook was built; "
-                     "build the grown collection into a new release (--out)");
-    } else {
-      // Training features: per model, the views chosen by the codebook options.
-      std::vector<std::uint8_t> training;
-      for (const auto& model : release.Models()) {
-        const auto features = store::LoadViewFeatures(release.db(), model.model_id);
-        if (features.empty()) continue;
-        std::vector<int> chosen;
-        if (options.codebook.training == TrainingSelection::kObbFaceViews)
-          chosen = TrainingViews(model.stats.obb.axes);
-        for (const auto& f : features) {
-          if (!chosen.empty() &&
-              std::find(chosen.begin(), chosen.end(), f.view_index) == chosen.end())
-            continue;
-          training.insert(training.end(), f.descriptors.begin(), f.descriptors.end());
-        }
-      }
-      const std::size_t n = training.size() / 128;
-      if (n < static_cast<std::size_t>(options.codebook.target_words))
-        ThrowInvalid("codebook: " + std::to_string(n) + " training features, fewer than the " +
-                     std::to_string(options.codebook.target_words) +
-                     " words asked for (--codebook-words); add models or ask for fewer words");
-      CodebookOptions co = options.codebook;
-      co.jobs = jobs;
-      if (!options.quiet)
-        std::fprintf(stderr,
-                     "codebook: %s over %zu training features, %d words wanted\n",
-                     std::string(CodebookMethodName(co.method)).c_str(),
-                     n,
-                     co.target_words);
-      const Codebook codebook = BuildCodebook(training, co, nullptr);
-      // Marks first, codebook second: a build killed between the two has no codebook and
-      // simply trains it again.
-      {
-        store::Transaction tx(release.db());
-        auto mark = release.db().Prepare(
-            "INSERT OR REPLACE INTO model_stages (model_id, stage, finished_at, seconds) "
-            "VALUES (?1, 'codebook', ?2, 0)");
-        const auto featureless = release.ModelsMissingStage(store::kFeaturesStage);
-        for (const auto& model : release.Models())
-          if (!std::binary_search(featureless.begin(), featureless.end(), model.model_id))
-            mark.Bind(1, model.model_id).Bind(2, UtcNowIso8601()).Run();
-        tx.Commit();
-      }
-      store::SaveCodebook(release.db(), codebook);
-      if (!options.quiet)
-        std::fprintf(stderr,
-                     "codebook: %d words (%s)\n",
-                     codebook.size(),
-                     codebook.stats.converged ? "converged" : "not converged");
-      done = 1;
-    }
-    report.timings.push_back({"codebook", Seconds(start), done});
-  }
-
-  if (has("bags")) {
-    const auto start = std::chrono::steady_clock::now();
-    const auto codebook = store::LoadCodebook(release.db());
-    if (!codebook) ThrowInvalid("bags: the release has no codebook; run the codebook stage first");
-    const Quantiser quantiser(*codebook);
-    const auto featureless = release.ModelsMissingStage(store::kFeaturesStage);
-    std::vector<std::int64_t> ids;  // models with features and without bags
-    for (auto id : ModelsToDo(release, store::kBagsStage))
-      if (!std::binary_search(featureless.begin(), featureless.end(), id)) ids.push_back(id);
-    Progress progress("bags", ids.size(), options.quiet);
-    std::size_t done = 0;
-    for (auto id : ids) {
-      const auto t0 = std::chrono::steady_clock::now();
-      const auto features = store::LoadViewFeatures(release.db(), id);
-      std::vector<store::ViewBag> bags;  // none when the model has no feature rows
-      for (const auto& f : features) {
-        const auto words = quantiser.Nearest(f.descriptors, jobs);
-        bags.push_back({f.view_index, Bag::FromCodewords(quantiser.size(), words)});
-      }
-      store::InsertViewBags(release.db(), id, bags, Seconds(t0));
-      ++done;
-      progress.Advance();
-    }
-    progress.Finish();
-    report.timings.push_back({"bags", Seconds(start), done});
-  }
-
-  if (has("grasps")) {
-    const auto start = std::chrono::steady_clock::now();
-    const HandModel hand = LoadHand(options.hand);
-    PlannerOptions planner;
-    planner.max_grasps = options.grasps_per_instance;
-    planner.max_evaluations = std::max(planner.max_evaluations, 4 * options.grasps_per_instance);
-    planner.max_trials = options.grasp_trials;
-    planner.seed = options.grasp_seed;
-    planner.autograsp.quality.mu = options.mu;
-    planner.Check();
-    const auto ids = ModelsToDo(release, store::kGraspsStage);
-    Progress progress("grasps", ids.size(), options.quiet);
-    struct MeshAndInstances {
-      Mesh mesh;
-      std::vector<store::InstanceRecord> instances;
-    };
-    const std::size_t done = PerModelStage<MeshAndInstances, std::vector<store::StoredGrasp>>(
-        release,
-        ids,
-        store::kGraspsStage,
-        jobs,
-        progress,
-        [&](std::int64_t id) {
-          return MeshAndInstances{release.LoadMesh(id), release.Instances(id)};
-        },
-        [&](const MeshAndInstances& model) {
-          std::vector<store::StoredGrasp> grasps;
-          for (const auto& instance : model.instances) {
-            Mesh scaled = model.mesh;
-            scaled.Scale(instance.scale);
-            const PlanResult plan = PlanGrasps(hand, GraspObject(scaled), planner);
-            for (std::size_t g = 0; g < plan.grasps.size(); ++g)
-              grasps.push_back({instance.instance_id, static_cast<int>(g), plan.grasps[g]});
-          }
-          return grasps;
-        },
-        [&](std::int64_t id, std::vector<store::StoredGrasp>& grasps, double seconds) {
-          store::InsertGrasps(release.db(), id, grasps, seconds);
-        });
-    progress.Finish();
-    report.timings.push_back({"grasps", Seconds(start), done});
+    return report;
   }
 
   if (options.dump_views) DumpViews(release, *options.dump_views);
 
   report.models_in_release = static_cast<std::size_t>(release.Count("models"));
   report.rejects = release.Rejects();
-  report.complete = true;
   // A model that failed a stage is listed among the rejects; it does not make the release
   // incomplete, but a model not yet attempted does.
-  std::set<std::string> failed;
-  for (const auto& r : report.rejects) failed.insert(r.source_path);
-  for (const auto& stage : options.stages) {
-    if (stage == "ingest") continue;
-    if (stage == "codebook") {
-      if (!store::LoadCodebook(release.db())) {
-        report.complete = false;
-        report.incomplete_reasons.push_back(
-            "stage codebook: no codebook stored (its features stage is missing or failed)");
-      }
-      continue;
-    }
-    std::vector<std::string> missing;
-    for (auto id : release.ModelsMissingStage(stage))
-      if (const auto model = release.Model(id); !failed.count(model.source_path))
-        missing.push_back(model.source_path);
-    if (!missing.empty()) {
-      report.complete = false;
-      std::string why = "stage " + stage + ": " + std::to_string(missing.size()) +
-                        (missing.size() == 1 ? " model" : " models") +
-                        " not done and not rejected (first: " + missing.front() +
-                        "); run the build again to resume";
-      report.incomplete_reasons.push_back(why);
-    }
+  for (const auto& stage : Stages()) {
+    if (!requested(*stage)) continue;
+    for (auto& why : stage->Verify(context)) report.incomplete_reasons.push_back(std::move(why));
   }
+  report.complete = report.incomplete_reasons.empty();
   return report;
 }
 

@@ -1,5 +1,6 @@
 // The offline builder's stage runner: sources -> ingest (load, validate, measure, scale) ->
-// render (60 depth views per model) -> ... into one SQLite release file. Work on models runs
+// render (60 depth views per model) -> ... into one SQLite release file. The stages themselves
+// are in stage.h (one file each); RunBuild runs the requested ones in order. Work on models runs
 // on `jobs` threads; one writer (the calling thread) commits each model's results in input
 // order, one transaction per model and stage, so a rerun of a killed build resumes where it
 // stopped and produces the same rows as a clean build.
@@ -13,17 +14,14 @@
 #include "capgrasp/features/codebook.h"
 #include "capgrasp/features/sift.h"
 #include "capgrasp/geometry/units.h"
+#include "capgrasp/store/release_parameters.h"
 #include "capgrasp/store/release_store.h"
 #include "capgrasp/views/canonical.h"
 
 namespace capgrasp::release {
 
-// Stage names, in pipeline order.
-inline const std::vector<std::string>& AllStages() {
-  static const std::vector<std::string> kStages = {
-      "ingest", "render", "features", "codebook", "bags", "grasps"};
-  return kStages;
-}
+// Stage names, in pipeline order (the registry of stage.h).
+std::vector<std::string> AllStages();
 // Parses "ingest,render" or "all"; throws Error(kInvalidInput) naming an unknown stage.
 std::vector<std::string> ParseStages(const std::string& text);
 
@@ -91,7 +89,9 @@ struct BuildReport {
 
 BuildReport RunBuild(const BuildOptions& options);
 
-// The parameters that determine a release's content, as canonical JSON.
+// The parameters that determine a release's content (what its readers get back).
+store::ReleaseParameters ReleaseParametersFor(const BuildOptions& options);
+// ReleaseParametersFor(options).ToJson(): what the release records.
 std::string ParametersJson(const BuildOptions& options);
 
 }  // namespace capgrasp::release

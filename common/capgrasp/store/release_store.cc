@@ -247,6 +247,18 @@ std::vector<RejectRecord> ReleaseStore::Rejects() {
   return out;
 }
 
+void ReleaseStore::MarkStageDone(const std::vector<std::int64_t>& model_ids,
+                                 const std::string& stage,
+                                 double seconds) {
+  Transaction tx(db_);
+  auto mark = db_.Prepare(
+      "INSERT OR REPLACE INTO model_stages (model_id, stage, finished_at, seconds) VALUES "
+      "(?1, ?2, ?3, ?4)");
+  for (auto id : model_ids)
+    mark.Bind(1, id).Bind(2, stage).Bind(3, UtcNowIso8601()).Bind(4, seconds).Run();
+  tx.Commit();
+}
+
 std::vector<std::int64_t> ReleaseStore::ModelsMissingStage(const std::string& stage) {
   std::vector<std::int64_t> out;
   auto st = db_.Prepare(
@@ -351,12 +363,12 @@ void ReleaseStore::InsertViews(std::int64_t model_id,
   tx.Commit();
 }
 
-std::vector<ViewRecord> ReleaseStore::Views(std::int64_t model_id) {
+std::vector<ViewRecord> ReleaseStore::Views(std::int64_t model_id, bool images) {
   std::vector<ViewRecord> out;
   auto st = db_.Prepare(
-      "SELECT model_id, view_index, dir_x, dir_y, dir_z, width, height, camera_distance_m, "
-      "fov_rad, depth_min_m, depth_max_m, pixels, image_png FROM views WHERE model_id = ?1 "
-      "ORDER BY view_index");
+      std::string("SELECT model_id, view_index, dir_x, dir_y, dir_z, width, height, "
+                  "camera_distance_m, fov_rad, depth_min_m, depth_max_m, pixels, ") +
+      (images ? "image_png" : "NULL") + " FROM views WHERE model_id = ?1 ORDER BY view_index");
   st.Bind(1, model_id);
   while (st.Step()) {
     ViewRecord v;
@@ -370,7 +382,7 @@ std::vector<ViewRecord> ReleaseStore::Views(std::int64_t model_id) {
     v.depth_min_m = st.OptDouble(9);
     v.depth_max_m = st.OptDouble(10);
     v.pixels = static_cast<int>(st.Int(11));
-    v.image_png = st.Blob(12);
+    if (images) v.image_png = st.Blob(12);
     out.push_back(std::move(v));
   }
   return out;

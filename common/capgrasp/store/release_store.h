@@ -95,12 +95,18 @@ class ReleaseStore {
   ModelRecord Model(std::int64_t model_id);
   Mesh LoadMesh(std::int64_t model_id);
   std::vector<InstanceRecord> Instances(std::int64_t model_id);
+  // Marks `stage` done for each of `model_ids`, in one transaction (a global stage such as the
+  // codebook marks the models it covered).
+  void MarkStageDone(const std::vector<std::int64_t>& model_ids,
+                     const std::string& stage,
+                     double seconds);
 
   // Writes the 60 viewpoints (idempotent).
   void EnsureViewpoints(const std::vector<Eigen::Vector3d>& directions);
   // Writes one model's views and the render stage mark in one transaction.
   void InsertViews(std::int64_t model_id, const std::vector<ViewRecord>& views, double seconds);
-  std::vector<ViewRecord> Views(std::int64_t model_id);
+  // With images = false, image_png stays empty (the blobs are not read).
+  std::vector<ViewRecord> Views(std::int64_t model_id, bool images = true);
 
   // Row count of a table of the schema (reports and tests).
   std::int64_t Count(const std::string& table);

@@ -5,6 +5,7 @@
 #include <opencv2/imgproc.hpp>
 
 #include "capgrasp/util/error.h"
+#include "capgrasp/util/json_fields.h"
 
 namespace capgrasp {
 namespace {
@@ -100,6 +101,29 @@ Framing ParseFraming(std::string_view text) {
 }
 
 double SphereFill(double k) { return 0.5 * std::sqrt(k * k - 1) / k; }
+
+std::string CanonicalViewOptions::ToJson() const {
+  nlohmann::ordered_json j;
+  j["size"] = size;
+  j["fill"] = fill;
+  j["depth_levels_per_pixel"] = depth_levels_per_pixel;
+  j["min_pixels"] = min_pixels;
+  return j.dump();
+}
+
+CanonicalViewOptions CanonicalViewOptions::FromJson(const std::string& json,
+                                                    const std::string& where) {
+  const nlohmann::json j = ParseJsonObject(json, where);
+  JsonFields f(j, where);
+  CanonicalViewOptions o;
+  o.size = f.Get<int>("size");
+  o.fill = f.Get<double>("fill");
+  o.depth_levels_per_pixel = f.Get<double>("depth_levels_per_pixel");
+  o.min_pixels = f.Get<int>("min_pixels");
+  f.Done();
+  o.Validate();
+  return o;
+}
 
 void CanonicalViewOptions::Validate() const {
   if (size < 16 || size > 4096)

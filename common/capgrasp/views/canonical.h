@@ -42,6 +42,12 @@ struct CanonicalViewOptions {
   int min_pixels = 30;
   // Throws Error(kInvalidInput) naming the bad field.
   void Validate() const;
+  // Every field as a JSON object, in declaration order (the release records it).
+  std::string ToJson() const;
+  // The inverse of ToJson: a missing, unknown or mistyped key throws Error(kInvalidInput)
+  // naming `where`.key; the result is validated.
+  static CanonicalViewOptions FromJson(const std::string& json,
+                                       const std::string& where = "canonical");
 };
 
 struct CanonicalView {

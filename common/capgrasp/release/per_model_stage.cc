@@ -1,0 +1,52 @@
+#include "capgrasp/release/per_model_stage.h"
+
+#include <algorithm>
+#include <map>
+#include <set>
+
+namespace capgrasp::release {
+
+double SecondsSince(std::chrono::steady_clock::time_point start) {
+  return std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+}
+
+std::vector<std::int64_t> ModelsToDo(StageContext& context, const Stage& stage) {
+  auto& release = context.release;
+  const std::string name(stage.name());
+  std::set<std::string> failed;
+  for (const auto& r : release.Rejects())
+    if (r.stage == name) failed.insert(r.source_path);
+  std::map<std::int64_t, std::string> sources;
+  if (!failed.empty())
+    for (const auto& m : release.Models()) sources[m.model_id] = m.source_path;
+  // Models still missing a per-model dependency wait for it (ascending id lists).
+  std::vector<std::vector<std::int64_t>> waiting;
+  for (const auto dep : stage.depends_on())
+    if (FindStage(dep).scope() == StageScope::kPerModel)
+      waiting.push_back(release.ModelsMissingStage(std::string(dep)));
+  std::vector<std::int64_t> ids;
+  for (auto id : release.ModelsMissingStage(name)) {
+    if (!failed.empty() && failed.count(sources[id])) continue;
+    bool ready = true;
+    for (const auto& w : waiting) ready = ready && !std::binary_search(w.begin(), w.end(), id);
+    if (ready) ids.push_back(id);
+  }
+  return ids;
+}
+
+std::vector<std::string> VerifyPerModel(StageContext& context, const Stage& stage) {
+  auto& release = context.release;
+  std::set<std::string> failed;
+  for (const auto& r : release.Rejects()) failed.insert(r.source_path);
+  std::map<std::int64_t, std::string> sources;
+  for (const auto& m : release.Models()) sources[m.model_id] = m.source_path;
+  std::vector<std::string> missing;
+  for (auto id : release.ModelsMissingStage(std::string(stage.name())))
+    if (!failed.count(sources[id])) missing.push_back(sources[id]);
+  if (missing.empty()) return {};
+  return {"stage " + std::string(stage.name()) + ": " + std::to_string(missing.size()) +
+          (missing.size() == 1 ? " model" : " models") + " not done and not rejected (first: " +
+          missing.front() + "); run the build again to resume"};
+}
+
+}  // namespace capgrasp::release

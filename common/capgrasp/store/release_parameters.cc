@@ -1,0 +1,87 @@
+#include "capgrasp/store/release_parameters.h"
+
+#include <nlohmann/json.hpp>
+
+#include "capgrasp/util/error.h"
+#include "capgrasp/util/json_fields.h"
+
+namespace capgrasp::store {
+
+std::string ReleaseParameters::ToJson() const {
+  // Key order is part of the format: a resumed build compares the text.
+  nlohmann::ordered_json j;
+  j["scales"] = scales;
+  j["view_resolution"] = view_resolution;
+  j["views"] = views;
+  j["toy_reference_radius_m"] = toy_reference_radius_m;
+  j["distance_factor"] = distance_factor;
+  j["directory_units"] = LengthUnitName(directory_units);
+  j["classes"] = classes;
+  j["framing"] = FramingName(framing);
+  j["view_rotation_seed"] =
+      view_rotation_seed ? nlohmann::json(*view_rotation_seed) : nlohmann::json(nullptr);
+  j["canonical"] = nlohmann::ordered_json::parse(canonical.ToJson());
+  j["sift"] = nlohmann::json::parse(sift.ToJson());
+  j["codebook"] = nlohmann::json::parse(codebook.ToJson());
+  j["grasps"] = {{"hand", grasps.hand},
+                 {"mu", grasps.mu},
+                 {"grasps_per_instance", grasps.grasps_per_instance},
+                 {"seed", grasps.seed},
+                 {"trials", grasps.trials}};
+  return j.dump();
+}
+
+ReleaseParameters ReleaseParameters::FromJson(const std::string& text) {
+  const std::string where = "release parameters";
+  const nlohmann::json j = ParseJsonObject(text, where);
+  JsonFields f(j, where);
+  ReleaseParameters p;
+  const nlohmann::json& scales = f.Raw("scales");
+  if (!scales.is_array() || scales.empty()) ThrowInvalid(f.Path("scales") + ": expected a list");
+  p.scales.clear();
+  for (const auto& s : scales) {
+    if (!s.is_number() || !(s.get<double>() > 0))
+      ThrowInvalid(f.Path("scales") + ": " + s.dump() + " is not a positive number");
+    p.scales.push_back(s.get<double>());
+  }
+  p.view_resolution = f.Get<int>("view_resolution");
+  p.views = f.Get<int>("views");
+  if (p.views != kNumViews)
+    ThrowInvalid(f.Path("views") + ": " + std::to_string(p.views) + " views per model, this " +
+                 "build reads " + std::to_string(kNumViews));
+  p.toy_reference_radius_m = f.Get<double>("toy_reference_radius_m");
+  p.distance_factor = f.Get<double>("distance_factor");
+  p.directory_units = ParseLengthUnit(f.Get<std::string>("directory_units"));
+  p.classes = f.Get<std::string>("classes");
+  p.framing = ParseFraming(f.Get<std::string>("framing"));
+  if (const nlohmann::json& seed = f.Raw("view_rotation_seed"); !seed.is_null())
+    p.view_rotation_seed = f.Get<std::uint64_t>("view_rotation_seed");
+  p.canonical = CanonicalViewOptions::FromJson(f.Raw("canonical").dump(), f.Path("canonical"));
+  p.sift = SiftOptions::FromJson(f.Raw("sift").dump(), f.Path("sift"));
+  p.codebook = CodebookOptions::FromJson(f.Raw("codebook").dump(), f.Path("codebook"));
+  JsonFields g(f.Raw("grasps"), f.Path("grasps"));
+  p.grasps.hand = g.Get<std::string>("hand");
+  p.grasps.mu = g.Get<double>("mu");
+  p.grasps.grasps_per_instance = g.Get<int>("grasps_per_instance");
+  p.grasps.seed = g.Get<std::uint64_t>("seed");
+  p.grasps.trials = g.Get<int>("trials");
+  g.Done();
+  f.Done();
+  return p;
+}
+
+QueryCapOptions ReleaseParameters::QueryOptions() const {
+  QueryCapOptions o;
+  o.framing = framing;
+  o.canonical = canonical;
+  o.sphere_distance_factor = distance_factor;
+  o.sift = sift;
+  return o;
+}
+
+bool ReleaseParameters::operator==(const ReleaseParameters& other) const {
+  // The JSON holds every field that is recorded (CodebookOptions::jobs is not).
+  return ToJson() == other.ToJson();
+}
+
+}  // namespace capgrasp::store

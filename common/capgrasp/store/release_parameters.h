@@ -1,0 +1,73 @@
+// The parameters a release was built with, as its `releases.parameters_json` records them. The
+// builder writes ToJson(); every reader (GraspDatabase, and through it the server, the
+// evaluations and the tools) parses FromJson(), so a key the builder writes is the key every
+// reader reads. FromJson refuses a missing key, an unknown key or a value of the wrong type,
+// naming its path ("release parameters.sift.contrast_threshold"): nothing falls back to a
+// default. Each options struct inside reads and writes its own part (SiftOptions::FromJson,
+// CodebookOptions::FromJson, CanonicalViewOptions::FromJson).
+// Value types; pure functions, thread-safe.
+#pragma once
+
+#include <cstdint>
+#include <optional>
+#include <string>
+#include <vector>
+
+#include "capgrasp/features/codebook.h"
+#include "capgrasp/features/sift.h"
+#include "capgrasp/geometry/scales.h"
+#include "capgrasp/geometry/units.h"
+#include "capgrasp/query/scan_cap.h"
+#include "capgrasp/views/canonical.h"
+#include "capgrasp/views/model_views.h"
+
+namespace capgrasp::store {
+
+// The "grasps" stage's parameters.
+struct GraspParameters {
+  std::string hand = "barrett";  // hands/NAME.json
+  double mu = 0.5;               // friction coefficient
+  int grasps_per_instance = 15;  // force-closure grasps wanted per model instance
+  std::uint64_t seed = 1;        // planner seed
+  int trials = 800;              // approach trials per instance
+
+  bool operator==(const GraspParameters&) const = default;
+};
+
+struct ReleaseParameters {
+  // Planning scales (multiples of the reference size), one model instance each.
+  std::vector<double> scales = {0.75, 1.0, 1.25, 1.5};
+  // Depth view size in pixels (square).
+  int view_resolution = 256;
+  // Views per model (kNumViews; a release of another lattice is refused by readers).
+  int views = kNumViews;
+  // Bounding-sphere radius unitless meshes are scaled to.
+  double toy_reference_radius_m = kToyReferenceRadiusM;
+  // Model views: camera distance in bounding radii (ModelViewOptions::distance_factor).
+  double distance_factor = ModelViewOptions{}.distance_factor;
+  // Units of directory and .cla inputs.
+  LengthUnit directory_units = LengthUnit::kUnitless;
+  // The .cla file classing directory inputs (absolute), or empty.
+  std::string classes;
+  // How a rendered view became its 8-bit feature image.
+  Framing framing = Framing::kSphere;
+  // The seed turning each model's view lattice, when set.
+  std::optional<std::uint64_t> view_rotation_seed;
+  // The canonical view (its size is view_resolution).
+  CanonicalViewOptions canonical;
+  SiftOptions sift;
+  CodebookOptions codebook;  // jobs is not recorded (results do not depend on it)
+  GraspParameters grasps;
+
+  // Canonical JSON (the builder's, compared byte for byte on a resumed build).
+  std::string ToJson() const;
+  // Throws Error(kInvalidInput) naming the key at fault.
+  static ReleaseParameters FromJson(const std::string& text);
+  // The query-cap options a scan needs to be comparable with this release's views: framing,
+  // canonical view, sphere distance factor, SIFT (the rest at QueryCapOptions' defaults).
+  QueryCapOptions QueryOptions() const;
+
+  bool operator==(const ReleaseParameters&) const;
+};
+
+}  // namespace capgrasp::store
