@@ -5,11 +5,16 @@ function(capgrasp_embed_schema)
   cmake_parse_arguments(ARG "" "OUTPUT;SOURCES" "" ${ARGN})
   file(GLOB sql_files CONFIGURE_DEPENDS ${ARG_SOURCES}/*.sql)
   list(SORT sql_files)
+  # The list itself is a dependency: removing a migration (switching branches) must regenerate
+  # the header too, and only a changed list touches the file.
+  set(list_file ${ARG_OUTPUT}.sources)
+  string(REPLACE ";" "\n" sql_list "${sql_files}")
+  file(CONFIGURE OUTPUT ${list_file} CONTENT "${sql_list}\n")
   add_custom_command(
     OUTPUT ${ARG_OUTPUT}
     COMMAND ${CMAKE_COMMAND} -DOUTPUT=${ARG_OUTPUT} -DSOURCES=${ARG_SOURCES}
             -P ${CMAKE_SOURCE_DIR}/cmake/EmbedSchema.cmake
-    DEPENDS ${sql_files} ${CMAKE_SOURCE_DIR}/cmake/EmbedSchema.cmake
+    DEPENDS ${sql_files} ${list_file} ${CMAKE_SOURCE_DIR}/cmake/EmbedSchema.cmake
     COMMENT "Embedding schema/*.sql")
 endfunction()
 

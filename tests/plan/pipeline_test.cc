@@ -6,6 +6,7 @@
 
 #include "capgrasp/hand/hand_model.h"
 #include "capgrasp/plan/release_reader.h"
+#include "capgrasp/store/release_parameters.h"
 
 namespace capgrasp::plan {
 namespace {
@@ -48,18 +49,29 @@ TEST(PlanOptions, RejectsBadFields) {
 }
 
 TEST(QueryOptionsForRelease, ReadsTheRecordedParameters) {
+  store::ReleaseParameters p;
+  p.framing = Framing::kSilhouette;
+  p.distance_factor = 2.5;
+  p.canonical.size = 128;
+  p.sift.contrast_threshold = 0.02;
   std::string note;
-  const QueryCapOptions o = QueryOptionsForRelease(
-      R"({"framing": "silhouette", "distance_factor": 2.5, "canonical": {"size": 128},
-          "sift": {"contrast_threshold": 0.02}})",
-      &note);
+  const QueryCapOptions o = QueryOptionsForRelease(p.ToJson(), &note);
   EXPECT_EQ(o.framing, Framing::kSilhouette);
   EXPECT_DOUBLE_EQ(o.sphere_distance_factor, 2.5);
   EXPECT_EQ(o.canonical.size, 128);
   EXPECT_DOUBLE_EQ(o.sift.contrast_threshold, 0.02);
-  const QueryCapOptions d = QueryOptionsForRelease("{}", &note);
-  EXPECT_NE(note.find("defaults"), std::string::npos);
-  EXPECT_EQ(d.framing, QueryCapOptions{}.framing);
+  EXPECT_NE(note.find("silhouette"), std::string::npos);
+}
+
+TEST(QueryOptionsForRelease, RefusesParametersWithoutTheirKeys) {
+  // A release that does not record its parameters is not read with defaults.
+  try {
+    QueryOptionsForRelease("{}", nullptr);
+    FAIL() << "no error";
+  } catch (const Error& e) {
+    EXPECT_NE(std::string(e.what()).find("release parameters.scales"), std::string::npos)
+        << e.what();
+  }
 }
 
 }  // namespace

@@ -1,6 +1,7 @@
 // Shared by the server's tests: a small release built once from generated meshes (cans, boxes,
-// balls; reused by every test process through a lock file), capgrasp-serve started as a real
-// process on a free loopback port, and sensor scans of a model left out of the release.
+// balls; reused by every test process through a lock file, rebuilt when the builder changes),
+// capgrasp-serve started as a real process on a free loopback port, and sensor scans of a model
+// left out of the release.
 #pragma once
 
 #include <fcntl.h>
@@ -14,6 +15,7 @@
 #include <cstdio>
 #include <filesystem>
 #include <fstream>
+#include <iterator>
 #include <nlohmann/json.hpp>
 #include <opencv2/imgcodecs.hpp>
 #include <string>
@@ -49,7 +51,17 @@ inline fs::path SharedRelease() {
   const int lock = ::open((dir / "lock").c_str(), O_CREAT | O_RDWR, 0644);
   EXPECT_GE(lock, 0);
   ::flock(lock, LOCK_EX);
-  if (!fs::exists(dir / "release.done")) {
+  // Rebuilt whenever the builder binary changes (its size and time stamp are the key), so a
+  // builder change is never tested against a release an older builder wrote.
+  const fs::path builder = BinaryDir() / "builder" / "capgrasp-build";
+  const std::string key = std::to_string(fs::file_size(builder)) + " " +
+                          std::to_string(fs::last_write_time(builder).time_since_epoch().count()) +
+                          "\n";
+  std::string stored;
+  if (std::ifstream done(dir / "release.done"); done)
+    stored.assign(std::istreambuf_iterator<char>(done), std::istreambuf_iterator<char>());
+  if (stored != key) {
+    fs::remove(dir / "release.done");
     fs::remove(db);
     std::ofstream csv(dir / "manifest.csv");
     csv << "name,mesh,units,class\n";
@@ -74,13 +86,12 @@ inline fs::path SharedRelease() {
     csv.close();
     std::string out;
     const int rc = RunCommand(
-        (BinaryDir() / "builder" / "capgrasp-build").string() + " --input " +
-            (dir / "manifest.csv").string() + " --out " + db.string() +
+        builder.string() + " --input " + (dir / "manifest.csv").string() + " --out " + db.string() +
             " --codebook-words 60 --codebook-knn 30 --grasp-trials 150 --grasps-per-instance 8"
             " --scales 0.75,1,1.25 --jobs 2 --quiet",
         &out);
     EXPECT_EQ(rc, 0) << out;
-    if (rc == 0) std::ofstream(dir / "release.done") << "ok\n";
+    if (rc == 0) std::ofstream(dir / "release.done") << key;
   }
   ::flock(lock, LOCK_UN);
   ::close(lock);

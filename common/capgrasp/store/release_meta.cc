@@ -75,7 +75,7 @@ ReleaseMeta LoadReleaseMeta(Database& db) {
   auto st = db.Prepare(
       "SELECT COALESCE(release_id, ''), builder_version, parameters_json, "
       "COALESCE(inputs_json, '[]'), COALESCE(stage_timings_json, '{}'), COALESCE(cores, 0), "
-      "COALESCE(jobs, 0) FROM release");
+      "COALESCE(jobs, 0), created_at FROM release");
   if (!st.Step()) ThrowDatabase(db.path().string() + ": no release row");
   ReleaseMeta m;
   m.release_id = st.Text(0);
@@ -85,6 +85,7 @@ ReleaseMeta LoadReleaseMeta(Database& db) {
   m.stage_timings_json = st.Text(4);
   m.cores = static_cast<int>(st.Int(5));
   m.jobs = static_cast<int>(st.Int(6));
+  m.created_at = st.Text(7);
   return m;
 }
 

@@ -23,7 +23,8 @@ std::string RecordInputs(Database& db, const std::string& given_json, int cores,
 void AddStageTiming(Database& db, const std::string& stage, double seconds, std::size_t models);
 
 struct ReleaseMeta {
-  std::string release_id, builder_version, parameters_json, inputs_json, stage_timings_json;
+  std::string release_id, builder_version, created_at, parameters_json, inputs_json,
+      stage_timings_json;
   int cores = 0, jobs = 0;
 };
 // Throws Error(kDatabase) when the release row is missing.
