@@ -58,6 +58,7 @@
 #include "capgrasp/views/model_views.h"
 #include "capgrasp/views/sensor.h"
 #include "capgrasp/views/viewpoints.h"
+#include "repair_eval.h"
 
 namespace {
 
@@ -1480,7 +1481,8 @@ int main(int argc, char** argv) {
   std::vector<std::string> args(argv + 1, argv + argc);
   for (const std::string& a : args) {
     if (a == "--help" || a == "-h") {
-      std::cout << kUsage << capgrasp::eval_cli::kAlignmentUsage;
+      std::cout << kUsage << capgrasp::eval_cli::kAlignmentUsage
+                << capgrasp::eval_cli::kRepairUsage;
       return 0;
     }
   }
@@ -1489,7 +1491,8 @@ int main(int argc, char** argv) {
     if (args[0] == "retrieval") return RunRetrieval({args.begin() + 1, args.end()});
     if (args[0] == "alignment")
       return capgrasp::eval_cli::RunAlignment({args.begin() + 1, args.end()});
-    throw UsageError{"unknown command '" + args[0] + "' (known: retrieval)"};
+    if (args[0] == "repair") return capgrasp::eval_cli::RunRepair({args.begin() + 1, args.end()});
+    throw UsageError{"unknown command '" + args[0] + "' (known: retrieval, alignment, repair)"};
   } catch (const UsageError& e) {
     std::cerr << "capgrasp-eval: " << e.message << "\n(see capgrasp-eval --help)\n";
     return 2;

@@ -147,13 +147,18 @@ AlignModel PrepareModel(const EmbreeDevice& device,
   for (auto& d : view_directions) d.normalize();
   m.view_directions = std::move(view_directions);
   m.view_bags = std::move(view_bags);
+  // A closed mesh's normals are turned outward whatever its winding; an open or non-manifold
+  // mesh's sign is not trusted and the normal test ignores it.
+  const int sign = OutwardNormalSign(mesh);
+  m.signed_normals = sign != 0;
   m.samples = SampleSurface(mesh, options.samples, options.seed);
+  if (sign < 0)
+    for (auto& n : m.samples.normals) n = -n;
   m.index = options.seed_grid_cells > 0
                 ? PointIndex(m.samples.points, options.seed_grid_cells, 0.25 * m.radius_m)
                 : PointIndex(m.samples.points);
-  m.signed_normals = stats.closed;
   m.principal_axes = PrincipalAxes(m.samples.points);
-  m.surface = std::make_shared<MeshSurface>(device, mesh);
+  m.surface = std::make_shared<MeshSurface>(device, mesh, sign < 0 ? -1.0 : 1.0);
   return m;
 }
 

@@ -63,8 +63,11 @@ struct AlignModel {
   std::vector<Eigen::Vector3d> view_directions;  // 60, as rendered by the builder
   std::vector<Bag> view_bags;                    // 60, or empty (no cap search: view 0 only)
   OrientedPoints samples;
-  PointIndex index;                                              // over samples.points
-  bool signed_normals = false;                                   // closed, consistently wound mesh
+  PointIndex index;  // over samples.points
+  // The mesh is closed and consistently wound: sample and surface normals point outward (turned
+  // when it is wound inward) and the normal test is signed. false: open or non-manifold, the
+  // sign is not trusted and the test compares normals up to sign.
+  bool signed_normals = false;
   Eigen::Matrix3d principal_axes = Eigen::Matrix3d::Identity();  // of the samples
   std::shared_ptr<const MeshSurface> surface;  // Embree scene and exact closest points
 };

@@ -32,8 +32,8 @@ bool ClosestCallback(RTCPointQueryFunctionArguments* args) {
 
 }  // namespace
 
-MeshSurface::MeshSurface(const EmbreeDevice& device, const Mesh& mesh)
-    : mesh_(mesh), scene_(std::make_unique<EmbreeScene>(device, mesh)) {}
+MeshSurface::MeshSurface(const EmbreeDevice& device, const Mesh& mesh, double normal_sign)
+    : mesh_(mesh), normal_sign_(normal_sign), scene_(std::make_unique<EmbreeScene>(device, mesh)) {}
 
 SurfacePoint MeshSurface::Closest(const Eigen::Vector3d& query, double max_distance) const {
   QueryState s{&mesh_, query, {}};
@@ -48,7 +48,7 @@ SurfacePoint MeshSurface::Closest(const Eigen::Vector3d& query, double max_dista
   rtcInitPointQueryContext(&context);
   rtcPointQuery(scene_->get(), &q, &context, ClosestCallback, &s);
   if (s.best.triangle < 0) return SurfacePoint{};
-  s.best.normal = mesh_.TriangleNormal(static_cast<std::size_t>(s.best.triangle));
+  s.best.normal = normal_sign_ * mesh_.TriangleNormal(static_cast<std::size_t>(s.best.triangle));
   return s.best;
 }
 

@@ -25,7 +25,8 @@ struct SurfacePoint {
 
 class MeshSurface {
  public:
-  MeshSurface(const EmbreeDevice& device, const Mesh& mesh);
+  // normal_sign multiplies the triangles' normals (-1: a closed mesh wound inward, turned out).
+  MeshSurface(const EmbreeDevice& device, const Mesh& mesh, double normal_sign = 1.0);
   SurfacePoint Closest(const Eigen::Vector3d& query,
                        double max_distance = std::numeric_limits<double>::infinity()) const;
   const EmbreeScene& scene() const { return *scene_; }
@@ -33,6 +34,7 @@ class MeshSurface {
 
  private:
   Mesh mesh_;
+  double normal_sign_ = 1.0;
   std::unique_ptr<EmbreeScene> scene_;
 };
 

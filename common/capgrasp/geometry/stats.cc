@@ -74,6 +74,44 @@ void BoundingSphere(const std::vector<Eigen::Vector3d>& pts, Eigen::Vector3d& c,
   for (const auto& p : pts) r = std::max(r, (p - c).norm());  // guarantee containment
 }
 
+int OutwardNormalSign(const Mesh& mesh) {
+  if (mesh.empty() || !IsClosed(mesh)) return 0;
+  Eigen::Vector3d lo = mesh.vertices[0].cast<double>(), hi = lo;
+  for (const auto& v : mesh.vertices) {
+    lo = lo.cwiseMin(v.cast<double>());
+    hi = hi.cwiseMax(v.cast<double>());
+  }
+  const Eigen::Vector3d ref = (lo + hi) / 2;
+  // Each connected part's signed volume: parts wound both ways leave no sign to trust.
+  std::vector<int> parent(mesh.vertices.size());
+  for (std::size_t i = 0; i < parent.size(); ++i) parent[i] = static_cast<int>(i);
+  auto find = [&](int x) {
+    while (parent[x] != x) x = parent[x] = parent[parent[x]];
+    return x;
+  };
+  for (const auto& t : mesh.triangles) {
+    parent[find(t[1])] = find(t[0]);
+    parent[find(t[2])] = find(t[0]);
+  }
+  std::unordered_map<int, std::pair<double, double>> parts;  // root -> (6 V, scale)
+  for (const auto& t : mesh.triangles) {
+    const double v6 = (mesh.vertices[t[0]].cast<double>() - ref)
+                          .dot((mesh.vertices[t[1]].cast<double>() - ref)
+                                   .cross(mesh.vertices[t[2]].cast<double>() - ref));
+    auto& [volume6, scale] = parts[find(t[0])];
+    volume6 += v6;
+    scale += std::abs(v6);
+  }
+  int sign = 0;
+  for (const auto& [root, part] : parts) {
+    if (!(std::abs(part.first) > 1e-9 * part.second)) return 0;
+    const int s = part.first > 0 ? 1 : -1;
+    if (sign != 0 && s != sign) return 0;
+    sign = s;
+  }
+  return sign;
+}
+
 MeshStats ComputeMeshStats(const Mesh& mesh) {
   MeshStats s;
   s.num_vertices = mesh.num_vertices();

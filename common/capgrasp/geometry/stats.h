@@ -36,6 +36,12 @@ struct MeshStats {
 
 MeshStats ComputeMeshStats(const Mesh& mesh);
 
+// +1 when the mesh is closed (MeshStats::closed) and every connected part is wound outward
+// (positive signed volume), -1 when every part is wound inward, 0 when open, non-manifold,
+// without volume or wound both ways: then the sign of its triangle normals cannot be trusted
+// and a stage must not use it.
+int OutwardNormalSign(const Mesh& mesh);
+
 // A bounding sphere of points (Ritter's, then shrunk toward the minimal one; always contains
 // every point). Throws Error(kInvalidInput) for no points.
 void BoundingSphere(const std::vector<Eigen::Vector3d>& points,

@@ -19,6 +19,7 @@ bool Contains(const std::vector<int>& list, int x) {
 
 GraspObject::GraspObject(const Mesh& mesh) : mesh_(mesh), collider_(mesh_) {
   const MeshStats stats = ComputeMeshStats(mesh_);
+  normal_sign_ = OutwardNormalSign(mesh_);
   center_of_mass_ = stats.center_of_mass;
   torque_radius_ = stats.max_vertex_distance_m;
   if (!(torque_radius_ > 0)) ThrowInvalid("grasp object: the mesh has no extent");
@@ -303,6 +304,10 @@ std::vector<HandContact> GraspSimulator::Contacts(const Eigen::Isometry3d& palm_
     } else {
       inward = -object_.collider().TriangleNormal(p.triangle);
       if (inward.squaredNorm() == 0) continue;
+      if (object_.normal_sign() != 0)
+        inward *= object_.normal_sign();
+      else if (inward.dot(object_.center_of_mass() - p.on_mesh) < 0)
+        inward = -inward;
     }
     const int link = prim_link[p.primitive];
     Cluster* into = nullptr;

@@ -55,10 +55,15 @@ class GraspObject {
   const Eigen::Vector3d& center_of_mass() const { return center_of_mass_; }
   double torque_radius() const { return torque_radius_; }
   const Mesh& mesh() const { return mesh_; }
+  // OutwardNormalSign of the mesh: +1 or -1 when closed (outward = sign x triangle normal), 0
+  // when open or non-manifold: the winding is not trusted, and a contact normal taken from a
+  // triangle (no gap to measure) is turned toward the centre of mass instead.
+  int normal_sign() const { return normal_sign_; }
 
  private:
   Mesh mesh_;
   MeshCollider collider_;
+  int normal_sign_ = 0;
   Eigen::Vector3d center_of_mass_;
   double torque_radius_ = 0.0;
 };

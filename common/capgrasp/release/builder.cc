@@ -13,6 +13,7 @@
 
 #include "capgrasp/features/bag.h"
 #include "capgrasp/geometry/load.h"
+#include "capgrasp/geometry/repair.h"
 #include "capgrasp/geometry/scales.h"
 #include "capgrasp/geometry/stats.h"
 #include "capgrasp/grasp/planner.h"
@@ -125,7 +126,12 @@ IngestResult Ingest(const SourceItem& item) {
       load.max_extent_m = 1e12;
       load.min_extent_m = 1e-12;
     }
-    r.mesh = LoadMesh(item.path, load);
+    load.drop_degenerate_triangles = false;  // the repair drops and counts them
+    // The stored mesh is the repaired one (geometry/repair.h): welded, consistently wound,
+    // closed parts outward, so no later stage depends on the file's winding.
+    RepairStats repair;
+    r.mesh = RepairMesh(LoadMesh(item.path, load), RepairOptions{}, &repair);
+    ValidateMesh(r.mesh, load, item.path.string());
     double factor = MetresPerUnit(item.units);
     MeshStats stats = ComputeMeshStats(r.mesh);
     double rescale = 1.0;
@@ -139,6 +145,7 @@ IngestResult Ingest(const SourceItem& item) {
       factor *= rescale;
       ValidateMesh(r.mesh, MeshLoadOptions{}, item.path.string());
       stats = ComputeMeshStats(r.mesh);
+      repair.weld_tolerance_m *= rescale;
     }
     r.model.name = item.name;
     r.model.class_name = item.class_name;
@@ -147,6 +154,7 @@ IngestResult Ingest(const SourceItem& item) {
     r.model.metres_per_unit = factor;
     r.model.mass_kg = item.mass_kg;
     r.model.stats = stats;
+    r.model.repair = repair;
     r.ok = true;
   } catch (const std::exception& e) {
     // Any failure on one file (bad data, out of memory on an absurd file) rejects that file

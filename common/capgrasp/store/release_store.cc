@@ -212,6 +212,38 @@ std::int64_t ReleaseStore::InsertModel(const ModelRecord& model,
       .BindBlob(4, ToBlob(vertices.data(), vertices.size()))
       .BindBlob(5, ToBlob(triangles.data(), triangles.size()))
       .Run();
+  if (model.repair) {
+    const RepairStats& r = *model.repair;
+    auto rep = db_.Prepare(
+        "INSERT INTO model_repairs (model_id, input_vertices, input_triangles, "
+        "weld_tolerance_m, vertices_welded, unused_vertices, degenerate_faces, duplicate_faces, "
+        "faces_flipped, components, closed_components, components_reversed, "
+        "components_made_consistent, boundary_edges, boundary_loops, non_manifold_edges, "
+        "conflicting_edges, seconds) VALUES (?1, ?2, ?3, ?4, ?5, ?6, ?7, ?8, ?9, ?10, ?11, ?12, "
+        "?13, ?14, ?15, ?16, ?17, ?18)");
+    int k = 1;
+    auto count = [&](std::size_t n) { rep.Bind(k++, static_cast<std::int64_t>(n)); };
+    rep.Bind(k++, id);
+    count(r.input_vertices);
+    count(r.input_triangles);
+    rep.Bind(k++, r.weld_tolerance_m);
+    for (std::size_t n : {r.vertices_welded,
+                          r.unused_vertices,
+                          r.degenerate_faces,
+                          r.duplicate_faces,
+                          r.faces_flipped,
+                          r.components,
+                          r.closed_components,
+                          r.components_reversed,
+                          r.components_made_consistent,
+                          r.boundary_edges,
+                          r.boundary_loops,
+                          r.non_manifold_edges,
+                          r.conflicting_edges})
+      count(n);
+    rep.Bind(k++, r.seconds);
+    rep.Run();
+  }
   auto inst = db_.Prepare(
       "INSERT INTO model_instances (model_id, scale, sphere_radius_m) VALUES (?1, ?2, ?3)");
   for (double scale : scales)
@@ -270,6 +302,45 @@ ModelRecord ReleaseStore::Model(std::int64_t model_id) {
   st.Bind(1, model_id);
   if (!st.Step()) ThrowInvalid("model " + std::to_string(model_id) + " is not in the release");
   return ReadModel(st);
+}
+
+std::optional<RepairStats> ReleaseStore::Repair(std::int64_t model_id) {
+  auto st = db_.Prepare(
+      "SELECT input_vertices, input_triangles, weld_tolerance_m, vertices_welded, "
+      "unused_vertices, degenerate_faces, duplicate_faces, faces_flipped, components, "
+      "closed_components, components_reversed, components_made_consistent, boundary_edges, "
+      "boundary_loops, non_manifold_edges, conflicting_edges, seconds FROM model_repairs WHERE "
+      "model_id = ?1");
+  st.Bind(1, model_id);
+  if (!st.Step()) return std::nullopt;
+  RepairStats r;
+  int c = 0;
+  auto count = [&](std::size_t& n) {
+    const std::int64_t v = st.Int(c++);
+    if (v < 0)
+      ThrowDatabase("model_repairs row of model " + std::to_string(model_id) +
+                    " holds a negative count");
+    n = static_cast<std::size_t>(v);
+  };
+  count(r.input_vertices);
+  count(r.input_triangles);
+  r.weld_tolerance_m = st.Double(c++);
+  for (std::size_t* n : {&r.vertices_welded,
+                         &r.unused_vertices,
+                         &r.degenerate_faces,
+                         &r.duplicate_faces,
+                         &r.faces_flipped,
+                         &r.components,
+                         &r.closed_components,
+                         &r.components_reversed,
+                         &r.components_made_consistent,
+                         &r.boundary_edges,
+                         &r.boundary_loops,
+                         &r.non_manifold_edges,
+                         &r.conflicting_edges})
+    count(*n);
+  r.seconds = st.Double(c++);
+  return r;
 }
 
 Mesh ReleaseStore::LoadMesh(std::int64_t model_id) {

@@ -15,6 +15,7 @@
 #include <vector>
 
 #include "capgrasp/geometry/mesh.h"
+#include "capgrasp/geometry/repair.h"
 #include "capgrasp/geometry/stats.h"
 #include "capgrasp/geometry/units.h"
 #include "capgrasp/store/sqlite.h"
@@ -36,6 +37,9 @@ struct ModelRecord {
   double metres_per_unit = 1.0;
   std::optional<double> mass_kg;
   MeshStats stats;
+  // What ingest's repair did (written to model_repairs by InsertModel when set; Models() and
+  // Model() leave it empty, Repair() reads it).
+  std::optional<RepairStats> repair;
 };
 
 struct ViewRecord {
@@ -94,6 +98,8 @@ class ReleaseStore {
   std::vector<ModelRecord> Models();
   ModelRecord Model(std::int64_t model_id);
   Mesh LoadMesh(std::int64_t model_id);
+  // The model's row of model_repairs; empty for a model ingested without one.
+  std::optional<RepairStats> Repair(std::int64_t model_id);
   std::vector<InstanceRecord> Instances(std::int64_t model_id);
 
   // Writes the 60 viewpoints (idempotent).
