@@ -491,11 +491,16 @@ int RunAlignment(const std::vector<std::string>& argv) {
       {"failed_scans", failed.load()},
       {"candidate_views", ours.rough.candidate_views},
       {"symmetric_models",
-       std::count_if(entries.begin(), entries.end(), [](const Entry& e) { return e.symmetric; })}};
+       std::count_if(entries.begin(), entries.end(), [](const Entry& e) { return e.symmetric; })},
+      // Open or non-manifold models: their normals' sign is not trusted, the test is unsigned.
+      {"unsigned_normal_models", std::count_if(entries.begin(), entries.end(), [](const Entry& e) {
+         return !e.model.signed_normals;
+       })}};
   out["same_model"] = nlohmann::json::array();
   std::cout << "alignment on " << entries.size() << " models of " << db_path.filename().string()
             << ", " << scans_per << " scans per model and Omega, " << failed.load()
-            << " scans saw nothing\n";
+            << " scans saw nothing, " << out["dataset"]["unsigned_normal_models"].get<int>()
+            << " models open (normal signs not used)\n";
   if (!open3d_note.empty()) std::cout << open3d_note << "\n";
   std::cout << std::left << std::setw(7) << "omega" << std::setw(10) << "method" << std::right
             << std::setw(7) << "scans" << std::setw(10) << "<0.1 d" << std::setw(12)

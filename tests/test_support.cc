@@ -59,6 +59,7 @@ std::filesystem::path BinaryDir() {
 
 #include <cstdio>
 #include <fstream>
+#include <random>
 
 namespace capgrasp::testing {
 
@@ -69,6 +70,14 @@ void WriteOff(const Mesh& mesh, const std::filesystem::path& path, double scale)
   for (const auto& v : mesh.vertices)
     out << v.x() * scale << " " << v.y() * scale << " " << v.z() * scale << "\n";
   for (const auto& t : mesh.triangles) out << "3 " << t[0] << " " << t[1] << " " << t[2] << "\n";
+}
+
+Mesh HalfReversed(const Mesh& mesh, unsigned seed) {
+  Mesh out = mesh;
+  std::mt19937 rng(seed);
+  for (auto& t : out.triangles)
+    if (rng() & 1) std::swap(t[1], t[2]);
+  return out;
 }
 
 void WriteBytes(const std::filesystem::path& path, const std::string& bytes) {

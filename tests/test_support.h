@@ -32,6 +32,8 @@ std::filesystem::path BinaryDir();
 namespace capgrasp::testing {
 // Writes a mesh as an ASCII OFF file (coordinates multiplied by `scale`).
 void WriteOff(const Mesh& mesh, const std::filesystem::path& path, double scale = 1.0);
+// The mesh with a seeded random half of its faces' windings reversed.
+Mesh HalfReversed(const Mesh& mesh, unsigned seed);
 // Writes raw bytes to a file.
 void WriteBytes(const std::filesystem::path& path, const std::string& bytes);
 // Runs a shell command, returning its exit status; stdout+stderr go to *output when given.

@@ -1,8 +1,9 @@
 #!/usr/bin/env python3
 """Copies a mesh collection with the winding of its faces reversed, for testing that a build
 does not depend on it: every OFF and OBJ file under SRC is written to the same relative path
-under DST with each face's vertex order reversed (all faces, or with --fraction F a seeded
-random share of them); other files (.cla, .csv manifests, README) are copied unchanged.
+under DST with each face's vertex order reversed after its first vertex (all faces, or with
+--fraction F a seeded random share of them), so that a polygon is cut into the same triangles
+by a fan from its first vertex; other files (.cla, .csv manifests, README) are copied unchanged.
 Coordinates are copied as text, so the reversed copy has exactly the original's vertices.
 
     tools/reverse-faces.py SRC DST [--fraction F] [--seed N]
@@ -49,7 +50,7 @@ def reverse_off(lines, flip):
             n = int(tokens[0])
             idx, rest = tokens[1:1 + n], tokens[1 + n:]
             if flip():
-                idx = idx[::-1]
+                idx = idx[:1] + idx[:0:-1]
             out.append(' '.join([tokens[0]] + idx + rest) + '\n')
         else:
             out.append(line)
@@ -61,7 +62,7 @@ def reverse_obj(lines, flip):
     for line in lines:
         tokens = line.split()
         if tokens and tokens[0] == 'f' and flip():
-            out.append(' '.join(['f'] + tokens[1:][::-1]) + '\n')
+            out.append(' '.join(['f', tokens[1]] + tokens[:1:-1]) + '\n')
         else:
             out.append(line)
     return out

@@ -11,6 +11,7 @@
 
 #include "capgrasp/geometry/stats.h"
 #include "capgrasp/util/error.h"
+#include "test_support.h"
 
 namespace capgrasp {
 namespace {
@@ -40,14 +41,6 @@ Mesh Unshared(const Mesh& m) {
     for (int k = 0; k < 3; ++k) out.vertices.push_back(m.vertices[t[k]]);
     out.triangles.emplace_back(base, base + 1, base + 2);
   }
-  return out;
-}
-
-Mesh HalfReversed(const Mesh& m, unsigned seed) {
-  Mesh out = m;
-  std::mt19937 rng(seed);
-  for (auto& t : out.triangles)
-    if (rng() & 1) std::swap(t[1], t[2]);
   return out;
 }
 
@@ -95,8 +88,8 @@ TEST(Repair, ReversedHalfReversedAndShuffledGiveTheSameMesh) {
   RepairStats a, b, c, d;
   const Mesh ra = RepairMesh(mesh, {}, &a);
   const Mesh rb = RepairMesh(FaceReversed(mesh), {}, &b);
-  const Mesh rc = RepairMesh(HalfReversed(mesh, 7), {}, &c);
-  const Mesh rd = RepairMesh(Shuffled(HalfReversed(Unshared(mesh), 3), 11), {}, &d);
+  const Mesh rc = RepairMesh(testing::HalfReversed(mesh, 7), {}, &c);
+  const Mesh rd = RepairMesh(Shuffled(testing::HalfReversed(Unshared(mesh), 3), 11), {}, &d);
   ExpectSameMesh(ra, rb);
   ExpectSameMesh(ra, rc);
   ExpectSameMesh(ra, rd);
@@ -114,7 +107,7 @@ TEST(Repair, ReversedHalfReversedAndShuffledGiveTheSameMesh) {
   EXPECT_EQ(d.vertices_welded, 3 * mesh.num_triangles() - mesh.num_vertices());
   EXPECT_TRUE(d.closed());
   // Statistics of the repaired meshes agree; the half-reversed input alone is not closed.
-  EXPECT_FALSE(ComputeMeshStats(HalfReversed(mesh, 7)).closed);
+  EXPECT_FALSE(ComputeMeshStats(testing::HalfReversed(mesh, 7)).closed);
   const MeshStats sa = ComputeMeshStats(ra), sc = ComputeMeshStats(rc);
   EXPECT_TRUE(sc.closed);
   EXPECT_EQ(sa.volume_m3, sc.volume_m3);
@@ -197,7 +190,7 @@ TEST(Repair, OpenComponentsFaceAwayFromTheCentre) {
   for (std::size_t t = 0; t < cup.num_triangles(); ++t)
     if (cup.TriangleNormal(t).z() < 0.9) kept.push_back(cup.triangles[t]);
   cup.triangles = kept;
-  for (const Mesh& input : {cup, FaceReversed(cup), HalfReversed(cup, 5)}) {
+  for (const Mesh& input : {cup, FaceReversed(cup), testing::HalfReversed(cup, 5)}) {
     RepairStats st;
     const Mesh r = RepairMesh(input, {}, &st);
     EXPECT_EQ(st.closed_components, 0u);
@@ -248,7 +241,7 @@ TEST(Repair, NonManifoldAndNonOrientableEdgesAreCounted) {
   EXPECT_EQ(st.boundary_loops, 1u);  // a Moebius strip has one boundary
   // Which edge conflicts does not depend on the winding, the face order or the vertex order.
   ExpectSameMesh(RepairMesh(strip), RepairMesh(FaceReversed(strip)));
-  ExpectSameMesh(RepairMesh(strip), RepairMesh(Shuffled(HalfReversed(strip, 2), 4)));
+  ExpectSameMesh(RepairMesh(strip), RepairMesh(Shuffled(testing::HalfReversed(strip, 2), 4)));
 }
 
 TEST(Repair, OutwardNormalSign) {

@@ -32,14 +32,6 @@
 namespace capgrasp {
 namespace {
 
-Mesh HalfReversed(const Mesh& m, unsigned seed) {
-  Mesh out = m;
-  std::mt19937 rng(seed);
-  for (auto& t : out.triangles)
-    if (rng() & 1) std::swap(t[1], t[2]);
-  return out;
-}
-
 // A mug-like closed mesh (a cylinder with a box handle) and a small box, made in code.
 std::vector<std::pair<std::string, Mesh>> GeneratedModels() {
   Mesh mug = MakeCylinder(0.04, 0.1, 32);
@@ -93,7 +85,7 @@ void ExpectWindingBlind(const std::vector<std::pair<std::string, Mesh>>& models)
     const auto& [name, mesh] = models[i];
     testing::WriteOff(mesh, dir / (name + ".off"));
     testing::WriteOff(FaceReversed(mesh), dir / (name + "_reversed.off"));
-    if (i == 0) testing::WriteOff(HalfReversed(mesh, 17), dir / (name + "_half.off"));
+    if (i == 0) testing::WriteOff(testing::HalfReversed(mesh, 17), dir / (name + "_half.off"));
   }
   const auto db = testing::ScratchDir("out") / "r.db";
   std::string out;
@@ -233,7 +225,8 @@ TEST(Winding, RawReversedMeshesGiveTheSameNormalsToAlignmentAndGrasping) {
   EXPECT_EQ(a.surface->Closest(probe).normal, b.surface->Closest(probe).normal);
   EXPECT_GT(b.surface->Closest(probe).normal.z(), 0.99);  // the top cap, outward
   // Open (half the faces reversed, not closed): the sign is not trusted.
-  EXPECT_FALSE(align::PrepareModel(device, HalfReversed(mug, 3), stats, {}, {}).signed_normals);
+  EXPECT_FALSE(
+      align::PrepareModel(device, testing::HalfReversed(mug, 3), stats, {}, {}).signed_normals);
 
   // Grasp contacts point into the object whatever the winding (a box: toward its centre).
   const Mesh box = MakeBox({0.06, 0.05, 0.04});
@@ -241,7 +234,7 @@ TEST(Winding, RawReversedMeshesGiveTheSameNormalsToAlignmentAndGrasping) {
   PlannerOptions options;
   options.max_grasps = 3;
   options.max_trials = 60;
-  for (const Mesh& m : {box, FaceReversed(box), HalfReversed(box, 9)}) {
+  for (const Mesh& m : {box, FaceReversed(box), testing::HalfReversed(box, 9)}) {
     const GraspObject object(m);
     const PlanResult plan = PlanGrasps(hand, object, options);
     ASSERT_FALSE(plan.grasps.empty());
@@ -251,7 +244,7 @@ TEST(Winding, RawReversedMeshesGiveTheSameNormalsToAlignmentAndGrasping) {
   }
   EXPECT_EQ(GraspObject(box).normal_sign(), 1);
   EXPECT_EQ(GraspObject(FaceReversed(box)).normal_sign(), -1);
-  EXPECT_EQ(GraspObject(HalfReversed(box, 9)).normal_sign(), 0);
+  EXPECT_EQ(GraspObject(testing::HalfReversed(box, 9)).normal_sign(), 0);
 
   // Scan normals face the camera, for the mesh and its reversed copy alike.
   const auto frames_a = Scan(device, mug, stats, Eigen::Isometry3d::Identity());

@@ -57,6 +57,33 @@ TEST(ReleaseStore, RefusesAFileFromANewerCapgrasp) {
   EXPECT_THROW(ReleaseStore::OpenReadOnly(dir / "r.db"), Error);
 }
 
+TEST(ReleaseStore, RepairStatisticsRoundTrip) {
+  const auto dir = testing::ScratchDir("db");
+  auto release = ReleaseStore::OpenForWriting(dir / "r.db");
+  const Mesh mesh = MakeBox({0.1, 0.2, 0.3});
+  auto model = BoxModel("plain", mesh);
+  const auto plain = release.InsertModel(model, mesh, {1.0}, 0.01);
+  EXPECT_FALSE(release.Repair(plain).has_value());
+  model.name = "repaired";
+  model.source_path = "/repaired.off";
+  RepairStats r;
+  RepairMesh(FaceReversed(mesh), {}, &r);
+  r.vertices_welded = 3;
+  r.boundary_loops = 7;
+  model.repair = r;
+  const auto id = release.InsertModel(model, mesh, {1.0}, 0.01);
+  const auto back = release.Repair(id);
+  ASSERT_TRUE(back.has_value());
+  EXPECT_EQ(back->input_triangles, 12u);
+  EXPECT_EQ(back->faces_flipped, 12u);
+  EXPECT_EQ(back->components_reversed, 1u);
+  EXPECT_EQ(back->vertices_welded, 3u);
+  EXPECT_EQ(back->boundary_loops, 7u);
+  EXPECT_EQ(back->closed_components, 1u);
+  EXPECT_DOUBLE_EQ(back->weld_tolerance_m, r.weld_tolerance_m);
+  EXPECT_EQ(release.Count("model_repairs"), 1);
+}
+
 TEST(ReleaseStore, NotAReleaseIsRejected) {
   const auto dir = testing::ScratchDir("db");
   testing::WriteBytes(dir / "junk.db", "this is not sqlite at all, just text padding.............");

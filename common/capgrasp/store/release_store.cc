@@ -458,7 +458,8 @@ std::int64_t ReleaseStore::Count(const std::string& table) {
                                         "release",
                                         "view_features",
                                         "codebook",
-                                        "view_bags"};
+                                        "view_bags",
+                                        "model_repairs"};
   bool known = false;
   for (const char* t : kTables) known = known || table == t;
   if (!known) ThrowInvalid("unknown table '" + table + "'");
