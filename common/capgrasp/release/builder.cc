@@ -141,11 +141,19 @@ IngestResult Ingest(const SourceItem& item) {
       rescale = kToyReferenceRadiusM / stats.sphere_radius_m;
     }
     if (rescale != 1.0) {
-      r.mesh.Scale(rescale);
-      factor *= rescale;
-      ValidateMesh(r.mesh, MeshLoadOptions{}, item.path.string());
-      stats = ComputeMeshStats(r.mesh);
-      repair.weld_tolerance_m *= rescale;
+      // The bounding sphere is a heuristic on float vertices, not exactly scale-equivariant
+      // (2e-5 off on a psb jet): a second step brings the measured size onto the target.
+      const bool by_box = item.size_m.has_value();
+      const double target = by_box ? *item.size_m : kToyReferenceRadiusM;
+      for (int pass = 0; pass < 3 && rescale != 1.0; ++pass) {
+        r.mesh.Scale(rescale);
+        factor *= rescale;
+        repair.weld_tolerance_m *= rescale;
+        ValidateMesh(r.mesh, MeshLoadOptions{}, item.path.string());
+        stats = ComputeMeshStats(r.mesh);
+        const double size = by_box ? stats.aabb_size().maxCoeff() : stats.sphere_radius_m;
+        rescale = std::abs(size - target) > 1e-7 * target ? target / size : 1.0;
+      }
     }
     r.model.name = item.name;
     r.model.class_name = item.class_name;
