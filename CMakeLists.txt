@@ -59,15 +59,19 @@ capgrasp_add_module(views DEPS hand LIBS embree ${OpenCV_LIBS}
 capgrasp_add_module(features DEPS views LIBS ${OpenCV_LIBS}
   PRIVATE_LIBS nlohmann_json::nlohmann_json)
 capgrasp_add_module(grasp DEPS hand LIBS nlohmann_json::nlohmann_json PRIVATE_LIBS Qhull::qhull_r)
-capgrasp_add_module(dynamics DEPS grasp hand PRIVATE_LIBS PkgConfig::ODE)
+capgrasp_add_module(dynamics DEPS grasp hand PRIVATE_LIBS PkgConfig::ODE Qhull::qhull_r)
 capgrasp_add_module(query DEPS features views)
 capgrasp_add_module(store DEPS features grasp LIBS SQLite::SQLite3
   PRIVATE_LIBS nlohmann_json::nlohmann_json
   SOURCES ${CMAKE_BINARY_DIR}/generated/capgrasp/store/schema_sql.h
   PRIVATE_INCLUDES ${CMAKE_BINARY_DIR}/generated)
 capgrasp_add_module(align DEPS query features views)
-capgrasp_add_module(release DEPS store grasp features views
+capgrasp_add_module(release DEPS align store grasp features views
   PRIVATE_LIBS nlohmann_json::nlohmann_json)
+# The online pipeline (scan -> neighbours -> alignment -> ranked grasps) and the query
+# server's requests and answers (HTTP itself stays in server/).
+capgrasp_add_module(plan DEPS align store PRIVATE_LIBS nlohmann_json::nlohmann_json)
+capgrasp_add_module(serve DEPS plan LIBS nlohmann_json::nlohmann_json)
 capgrasp_add_module(eval DEPS geometry LIBS ${OpenCV_LIBS})
 capgrasp_check_modules()
 
