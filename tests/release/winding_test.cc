@@ -1,9 +1,10 @@
 // Winding blindness: a release built from meshes and from their face-reversed (and half
 // reversed) copies holds the same model statistics, stored meshes, views, bags and grasps, and
 // a scan aligns to the copy as to the original; the stages that read raw meshes (alignment,
-// grasp contacts, scan normals) turn normals by the mesh's own closed volume or the camera,
-// never by the file's winding. Generated meshes always; the YCB mug, a closed psb-subset
-// model and a CAPOD model when ../shared/data is there.
+// grasp contacts, cross-tests, dynamics' mass and contacts, scan normals) turn normals by the
+// mesh's own closed volume, by geometry or by the camera, never by the file's winding. Generated
+// meshes always; the YCB mug, a closed psb-subset model and a CAPOD model when ../shared/data is
+// there.
 #include <gtest/gtest.h>
 
 #include <map>
@@ -12,11 +13,14 @@
 #include "capgrasp/align/aligner.h"
 #include "capgrasp/align/measures.h"
 #include "capgrasp/align/oriented_points.h"
+#include "capgrasp/dynamics/dynamic_grasp.h"
+#include "capgrasp/dynamics/mass_properties.h"
 #include "capgrasp/features/codebook.h"
 #include "capgrasp/geometry/load.h"
 #include "capgrasp/geometry/repair.h"
 #include "capgrasp/geometry/stats.h"
 #include "capgrasp/grasp/planner.h"
+#include "capgrasp/grasp/transfer.h"
 #include "capgrasp/hand/hand_model.h"
 #include "capgrasp/query/scan_cameras.h"
 #include "capgrasp/query/scan_cap.h"
@@ -265,6 +269,92 @@ TEST(Winding, RawReversedMeshesGiveTheSameNormalsToAlignmentAndGrasping) {
     }
     EXPECT_EQ(checked, (frames == &frames_a ? pa : pb).size());
   }
+}
+
+// The cross-test and dynamics stages read raw meshes too (a release's neighbours, a mesh file
+// given to capgrasp-dynamics): a neighbour's grasp carried onto a mesh and onto its
+// face-reversed copy gives the same approach and the same static result (contact normals
+// inward, epsilon to rounding); the mass properties are the same, and the ODE test of a grasp
+// the same up to the rounding of each triangle's corner order. A
+// half-reversed copy is not closed: the mass falls back to the convex hull, and the cross-test's
+// contact normals are turned toward the centre.
+TEST(Winding, ReversedMeshesGiveTheSameCrossTestsMassAndDynamicTest) {
+  const HandModel hand = LoadHand("barrett");
+  const Mesh source = MakeBox({0.06, 0.05, 0.04});
+  PlannerOptions planner;
+  planner.max_grasps = 3;
+  planner.max_trials = 60;
+  const PlanResult plan = PlanGrasps(hand, GraspObject(source), planner);
+  ASSERT_FALSE(plan.grasps.empty());
+  // The neighbour: a slightly larger box, so the carried pre-grasps start inside or off it.
+  const Mesh target = MakeBox({0.066, 0.054, 0.044});
+  const GraspObject original(target), reversed(FaceReversed(target)),
+      half(testing::HalfReversed(target, 5));
+  EXPECT_EQ(half.normal_sign(), 0);
+  const GraspSimulator sim_a(hand, original, {}), sim_b(hand, reversed, {}), sim_h(hand, half, {});
+  int closed = 0;
+  for (const PlannedGrasp& g : plan.grasps) {
+    const TransferResult a = ApproachToContact(sim_a, g.palm_pose, g.pregrasp_dofs);
+    const TransferResult b = ApproachToContact(sim_b, g.palm_pose, g.pregrasp_dofs);
+    const TransferResult h = ApproachToContact(sim_h, g.palm_pose, g.pregrasp_dofs);
+    for (const TransferResult* r : {&b, &h}) {
+      SCOPED_TRACE(r == &b ? "face-reversed" : "half-reversed");
+      EXPECT_EQ(r->start_collides, a.start_collides);
+      EXPECT_EQ(r->travel_m, a.travel_m);
+      EXPECT_EQ(r->result.quality.state, a.result.quality.state);
+      // The same wrench space. Not always the same contact list: a triangle's corners in the
+      // other order round its closest points differently, which reorders the equidistant
+      // points of a link face lying on a face before they are merged (measured: 11 against 15
+      // contacts, epsilon 1e-15 apart).
+      EXPECT_NEAR(r->result.quality.epsilon, a.result.quality.epsilon, 1e-12);
+      for (const HandContact& c : r->result.contacts)
+        EXPECT_GT(c.contact.normal.dot(-c.contact.point), 0) << "contact normal points outward";
+    }
+    const TransferResult direct_a = DirectTest(sim_a, g.palm_pose, g.pregrasp_dofs);
+    const TransferResult direct_b = DirectTest(sim_b, g.palm_pose, g.pregrasp_dofs);
+    EXPECT_NEAR(direct_b.result.quality.epsilon, direct_a.result.quality.epsilon, 1e-12);
+    if (a.result.quality.state == ClosureState::kClosed) ++closed;
+  }
+  EXPECT_GT(closed, 0) << "no carried grasp closed: the comparison tests nothing";
+
+  // Mass properties: the closed mesh integrated, whatever its winding.
+  const MassProperties mass_a = ComputeMassProperties(target);
+  const MassProperties mass_b = ComputeMassProperties(FaceReversed(target));
+  EXPECT_EQ(mass_a.source, MassSource::kClosedMesh);
+  EXPECT_EQ(mass_b.source, MassSource::kClosedMesh);
+  EXPECT_NEAR(mass_a.volume_m3, 0.066 * 0.054 * 0.044, 1e-9);
+  EXPECT_EQ(mass_b.volume_m3, mass_a.volume_m3);
+  EXPECT_EQ(mass_b.center_of_mass, mass_a.center_of_mass);
+  EXPECT_EQ(mass_b.inertia, mass_a.inertia);
+  EXPECT_EQ(ComputeMassProperties(testing::HalfReversed(target, 5)).source,
+            MassSource::kConvexHull);
+
+  // The ODE test of a centred power grasp on a cylinder: contact normals from the closest
+  // points, mass from the signed volume turned outward.
+  const Mesh can = MakeCylinder(0.03, 0.2, 96);
+  Eigen::Isometry3d palm = Eigen::Isometry3d::Identity();
+  palm.linear().col(0) = Eigen::Vector3d::UnitZ();
+  palm.linear().col(1) = Eigen::Vector3d::UnitY();
+  palm.linear().col(2) = -Eigen::Vector3d::UnitX();
+  palm.translation() = Eigen::Vector3d(0.03 + 1e-4, 0, 0);
+  const Eigen::VectorXd open = Eigen::VectorXd::Zero(hand.num_dofs());
+  const DynamicGraspResult d_a = RunDynamicGrasp(hand, GraspObject(can), palm, open);
+  const DynamicGraspResult d_b = RunDynamicGrasp(hand, GraspObject(FaceReversed(can)), palm, open);
+  EXPECT_EQ(d_a.outcome, DynamicOutcome::kForceClosure) << d_a.error;
+  EXPECT_EQ(d_b.outcome, d_a.outcome) << d_b.error;
+  // Equal up to the rounding of a triangle's corner order: the closest points of (a, c, b)
+  // differ in the last bits from those of (a, b, c) and the simulation carries them (measured:
+  // epsilon 0.14406 against 0.14462, and 0.14462 again with every triangle's corners rotated,
+  // its winding kept).
+  EXPECT_NEAR(d_b.quality.epsilon, d_a.quality.epsilon, 0.01 * d_a.quality.epsilon);
+  EXPECT_EQ(d_b.steps, d_a.steps);
+  ASSERT_FALSE(d_b.contacts.empty());
+  for (const HandContact& c : d_b.contacts) {  // into the can: toward its axis
+    const Eigen::Vector3d radial(c.contact.point.x(), c.contact.point.y(), 0);
+    EXPECT_LT(c.contact.normal.dot(radial), 0) << "contact normal points outward";
+  }
+  EXPECT_NEAR(d_b.displacement_m, d_a.displacement_m, 1e-5);
+  EXPECT_EQ(d_b.mass.inertia, d_a.mass.inertia);
 }
 
 }  // namespace
