@@ -1,7 +1,7 @@
 // End to end over real HTTP on loopback: a small release built from generated meshes, sensor
 // views of a can left out of it posted to capgrasp-serve, the neighbours' classes checked, the
-// top grasps tested on the left-out can's true geometry; the API document against the routes;
-// metrics; SIGTERM draining a request in flight.
+// top grasps of 8 scans tested on the left-out can's true geometry; the API document against the
+// routes; metrics; SIGTERM draining a request in flight.
 #include <gtest/gtest.h>
 
 #include <future>
@@ -67,13 +67,20 @@ TEST_F(EndToEnd, LeftOutCanGetsCanNeighboursAndGraspsThatCloseOnIt) {
   const GraspObject object(truth);
   AutoGraspOptions options;
   const GraspSimulator sim(hand, object, options);
+  // How many of an answer's grasps, executed as returned, close on the can.
+  auto closed_on_truth = [&](const Json& answer) {
+    int n = 0;
+    for (const auto& g : answer["grasps"]) {
+      Eigen::VectorXd dofs(hand.num_dofs());
+      for (int d = 0; d < hand.num_dofs(); ++d) dofs[d] = g["dofs"]["pre"][hand.dofs()[d].name];
+      const AutoGraspResult r = sim.Run(PoseOf(g["grasp_pose"]), dofs);
+      if (!r.pregrasp_collides && r.quality.state == ClosureState::kClosed) ++n;
+    }
+    return n;
+  };
   ASSERT_GE(a["grasps"].size(), 3u);
-  int closed = 0;
+  const int closed = closed_on_truth(a);
   for (const auto& g : a["grasps"]) {
-    Eigen::VectorXd dofs(hand.num_dofs());
-    for (int d = 0; d < hand.num_dofs(); ++d) dofs[d] = g["dofs"]["pre"][hand.dofs()[d].name];
-    const AutoGraspResult r = sim.Run(PoseOf(g["grasp_pose"]), dofs);
-    if (!r.pregrasp_collides && r.quality.state == ClosureState::kClosed) ++closed;
     // The moveit_msgs/Grasp shape, with the same pose.
     const Json& m = g["moveit"];
     EXPECT_EQ(m["grasp_pose"]["header"]["frame_id"], "world");
@@ -84,14 +91,44 @@ TEST_F(EndToEnd, LeftOutCanGetsCanNeighboursAndGraspsThatCloseOnIt) {
     EXPECT_TRUE(m.contains("pre_grasp_posture") && m.contains("pre_grasp_approach") &&
                 m.contains("grasp_quality") && m.contains("post_grasp_retreat"));
   }
-  const double rate = static_cast<double>(closed) / a["grasps"].size();
   std::cout << "end-to-end: " << classes["can"] << " of " << models.size()
             << " nearest models are cans\n"
             << "end-to-end: " << closed << " of the top " << a["grasps"].size()
-            << " grasps close on the left-out can (rate " << rate << "); times "
-            << a["times_ms"].dump() << "\n";
-  RecordProperty("top_grasps_closed", closed);
-  RecordProperty("top_grasps", static_cast<int>(a["grasps"].size()));
+            << " grasps close on the left-out can; times " << a["times_ms"].dump() << "\n";
+
+  // The share of top grasps that close, pooled over this scan and 7 more around the can: one
+  // scan's 5 grasps do not resolve a share near 0.4. Measured on releases of these 8 meshes
+  // built with grasp seeds 1-6, 8 scans each: 0 to 5 of 5 per scan, 12 to 23 of 40 per
+  // release (mean 0.45), the same whether ingest repaired the meshes or not (the repair only
+  // reorders these meshes' vertices and faces, which the seeded samplers see).
+  const std::vector<Eigen::Vector3d> more = {{0, 1, 0.4},
+                                             {-1, 0.3, 0.4},
+                                             {0, -1, 0.4},
+                                             {1, 1, 0.2},
+                                             {-1, -1, 0.2},
+                                             {1, -1, 0.6},
+                                             {-1, 1, 0.6}};
+  int pooled_closed = closed, pooled = static_cast<int>(a["grasps"].size());
+  std::string per_scan = std::to_string(closed);
+  for (const Eigen::Vector3d& d : more) {
+    Scan other = RenderScan(truth, pose.linear() * d.normalized());
+    other.request["crosstest"] = "live";
+    auto r = server.Client().Post("/v1/grasp-plans", ServerProcess::Auth(), Items(other));
+    ASSERT_TRUE(r) << "no answer";
+    ASSERT_EQ(r->status, 200) << r->body;
+    const Json answer = Json::parse(r->body);
+    const int c = closed_on_truth(answer);
+    pooled_closed += c;
+    pooled += static_cast<int>(answer["grasps"].size());
+    per_scan += ' ';
+    per_scan += std::to_string(c);
+  }
+  const double rate = static_cast<double>(pooled_closed) / pooled;
+  std::cout << "end-to-end: " << pooled_closed << " of the top " << pooled
+            << " grasps of 8 scans close on the left-out can (rate " << rate << "; per scan "
+            << per_scan << ")\n";
+  RecordProperty("top_grasps_closed", pooled_closed);
+  RecordProperty("top_grasps", pooled);
   EXPECT_GE(rate, 0.4);
 }
 
