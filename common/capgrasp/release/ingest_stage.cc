@@ -1,8 +1,10 @@
 // ingest: each source mesh loaded, validated, measured and scaled into a model, its mesh and
 // its instances (one per planning scale). Sources already ingested or rejected are skipped.
 #include <chrono>
+#include <cmath>
 
 #include "capgrasp/geometry/load.h"
+#include "capgrasp/geometry/repair.h"
 #include "capgrasp/geometry/scales.h"
 #include "capgrasp/geometry/stats.h"
 #include "capgrasp/release/per_model_stage.h"
@@ -30,7 +32,12 @@ IngestResult Ingest(const SourceItem& item) {
       load.max_extent_m = 1e12;
       load.min_extent_m = 1e-12;
     }
-    r.mesh = LoadMesh(item.path, load);
+    load.drop_degenerate_triangles = false;  // the repair drops and counts them
+    // The stored mesh is the repaired one (geometry/repair.h): welded, consistently wound,
+    // closed parts outward, so no later stage depends on the file's winding.
+    RepairStats repair;
+    r.mesh = RepairMesh(LoadMesh(item.path, load), RepairOptions{}, &repair);
+    ValidateMesh(r.mesh, load, item.path.string());
     double factor = MetresPerUnit(item.units);
     MeshStats stats = ComputeMeshStats(r.mesh);
     double rescale = 1.0;
@@ -40,10 +47,19 @@ IngestResult Ingest(const SourceItem& item) {
       rescale = kToyReferenceRadiusM / stats.sphere_radius_m;
     }
     if (rescale != 1.0) {
-      r.mesh.Scale(rescale);
-      factor *= rescale;
-      ValidateMesh(r.mesh, MeshLoadOptions{}, item.path.string());
-      stats = ComputeMeshStats(r.mesh);
+      // The bounding sphere is a heuristic on float vertices, not exactly scale-equivariant
+      // (2e-5 off on a psb jet): a second step brings the measured size onto the target.
+      const bool by_box = item.size_m.has_value();
+      const double target = by_box ? *item.size_m : kToyReferenceRadiusM;
+      for (int pass = 0; pass < 3 && rescale != 1.0; ++pass) {
+        r.mesh.Scale(rescale);
+        factor *= rescale;
+        repair.weld_tolerance_m *= rescale;
+        ValidateMesh(r.mesh, MeshLoadOptions{}, item.path.string());
+        stats = ComputeMeshStats(r.mesh);
+        const double size = by_box ? stats.aabb_size().maxCoeff() : stats.sphere_radius_m;
+        rescale = std::abs(size - target) > 1e-7 * target ? target / size : 1.0;
+      }
     }
     r.model.name = item.name;
     r.model.class_name = item.class_name;
@@ -52,6 +68,7 @@ IngestResult Ingest(const SourceItem& item) {
     r.model.metres_per_unit = factor;
     r.model.mass_kg = item.mass_kg;
     r.model.stats = stats;
+    r.model.repair = repair;
     r.ok = true;
   } catch (const std::exception& e) {
     // Any failure on one file (bad data, out of memory on an absurd file) rejects that file
