@@ -280,7 +280,10 @@ struct HttpServer::Impl {
             SendProblem(res, serve::HttpProblem(500, "unknown failure"));
           }
         });
-    http.set_logger([this](const httplib::Request& req, const httplib::Response& res) {
+    // Counted before the response is written (httplib's post-routing step, which every
+    // response passes, errors included), so a client that reads /metrics right after its answer
+    // sees its request counted; the logger runs only after the write.
+    http.set_post_routing_handler([this](const httplib::Request& req, httplib::Response& res) {
       bool known = false;
       std::string allow;
       const Route* r = Match(req.path, req.method, &known, &allow);

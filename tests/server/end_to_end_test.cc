@@ -8,6 +8,7 @@
 
 #include "capgrasp/grasp/autograsp.h"
 #include "capgrasp/hand/hand_model.h"
+#include "capgrasp/store/grasp_database.h"
 #include "openapi.h"
 #include "server_harness.h"
 
@@ -130,6 +131,34 @@ TEST_F(EndToEnd, LeftOutCanGetsCanNeighboursAndGraspsThatCloseOnIt) {
   RecordProperty("top_grasps_closed", pooled_closed);
   RecordProperty("top_grasps", pooled);
   EXPECT_GE(rate, 0.4);
+}
+
+// The default ranking reads the release's stored cross-tests (each grasp on its own model's
+// nearest neighbours, approach-to-contact) instead of simulating them per query: every answered
+// grasp carries its stored closed count and mean epsilon, best first.
+TEST_F(EndToEnd, DefaultRankingUsesTheStoredCrossTests) {
+  const store::GraspDatabase release = store::GraspDatabase::Load(*db_);
+  ASSERT_GT(release.crosstest_count(), 0);
+  ServerProcess server(*db_);
+  const Scan scan = RenderScan(Posed(LeftOutCan(), ObjectPose()), Eigen::Vector3d(1, 0.2, 0.3));
+  auto res = server.Client().Post("/v1/grasp-plans", ServerProcess::Auth(), Items(scan));
+  ASSERT_TRUE(res) << "no answer";
+  ASSERT_EQ(res->status, 200) << res->body;
+  const Json a = Json::parse(res->body);
+  EXPECT_EQ(a["crosstest"], "stored") << a.value("crosstest_note", "");
+  ASSERT_FALSE(a["grasps"].empty());
+  int previous_closed = 1 << 30;
+  for (const Json& g : a["grasps"]) {
+    const Json& source = g["source"];
+    const store::GraspTransfer* t =
+        release.transfer(source["instance_id"].get<std::int64_t>(), source["grasp_id"].get<int>());
+    ASSERT_NE(t, nullptr) << source.dump();
+    EXPECT_EQ(g["crosstest"]["closed"], t->closed_on);
+    EXPECT_EQ(g["crosstest"]["tested"], t->tested);
+    EXPECT_EQ(t->tested, 7);  // the release's 7 other models, one instance each
+    EXPECT_LE(t->closed_on, previous_closed);
+    previous_closed = t->closed_on;
+  }
 }
 
 TEST_F(EndToEnd, OpenApiDocumentMatchesTheServedRoutes) {

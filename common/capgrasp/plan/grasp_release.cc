@@ -44,6 +44,13 @@ GraspRelease::GraspRelease(std::unique_ptr<ReleaseReader> reader) : reader_(std:
     indexes_.push_back(std::move(index));
   }
   hand_.emplace(LoadHand(summary_.hand));
+  for (const store::GraspTransfer& t : reader_->LoadGraspTransfers())
+    transfers_[{t.instance_id, t.rank}] = t;
+}
+
+const store::GraspTransfer* GraspRelease::Transfer(std::int64_t instance_id, int rank) const {
+  auto it = transfers_.find({instance_id, rank});
+  return it == transfers_.end() ? nullptr : &it->second;
 }
 
 const ModelInfo* GraspRelease::FindModel(std::int64_t model_id) const {

@@ -49,6 +49,10 @@ class GraspRelease {
   const QueryCapOptions& query_options() const { return query_options_; }
   const std::string& query_options_note() const { return query_options_note_; }
   const HandModel& hand() const { return *hand_; }
+  // The stored cross-test summary of grasp (instance, rank); nullptr when it has none.
+  const store::GraspTransfer* Transfer(std::int64_t instance_id, int rank) const;
+  // Whether the release stores cross-tests (its crosstests stage ran).
+  bool has_stored_crosstests() const { return !transfers_.empty(); }
   // Cold reads (meshes, grasps): serialised by the reader.
   ReleaseReader& reader() const { return *reader_; }
 
@@ -62,6 +66,7 @@ class GraspRelease {
   std::string query_options_note_;
   std::vector<CapIndex> indexes_;  // by SolidAngle
   std::optional<HandModel> hand_;
+  std::map<std::pair<std::int64_t, int>, store::GraspTransfer> transfers_;
 };
 
 // One model instance's grasps and, built on first use, its object for the static analysis.

@@ -257,28 +257,41 @@ PlanResult QueryGrasps(const GraspRelease& release,
 
   // 7. Cross-tests on the other neighbours' chosen instances.
   t = Clock::now();
-  result.crosstest = CrossTestSource::kLive;
-  if (options.crosstest == CrossTestSource::kStored)
-    result.crosstest_note =
-        "the release stores no cross-tests yet: simulated for this query (live)";
-  AutoGraspOptions ag;
-  ag.quality.mu = release.summary().mu;
-  std::vector<std::unique_ptr<GraspSimulator>> simulators;
-  for (const Chosen& ch : chosen)
-    simulators.push_back(std::make_unique<GraspSimulator>(
-        release.hand(), models[ch.model]->Object(ch.instance), ag));
-  for (Candidate& cand : candidates) {
-    CheckDeadline(options, "a cross-test");
-    const std::size_t own_model = chosen[cand.neighbour].model;
-    for (std::size_t c = 0; c < chosen.size(); ++c) {
-      if (chosen[c].model == own_model) continue;
-      const Eigen::Isometry3d palm = result.neighbours[c].instance_from_world * cand.palm_world;
-      const AutoGraspResult r = simulators[c]->Run(palm, cand.stored->grasp.pregrasp_dofs);
-      ++cand.tested;
-      if (!r.pregrasp_collides && r.quality.state == ClosureState::kClosed) {
-        ++cand.closed;
-        cand.epsilon_sum += r.quality.epsilon;
-        ++cand.epsilon_count;
+  if (options.crosstest == CrossTestSource::kStored && release.has_stored_crosstests()) {
+    // The release's cross-tests: each grasp on its own model's nearest neighbours, tested by
+    // approach-to-contact when the release was built (the paper's offline ranking).
+    result.crosstest = CrossTestSource::kStored;
+    for (Candidate& cand : candidates)
+      if (const store::GraspTransfer* tr =
+              release.Transfer(cand.stored->instance_id, cand.stored->rank)) {
+        cand.tested = tr->tested;
+        cand.closed = tr->closed_on;
+        cand.epsilon_sum += tr->mean_epsilon * tr->closed_on;
+        cand.epsilon_count += tr->closed_on;
+      }
+  } else {
+    result.crosstest = CrossTestSource::kLive;
+    if (options.crosstest == CrossTestSource::kStored)
+      result.crosstest_note = "the release stores no cross-tests: simulated for this query (live)";
+    AutoGraspOptions ag;
+    ag.quality.mu = release.summary().mu;
+    std::vector<std::unique_ptr<GraspSimulator>> simulators;
+    for (const Chosen& ch : chosen)
+      simulators.push_back(std::make_unique<GraspSimulator>(
+          release.hand(), models[ch.model]->Object(ch.instance), ag));
+    for (Candidate& cand : candidates) {
+      CheckDeadline(options, "a cross-test");
+      const std::size_t own_model = chosen[cand.neighbour].model;
+      for (std::size_t c = 0; c < chosen.size(); ++c) {
+        if (chosen[c].model == own_model) continue;
+        const Eigen::Isometry3d palm = result.neighbours[c].instance_from_world * cand.palm_world;
+        const AutoGraspResult r = simulators[c]->Run(palm, cand.stored->grasp.pregrasp_dofs);
+        ++cand.tested;
+        if (!r.pregrasp_collides && r.quality.state == ClosureState::kClosed) {
+          ++cand.closed;
+          cand.epsilon_sum += r.quality.epsilon;
+          ++cand.epsilon_count;
+        }
       }
     }
   }

@@ -72,6 +72,7 @@ class ReleaseFile final : public ReleaseReader {
       for (const auto& g : db_.grasps(i.instance_id)) out.push_back(g);
     return out;
   }
+  std::vector<store::GraspTransfer> LoadGraspTransfers() override { return db_.transfers(); }
 
  private:
   std::filesystem::path path_;

@@ -24,6 +24,7 @@
 #include "capgrasp/geometry/stats.h"
 #include "capgrasp/query/scan_cap.h"
 #include "capgrasp/store/grasps_store.h"
+#include "capgrasp/store/neighbours_store.h"
 #include "capgrasp/views/viewpoints.h"
 
 namespace capgrasp::plan {
@@ -67,6 +68,9 @@ class ReleaseReader {
   virtual std::optional<Codebook> LoadCodebook() = 0;
   virtual Mesh LoadMesh(std::int64_t model_id) = 0;
   virtual std::vector<store::StoredGrasp> LoadModelGrasps(std::int64_t model_id) = 0;
+  // Every stored grasp's cross-test summary by (instance, rank); empty when the release stores
+  // none (the pipeline then cross-tests live).
+  virtual std::vector<store::GraspTransfer> LoadGraspTransfers() { return {}; }
 };
 
 // The reader over store/ (release_store.h, features_store.h, grasps_store.h).

@@ -1,5 +1,6 @@
 #include "capgrasp/store/grasp_database.h"
 
+#include <algorithm>
 #include <charconv>
 
 #include "capgrasp/store/features_store.h"
@@ -24,6 +25,7 @@ GraspDatabase GraspDatabase::Load(const std::filesystem::path& path, const Parts
         "SELECT 1 FROM sqlite_master WHERE type = 'table' AND name = 'crosstests'");
     if (st.Step()) db.crosstest_count_ = release.Count("crosstests");  // schema 005 on
   }
+  db.transfers_ = LoadGraspTransfers(release.db());
   db.models_ = release.Models();
   db.rejects_ = release.Rejects();
   std::map<std::int64_t, std::vector<ViewBag>> bags = LoadAllViewBags(release.db());
@@ -128,6 +130,17 @@ const std::vector<StoredGrasp>& GraspDatabase::grasps(std::int64_t instance_id) 
   if (it == grasps_.end())
     ThrowInvalid(path_.string() + ": no instance with id " + std::to_string(instance_id));
   return it->second;
+}
+
+const GraspTransfer* GraspDatabase::transfer(std::int64_t instance_id, int rank) const {
+  const auto it = std::lower_bound(transfers_.begin(),
+                                   transfers_.end(),
+                                   std::pair{instance_id, rank},
+                                   [](const GraspTransfer& t, const auto& key) {
+                                     return std::pair{t.instance_id, t.rank} < key;
+                                   });
+  if (it == transfers_.end() || it->instance_id != instance_id || it->rank != rank) return nullptr;
+  return &*it;
 }
 
 const Codebook& GraspDatabase::codebook() const {

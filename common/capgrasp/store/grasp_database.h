@@ -25,6 +25,7 @@
 #include "capgrasp/features/codebook.h"
 #include "capgrasp/geometry/mesh.h"
 #include "capgrasp/store/grasps_store.h"
+#include "capgrasp/store/neighbours_store.h"
 #include "capgrasp/store/release_meta.h"
 #include "capgrasp/store/release_parameters.h"
 #include "capgrasp/store/release_store.h"
@@ -57,6 +58,10 @@ class GraspDatabase {
   const ReleaseMeta& meta() const { return meta_; }
   // Rows of the crosstests table (0 before the crosstests stage).
   std::int64_t crosstest_count() const { return crosstest_count_; }
+  // Every stored grasp's cross-test summary, by (instance, rank); empty before the crosstests
+  // stage. Transfer: one grasp's, nullptr when it has none.
+  const std::vector<GraspTransfer>& transfers() const { return transfers_; }
+  const GraspTransfer* transfer(std::int64_t instance_id, int rank) const;
   // The options a scan's query cap needs to match this release (parameters().QueryOptions()).
   const QueryCapOptions& query_options() const { return query_options_; }
 
@@ -100,6 +105,7 @@ class GraspDatabase {
   ReleaseParameters parameters_;
   ReleaseMeta meta_;
   std::int64_t crosstest_count_ = 0;
+  std::vector<GraspTransfer> transfers_;  // by (instance, rank)
   QueryCapOptions query_options_;
   std::vector<ModelRecord> models_;
   std::vector<RejectRecord> rejects_;

@@ -160,4 +160,26 @@ std::vector<CrossTestRecord> LoadCrossTests(Database& db, std::int64_t model_id)
   return out;
 }
 
+std::vector<GraspTransfer> LoadGraspTransfers(Database& db) {
+  std::vector<GraspTransfer> out;
+  {
+    auto has =
+        db.Prepare("SELECT 1 FROM sqlite_master WHERE type = 'view' AND name = 'grasp_transfer'");
+    if (!has.Step()) return out;
+  }
+  auto st = db.Prepare(
+      "SELECT instance_id, rank, tested, closed_on, mean_epsilon FROM grasp_transfer ORDER BY 1, "
+      "2");
+  while (st.Step()) {
+    GraspTransfer t;
+    t.instance_id = st.Int(0);
+    t.rank = static_cast<int>(st.Int(1));
+    t.tested = static_cast<int>(st.Int(2));
+    t.closed_on = static_cast<int>(st.Int(3));
+    t.mean_epsilon = st.Double(4);
+    out.push_back(t);
+  }
+  return out;
+}
+
 }  // namespace capgrasp::store

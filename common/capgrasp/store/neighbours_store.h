@@ -68,6 +68,19 @@ void InsertCrossTests(Database& db,
 // Every cross-test of one model's grasps, by (instance, rank, target instance).
 std::vector<CrossTestRecord> LoadCrossTests(Database& db, std::int64_t model_id);
 
+// What one stored grasp's cross-tests say (the grasp_transfer view): target instances tested,
+// how many it closed on, and the mean epsilon where it closed (0 when it closed on none).
+struct GraspTransfer {
+  std::int64_t instance_id = 0;
+  int rank = 0;
+  int tested = 0;
+  int closed_on = 0;
+  double mean_epsilon = 0;
+};
+// Every grasp that has cross-tests, by (instance, rank); empty for a release before schema 005
+// or before its crosstests stage ran.
+std::vector<GraspTransfer> LoadGraspTransfers(Database& db);
+
 // Marks `stage` done for `model_id` (in the caller's transaction, if any).
 void MarkStage(Database& db, std::int64_t model_id, const char* stage, double seconds);
 
