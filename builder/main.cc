@@ -1,13 +1,16 @@
-// capgrasp-build: builds (or resumes) a capgrasp release file from meshes. Flag parsing only;
-// the work is capgrasp::release::RunBuild.
+// capgrasp-build: builds (or resumes) a capgrasp release file from meshes. Flags mapped onto
+// BuildOptions with the shared parser (util/cli_args.h); the work is capgrasp::release::RunBuild.
 #include <cstdio>
 #include <cstring>
 #include <iostream>
 #include <string>
+#include <utility>
+#include <vector>
 
 #include "capgrasp/geometry/scales.h"
 #include "capgrasp/release/builder.h"
 #include "capgrasp/release/inspect.h"
+#include "capgrasp/util/cli_args.h"
 #include "capgrasp/util/error.h"
 #include "capgrasp/util/strings.h"
 
@@ -89,6 +92,57 @@ int Inspect(const std::string& command, int argc, char** argv) {
   }
 }
 
+// Runs `apply` on the value of `flag` when given; an error in it is reported naming the flag.
+template <typename F>
+void MapFlag(const capgrasp::CliArgs& args, const std::string& flag, F apply) {
+  const auto value = args.Get(flag);
+  if (!value) return;
+  try {
+    apply(*value);
+  } catch (const capgrasp::Error& e) {
+    throw capgrasp::UsageError{std::string(e.what()) + " (flag " + flag + ")"};
+  }
+}
+
+long long NonNegative(const std::string& text, const std::string& flag) {
+  const long long v = capgrasp::ParseInt(text, flag);
+  if (v < 0) throw capgrasp::UsageError{flag + ": " + text + " must be >= 0"};
+  return v;
+}
+
+// The flag of each options field Validate() may name (its message starts "Struct.field =").
+constexpr std::pair<const char*, const char*> kFlagOfField[] = {
+    {"BuildOptions.out", "--out"},
+    {"BuildOptions.inputs", "--input"},
+    {"BuildOptions.stages", "--stages"},
+    {"BuildOptions.view_resolution", "--view-size"},
+    {"BuildOptions.scales", "--scales"},
+    {"BuildOptions.grasps_per_instance", "--grasps-per-instance"},
+    {"BuildOptions.mu", "--mu"},
+    {"BuildOptions.grasp_trials", "--grasp-trials"},
+    {"BuildOptions.crosstest_neighbours", "--crosstest-neighbours"},
+    {"BuildOptions.transfer.backoff_m", "--transfer-backoff-m"},
+    {"BuildOptions.hand", "--hand"},
+    {"TransferOptions.backoff_m", "--transfer-backoff-m"},
+    {"SiftOptions.contrast_threshold", "--sift-contrast"},
+    {"CodebookOptions.target_words", "--codebook-words"},
+    {"CodebookOptions.knn", "--codebook-knn"},
+    {"NeighbourOptions.count", "--neighbours"},
+};
+
+// options.Validate(), its message completed with the flag that sets the field at fault.
+void ValidateNamingFlags(const capgrasp::release::BuildOptions& options) {
+  try {
+    options.Validate();
+  } catch (const capgrasp::Error& e) {
+    const std::string message = e.what();
+    for (const auto& [field, flag] : kFlagOfField)
+      if (message.rfind(std::string(field) + " ", 0) == 0)
+        throw capgrasp::UsageError{message + " (flag " + flag + ")"};
+    throw capgrasp::UsageError{message};
+  }
+}
+
 }  // namespace
 
 int main(int argc, char** argv) {
@@ -97,99 +151,111 @@ int main(int argc, char** argv) {
   if (argc >= 2 && (std::string(argv[1]) == "status" || std::string(argv[1]) == "verify"))
     return Inspect(argv[1], argc, argv);
   try {
-    for (int i = 1; i < argc; ++i) {
-      const std::string arg = argv[i];
-      auto value = [&]() -> std::string {
-        if (i + 1 >= argc) capgrasp::ThrowInvalid(arg + " needs a value");
-        return argv[++i];
-      };
-      if (arg == "--help" || arg == "-h") {
-        std::fputs(kUsage, stdout);
-        return 0;
-      } else if (arg == "--version") {
-        std::printf("capgrasp-build %s\n", CAPGRASP_VERSION);
-        return 0;
-      } else if (arg == "--input") {
-        options.inputs.emplace_back(value());
-      } else if (arg == "--out") {
-        options.out = value();
-      } else if (arg == "--classes") {
-        options.classes = value();
-      } else if (arg == "--units") {
-        options.directory_units = capgrasp::ParseLengthUnit(value());
-      } else if (arg == "--stages") {
-        options.stages = capgrasp::release::ParseStages(value());
-      } else if (arg == "--jobs") {
-        options.jobs = static_cast<int>(capgrasp::ParseInt(value(), "--jobs"));
-        if (options.jobs < 1) capgrasp::ThrowInvalid("--jobs must be at least 1");
-      } else if (arg == "--scales") {
-        options.scales = capgrasp::ParseScales(value());
-      } else if (arg == "--view-size") {
-        options.view_resolution = static_cast<int>(capgrasp::ParseInt(value(), "--view-size"));
-      } else if (arg == "--framing") {
-        options.framing = capgrasp::ParseFraming(value());
-      } else if (arg == "--rotate-views") {
-        const long long seed = capgrasp::ParseInt(value(), "--rotate-views");
-        if (seed < 0) capgrasp::ThrowInvalid("--rotate-views: the seed must be >= 0");
-        options.view_rotation_seed = static_cast<std::uint64_t>(seed);
-      } else if (arg == "--codebook-method") {
-        options.codebook.method = capgrasp::ParseCodebookMethod(value());
-      } else if (arg == "--codebook-words") {
-        options.codebook.target_words =
-            static_cast<int>(capgrasp::ParseInt(value(), "--codebook-words"));
-      } else if (arg == "--codebook-knn") {
-        options.codebook.knn = static_cast<int>(capgrasp::ParseInt(value(), "--codebook-knn"));
-      } else if (arg == "--sift-contrast") {
-        options.sift.contrast_threshold = capgrasp::ParseDouble(value(), "--sift-contrast");
-      } else if (arg == "--hand") {
-        options.hand = value();
-      } else if (arg == "--grasps-per-instance") {
-        options.grasps_per_instance =
-            static_cast<int>(capgrasp::ParseInt(value(), "--grasps-per-instance"));
-        if (options.grasps_per_instance < 1)
-          capgrasp::ThrowInvalid("--grasps-per-instance must be at least 1");
-      } else if (arg == "--mu") {
-        options.mu = capgrasp::ParseDouble(value(), "--mu");
-        if (!(options.mu >= 0)) capgrasp::ThrowInvalid("--mu must be >= 0");
-      } else if (arg == "--grasp-seed") {
-        const long long seed = capgrasp::ParseInt(value(), "--grasp-seed");
-        if (seed < 0) capgrasp::ThrowInvalid("--grasp-seed must be >= 0");
-        options.grasp_seed = static_cast<std::uint64_t>(seed);
-      } else if (arg == "--grasp-trials") {
-        options.grasp_trials = static_cast<int>(capgrasp::ParseInt(value(), "--grasp-trials"));
-        if (options.grasp_trials < 1) capgrasp::ThrowInvalid("--grasp-trials must be at least 1");
-      } else if (arg == "--neighbours") {
-        options.neighbours.count = static_cast<int>(capgrasp::ParseInt(value(), "--neighbours"));
-        if (options.neighbours.count < 1) capgrasp::ThrowInvalid("--neighbours must be at least 1");
-      } else if (arg == "--neighbour-distance") {
-        options.neighbours.distance = capgrasp::release::ParseNeighbourDistance(value());
-      } else if (arg == "--crosstest-neighbours") {
-        options.crosstest_neighbours =
-            static_cast<int>(capgrasp::ParseInt(value(), "--crosstest-neighbours"));
-        if (options.crosstest_neighbours < 1)
-          capgrasp::ThrowInvalid("--crosstest-neighbours must be at least 1");
-      } else if (arg == "--transfer-backoff-m") {
-        options.transfer.backoff_m = capgrasp::ParseDouble(value(), "--transfer-backoff-m");
-        if (!(options.transfer.backoff_m >= 0) || options.transfer.backoff_m > 1)
-          capgrasp::ThrowInvalid("--transfer-backoff-m must be in [0, 1]");
-      } else if (arg == "--dump-views") {
-        options.dump_views = value();
-      } else if (arg == "--quiet") {
-        options.quiet = true;
-      } else {
-        capgrasp::ThrowInvalid("unknown option '" + arg + "' (see --help)");
-      }
+    const capgrasp::CliArgs args =
+        capgrasp::ParseCliArgs(std::vector<std::string>(argv + 1, argv + argc),
+                               {"--input",
+                                "--out",
+                                "--classes",
+                                "--units",
+                                "--stages",
+                                "--jobs",
+                                "--scales",
+                                "--view-size",
+                                "--framing",
+                                "--rotate-views",
+                                "--codebook-method",
+                                "--codebook-words",
+                                "--codebook-knn",
+                                "--sift-contrast",
+                                "--hand",
+                                "--grasps-per-instance",
+                                "--mu",
+                                "--grasp-seed",
+                                "--grasp-trials",
+                                "--neighbours",
+                                "--neighbour-distance",
+                                "--crosstest-neighbours",
+                                "--transfer-backoff-m",
+                                "--dump-views"},
+                               {"--help", "-h", "--version", "--quiet"},
+                               {},
+                               {"--input"});
+    if (args.Has("--help") || args.Has("-h")) {
+      std::fputs(kUsage, stdout);
+      return 0;
     }
-    if (options.out.empty()) capgrasp::ThrowInvalid("--out FILE is required (see --help)");
-    if (options.inputs.empty() && options.stages.front() == "ingest")
-      capgrasp::ThrowInvalid("no --input given (see --help)");
-    if (options.view_resolution < 16 || options.view_resolution > 4096)
-      capgrasp::ThrowInvalid("--view-size " + std::to_string(options.view_resolution) +
-                             " is outside [16, 4096]");
-    options.sift.Validate();
-    options.codebook.Validate();
+    if (args.Has("--version")) {
+      std::printf("capgrasp-build %s\n", CAPGRASP_VERSION);
+      return 0;
+    }
+    using capgrasp::ParseDouble;
+    using capgrasp::ParseInt;
+    for (const std::string& input : args.All("--input")) options.inputs.emplace_back(input);
+    MapFlag(args, "--out", [&](const std::string& v) { options.out = v; });
+    MapFlag(args, "--classes", [&](const std::string& v) { options.classes = v; });
+    MapFlag(args, "--units", [&](const std::string& v) {
+      options.directory_units = capgrasp::ParseLengthUnit(v);
+    });
+    MapFlag(args, "--stages", [&](const std::string& v) {
+      options.stages = capgrasp::release::ParseStages(v);
+    });
+    MapFlag(args, "--jobs", [&](const std::string& v) {
+      options.jobs = capgrasp::IntArg(v, "--jobs", 1, 1 << 16);  // 0 (all cores) only by default
+    });
+    MapFlag(
+        args, "--scales", [&](const std::string& v) { options.scales = capgrasp::ParseScales(v); });
+    MapFlag(args, "--view-size", [&](const std::string& v) {
+      options.view_resolution = static_cast<int>(ParseInt(v, "--view-size"));
+    });
+    MapFlag(args, "--framing", [&](const std::string& v) {
+      options.framing = capgrasp::ParseFraming(v);
+    });
+    MapFlag(args, "--rotate-views", [&](const std::string& v) {
+      options.view_rotation_seed = static_cast<std::uint64_t>(NonNegative(v, "--rotate-views"));
+    });
+    MapFlag(args, "--codebook-method", [&](const std::string& v) {
+      options.codebook.method = capgrasp::ParseCodebookMethod(v);
+    });
+    MapFlag(args, "--codebook-words", [&](const std::string& v) {
+      options.codebook.target_words = static_cast<int>(ParseInt(v, "--codebook-words"));
+    });
+    MapFlag(args, "--codebook-knn", [&](const std::string& v) {
+      options.codebook.knn = static_cast<int>(ParseInt(v, "--codebook-knn"));
+    });
+    MapFlag(args, "--sift-contrast", [&](const std::string& v) {
+      options.sift.contrast_threshold = ParseDouble(v, "--sift-contrast");
+    });
+    MapFlag(args, "--hand", [&](const std::string& v) { options.hand = v; });
+    MapFlag(args, "--grasps-per-instance", [&](const std::string& v) {
+      options.grasps_per_instance = static_cast<int>(ParseInt(v, "--grasps-per-instance"));
+    });
+    MapFlag(args, "--mu", [&](const std::string& v) { options.mu = ParseDouble(v, "--mu"); });
+    MapFlag(args, "--grasp-seed", [&](const std::string& v) {
+      options.grasp_seed = static_cast<std::uint64_t>(NonNegative(v, "--grasp-seed"));
+    });
+    MapFlag(args, "--grasp-trials", [&](const std::string& v) {
+      options.grasp_trials = static_cast<int>(ParseInt(v, "--grasp-trials"));
+    });
+    MapFlag(args, "--neighbours", [&](const std::string& v) {
+      options.neighbours.count = static_cast<int>(ParseInt(v, "--neighbours"));
+    });
+    MapFlag(args, "--neighbour-distance", [&](const std::string& v) {
+      options.neighbours.distance = capgrasp::release::ParseNeighbourDistance(v);
+    });
+    MapFlag(args, "--crosstest-neighbours", [&](const std::string& v) {
+      options.crosstest_neighbours = static_cast<int>(ParseInt(v, "--crosstest-neighbours"));
+    });
+    MapFlag(args, "--transfer-backoff-m", [&](const std::string& v) {
+      options.transfer.backoff_m = ParseDouble(v, "--transfer-backoff-m");
+    });
+    MapFlag(args, "--dump-views", [&](const std::string& v) { options.dump_views = v; });
+    options.quiet = args.Has("--quiet");
+    ValidateNamingFlags(options);
+  } catch (const capgrasp::UsageError& e) {
+    std::fprintf(stderr, "capgrasp-build: %s (see --help)\n", e.message.c_str());
+    return 2;
   } catch (const capgrasp::Error& e) {
-    std::fprintf(stderr, "capgrasp-build: %s\n", e.what());
+    std::fprintf(stderr, "capgrasp-build: %s (see --help)\n", e.what());
     return 2;
   }
 

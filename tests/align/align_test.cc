@@ -402,5 +402,68 @@ TEST(Align, BaselinesRunAndAxisRotationsAreTheCubeGroup) {
   EXPECT_LT(AddSError(b, r.transform, truth), 0.01 * Diameter(a.samples.points));
 }
 
+// Each options struct refuses a bad value naming its field and the value, and the entry points
+// refuse it before any work (an empty model and source would otherwise be read).
+TEST(Align, OptionsValidateNamesTheFieldAndTheEntryPointsRefuseFirst) {
+  auto refused = [](const auto& validate, const std::string& field, const std::string& value) {
+    try {
+      validate();
+    } catch (const Error& e) {
+      EXPECT_EQ(e.kind(), ErrorKind::kInvalidInput);
+      const std::string what = e.what();
+      EXPECT_NE(what.find(field + " = " + value), std::string::npos) << what;
+      return;
+    }
+    ADD_FAILURE() << field << " = " << value << " was accepted";
+  };
+  EXPECT_NO_THROW(ModelPrepOptions{}.Validate());
+  EXPECT_NO_THROW(SourceOptions{}.Validate());
+  EXPECT_NO_THROW(RoughOptions{}.Validate());
+  EXPECT_NO_THROW(IcpOptions{}.Validate());
+  EXPECT_NO_THROW(AlignOptions{}.Validate());
+
+  ModelPrepOptions prep;
+  prep.samples = 0;
+  refused([&] { prep.Validate(); }, "ModelPrepOptions.samples", "0");
+  refused(
+      [&] {
+        PrepareModel(EmbreeDevice(), MakeBox({0.1, 0.1, 0.1}), {}, {}, {}, prep);
+      },
+      "ModelPrepOptions.samples",
+      "0");
+
+  SourceOptions source;
+  source.stride = 0;
+  refused([&] { source.Validate(); }, "SourceOptions.stride", "0");
+  refused([&] { WholeModelSource(AlignModel{}, 0, 0, source); }, "SourceOptions.stride", "0");
+
+  // The two divisors: the silhouette grid's cells per radius, the coarse roll step.
+  RoughOptions rough;
+  rough.grid_cells_per_radius = 0;
+  refused([&] { rough.Validate(); }, "RoughOptions.grid_cells_per_radius", "0");
+  refused([&] { RoughCandidates(AlignSource{}, AlignModel{}, rough); },
+          "RoughOptions.grid_cells_per_radius",
+          "0");
+  rough = {};
+  rough.coarse_step_deg = 0;
+  refused([&] { rough.Validate(); }, "RoughOptions.coarse_step_deg", "0");
+  refused([&] { RoughForViewPeaks(AlignSource{}, AlignModel{}, 0, rough); },
+          "RoughOptions.coarse_step_deg",
+          "0");
+
+  IcpOptions icp;
+  icp.trim = 1.5;
+  refused([&] { icp.Validate(); }, "IcpOptions.trim", "1.5");
+  refused([&] { AlignCentroid(AlignSource{}, AlignModel{}, icp); }, "IcpOptions.trim", "1.5");
+
+  AlignOptions align;
+  align.select_points = 0;
+  refused([&] { align.Validate(); }, "AlignOptions.select_points", "0");
+  refused([&] { Align(AlignSource{}, AlignModel{}, align); }, "AlignOptions.select_points", "0");
+  align = {};
+  align.rough.coarse_step_deg = -5;  // nested structs are checked too
+  refused([&] { Align(AlignSource{}, AlignModel{}, align); }, "RoughOptions.coarse_step_deg", "-5");
+}
+
 }  // namespace
 }  // namespace capgrasp::align

@@ -119,13 +119,13 @@ TEST_F(TransferTest, AHandAimedPastTheObjectRunsOutOfTravel) {
 TEST(Transfer, BadOptionsAreRefused) {
   TransferOptions o;
   o.backoff_m = -0.01;
-  EXPECT_THROW(o.Check(), Error);
+  EXPECT_THROW(o.Validate(), Error);
   o = {};
   o.max_travel_m = 0;
-  EXPECT_THROW(o.Check(), Error);
+  EXPECT_THROW(o.Validate(), Error);
   o = {};
   o.approach_gap_m = 0;
-  EXPECT_THROW(o.Check(), Error);
+  EXPECT_THROW(o.Validate(), Error);
 }
 
 }  // namespace

@@ -1,5 +1,7 @@
 // End-to-end tests of capgrasp-build: bad inputs are rejected with reasons while the rest of
 // the build completes; a build killed with SIGKILL resumes to the same content as a clean one.
+#include "capgrasp/release/builder.h"
+
 #include <gtest/gtest.h>
 #include <signal.h>
 #include <unistd.h>
@@ -9,6 +11,7 @@
 #include <thread>
 
 #include "capgrasp/store/release_store.h"
+#include "capgrasp/util/error.h"
 #include "release_content.h"
 #include "test_support.h"
 
@@ -77,6 +80,57 @@ TEST(Builder, UsageErrorsNameTheOption) {
   EXPECT_NE(out.find("abc"), std::string::npos) << out;
   EXPECT_EQ(testing::RunCommand(BuildBinary() + " --input x", &out), 2);
   EXPECT_NE(out.find("--out"), std::string::npos) << out;
+}
+
+// A flag whose value BuildOptions::Validate refuses is reported naming the flag and the field;
+// the library's own message names the field only.
+TEST(Builder, FlagErrorsNameTheFlagAndValidateNamesTheField) {
+  struct Case {
+    std::string args, flag, field;
+  };
+  const std::vector<Case> cases = {
+      {"--view-size 8", "--view-size", "BuildOptions.view_resolution = 8"},
+      {"--mu -1", "--mu", "BuildOptions.mu = -1"},
+      {"--grasp-trials 0", "--grasp-trials", "BuildOptions.grasp_trials = 0"},
+      {"--transfer-backoff-m 2", "--transfer-backoff-m", "BuildOptions.transfer.backoff_m = 2"},
+      {"--codebook-knn 0", "--codebook-knn", "CodebookOptions.knn = 0"},
+      {"--neighbours 0", "--neighbours", "NeighbourOptions.count = 0"},
+      {"--jobs 0", "--jobs", "--jobs: 0"},
+      {"--grasp-seed -3", "--grasp-seed", "--grasp-seed: -3"},
+      {"--neighbour-distance cosine", "--neighbour-distance", "neighbours.distance"},
+      {"--scales 0.5,0.5", "--scales", "scales: scale"},
+  };
+  for (const Case& c : cases) {
+    std::string out;
+    EXPECT_EQ(testing::RunCommand(BuildBinary() + " --input a --input b --out y " + c.args, &out),
+              2)
+        << c.args;
+    EXPECT_NE(out.find(c.flag), std::string::npos) << c.args << ": " << out;
+    EXPECT_NE(out.find(c.field), std::string::npos) << c.args << ": " << out;
+  }
+  std::string out;
+  EXPECT_EQ(testing::RunCommand(BuildBinary() + " --out y --out z", &out), 2);
+  EXPECT_NE(out.find("--out given twice"), std::string::npos) << out;
+
+  release::BuildOptions options;
+  options.inputs = {"a"};
+  options.out = "y";
+  EXPECT_NO_THROW(options.Validate());
+  options.view_resolution = 8;
+  try {
+    release::RunBuild(options);  // refused before the release file is opened
+    ADD_FAILURE() << "view_resolution 8 accepted";
+  } catch (const Error& e) {
+    const std::string what = e.what();
+    EXPECT_NE(what.find("BuildOptions.view_resolution = 8"), std::string::npos) << what;
+    EXPECT_EQ(what.find("--"), std::string::npos) << what;
+  }
+  EXPECT_FALSE(std::filesystem::exists("y"));
+  options.view_resolution = 256;
+  options.inputs.clear();
+  EXPECT_THROW(options.Validate(), Error);
+  options.stages = {"bags"};  // no ingest: no input needed
+  EXPECT_NO_THROW(options.Validate());
 }
 
 TEST(Builder, StagesRunOneAtATime) {

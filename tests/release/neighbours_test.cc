@@ -83,7 +83,7 @@ TEST(Neighbours, BadInputsAreRefused) {
   EXPECT_THROW(NeighbourIndex({1}, {std::vector<Bag>(3, Bag(8))}, options), Error);
   EXPECT_THROW(NeighbourIndex({1, 2}, {ViewBags({0})}, options), Error);
   options.count = 0;
-  EXPECT_THROW(options.Check(), Error);
+  EXPECT_THROW(options.Validate(), Error);
 }
 
 TEST(CrossTests, NearestInstanceAndCarriedPoses) {

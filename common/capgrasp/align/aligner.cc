@@ -6,12 +6,112 @@
 #include <cmath>
 #include <numbers>
 #include <opencv2/imgproc.hpp>
+#include <sstream>
 
 #include "capgrasp/util/error.h"
 #include "capgrasp/views/depth_render.h"
 #include "capgrasp/views/viewpoints.h"
 
 namespace capgrasp::align {
+
+namespace {
+
+// Throws Error(kInvalidInput) "Struct.field = value: must be ...".
+template <typename T>
+void Require(bool ok, const char* owner, const char* field, T value, const char* want) {
+  if (ok) return;
+  std::ostringstream os;
+  os << owner << "." << field << " = " << value << ": must be " << want;
+  ThrowInvalid(os.str());
+}
+
+}  // namespace
+
+void ModelPrepOptions::Validate() const {
+  Require(samples >= 1, "ModelPrepOptions", "samples", samples, ">= 1");
+  Require(seed_grid_cells >= 0, "ModelPrepOptions", "seed_grid_cells", seed_grid_cells, ">= 0");
+}
+
+void SourceOptions::Validate() const {
+  Require(stride >= 1, "SourceOptions", "stride", stride, ">= 1");
+  Require(voxel_radius_fraction > 0,
+          "SourceOptions",
+          "voxel_radius_fraction",
+          voxel_radius_fraction,
+          "> 0");
+  Require(max_icp_points >= 1, "SourceOptions", "max_icp_points", max_icp_points, ">= 1");
+}
+
+void RoughOptions::Validate() const {
+  Require(candidate_views >= 1 && candidate_views <= kNumViews,
+          "RoughOptions",
+          "candidate_views",
+          candidate_views,
+          "in [1, 60]");
+  // Both are divisors (the silhouette grid's cell size, the coarse roll steps).
+  Require(grid_cells_per_radius >= 1,
+          "RoughOptions",
+          "grid_cells_per_radius",
+          grid_cells_per_radius,
+          ">= 1");
+  Require(coarse_step_deg > 0 && coarse_step_deg <= 90,
+          "RoughOptions",
+          "coarse_step_deg",
+          coarse_step_deg,
+          "in (0, 90]");
+}
+
+void IcpOptions::Validate() const {
+  Require(max_iterations >= 0, "IcpOptions", "max_iterations", max_iterations, ">= 0");
+  Require(trim > 0 && trim <= 1, "IcpOptions", "trim", trim, "in (0, 1]");
+  Require(normal_max_deg > 0 && normal_max_deg <= 180,
+          "IcpOptions",
+          "normal_max_deg",
+          normal_max_deg,
+          "in (0, 180]");
+  Require(converge_rotation_rad >= 0,
+          "IcpOptions",
+          "converge_rotation_rad",
+          converge_rotation_rad,
+          ">= 0");
+  Require(converge_translation_fraction >= 0,
+          "IcpOptions",
+          "converge_translation_fraction",
+          converge_translation_fraction,
+          ">= 0");
+  Require(converge_rms_fraction >= 0,
+          "IcpOptions",
+          "converge_rms_fraction",
+          converge_rms_fraction,
+          ">= 0");
+  Require(inlier_radius_fraction > 0,
+          "IcpOptions",
+          "inlier_radius_fraction",
+          inlier_radius_fraction,
+          "> 0");
+  Require(max_step_rad > 0, "IcpOptions", "max_step_rad", max_step_rad, "> 0");
+  Require(max_step_fraction > 0, "IcpOptions", "max_step_fraction", max_step_fraction, "> 0");
+  Require(max_offset_fraction > 0, "IcpOptions", "max_offset_fraction", max_offset_fraction, "> 0");
+}
+
+void AlignOptions::Validate() const {
+  rough.Validate();
+  icp.Validate();
+  Require(select_iterations >= 0, "AlignOptions", "select_iterations", select_iterations, ">= 0");
+  Require(select_points >= 1, "AlignOptions", "select_points", select_points, ">= 1");
+  Require(centroid_passes >= 0, "AlignOptions", "centroid_passes", centroid_passes, ">= 0");
+  Require(symmetry_turns >= 0, "AlignOptions", "symmetry_turns", symmetry_turns, ">= 0");
+  Require(screen_points >= 1, "AlignOptions", "screen_points", screen_points, ">= 1");
+  Require(screen_iterations >= 0, "AlignOptions", "screen_iterations", screen_iterations, ">= 0");
+  Require(refine_count >= 1, "AlignOptions", "refine_count", refine_count, ">= 1");
+  Require(prescreen_keep >= 0, "AlignOptions", "prescreen_keep", prescreen_keep, ">= 0");
+  Require(prescreen_points >= 1, "AlignOptions", "prescreen_points", prescreen_points, ">= 1");
+  Require(prescreen_iterations >= 0,
+          "AlignOptions",
+          "prescreen_iterations",
+          prescreen_iterations,
+          ">= 0");
+}
 namespace {
 
 using Clock = std::chrono::steady_clock;
@@ -132,6 +232,7 @@ AlignModel PrepareModel(const EmbreeDevice& device,
                         std::vector<Eigen::Vector3d> view_directions,
                         std::vector<Bag> view_bags,
                         const ModelPrepOptions& options) {
+  options.Validate();
   if (mesh.empty()) ThrowInvalid("alignment model: empty mesh");
   if (view_directions.empty())
     view_directions.assign(ViewDirections().begin(), ViewDirections().end());
@@ -165,6 +266,7 @@ AlignModel PrepareModel(const EmbreeDevice& device,
 AlignSource ScanSource(std::span<const DepthFrame> frames,
                        const QueryCap& query,
                        const SourceOptions& options) {
+  options.Validate();
   AlignSource s;
   s.points = BackProjectOriented(frames, options.stride);
   if (s.points.size() < 10) ThrowInvalid("scan source: fewer than 10 object points with normals");
@@ -181,6 +283,7 @@ AlignSource WholeModelSource(const AlignModel& model,
                              int view,
                              double omega_sr,
                              const SourceOptions& options) {
+  options.Validate();
   if (view < 0 || view >= static_cast<int>(model.view_directions.size()))
     ThrowInvalid("whole-model source: bad view " + std::to_string(view));
   AlignSource s;
@@ -212,6 +315,7 @@ std::vector<RoughCandidate> RoughForViewPeaks(const AlignSource& source,
                                               const AlignModel& model,
                                               int view,
                                               const RoughOptions& options) {
+  options.Validate();
   const Eigen::Vector3d ds = source.center_direction.normalized();
   const Eigen::Vector3d dv = model.view_directions.at(view);
   const Eigen::Matrix3d r0 = Eigen::Quaterniond::FromTwoVectors(ds, dv).toRotationMatrix();
@@ -299,6 +403,7 @@ void CorrectVisibleCentroid(const AlignSource& source,
 std::vector<RoughCandidate> RoughCandidates(const AlignSource& source,
                                             const AlignModel& model,
                                             const RoughOptions& options) {
+  options.Validate();
   const auto ranked = RankViews(model, source.cap, source.omega_sr);
   std::vector<RoughCandidate> out;
   const int k = std::clamp(options.candidate_views, 1, kNumViews);
@@ -328,6 +433,7 @@ IcpResult Icp(const OrientedPoints& source,
               const AlignModel& model,
               const Eigen::Isometry3d& initial,
               const IcpOptions& o) {
+  o.Validate();
   IcpResult res;
   res.transform = initial;
   const std::size_t n = source.size();
@@ -495,6 +601,7 @@ std::vector<std::pair<int, Eigen::Isometry3d>> StartHypotheses(
     const AlignModel& model,
     std::span<const Eigen::Isometry3d> starts,
     const AlignOptions& options) {
+  options.Validate();
   std::vector<std::pair<int, Eigen::Isometry3d>> hypotheses;
   const auto turns = options.symmetry_turns > 1
                          ? SymmetryTurns(model, options.symmetry_turns)
@@ -519,6 +626,7 @@ StartChoice SelectStart(const AlignSource& source,
                         const AlignModel& model,
                         std::span<const Eigen::Isometry3d> starts,
                         const AlignOptions& options) {
+  options.Validate();
   if (starts.empty()) ThrowInvalid("alignment: no start poses to select from");
   std::vector<std::pair<int, Eigen::Isometry3d>> hypotheses =
       StartHypotheses(source, model, starts, options);
@@ -564,6 +672,7 @@ StartChoice SelectStart(const AlignSource& source,
 }
 
 AlignResult Align(const AlignSource& source, const AlignModel& model, const AlignOptions& options) {
+  options.Validate();
   AlignResult out;
   const auto t0 = Clock::now();
   Eigen::Isometry3d start;
@@ -615,6 +724,7 @@ AlignResult Align(const AlignSource& source, const AlignModel& model, const Alig
 AlignResult AlignPrincipalAxes(const AlignSource& source,
                                const AlignModel& model,
                                const IcpOptions& icp) {
+  icp.Validate();
   const auto t0 = Clock::now();
   AlignResult best;
   best.icp.trimmed_mean_m = std::numeric_limits<double>::infinity();
@@ -633,6 +743,7 @@ AlignResult AlignPrincipalAxes(const AlignSource& source,
 AlignResult AlignCentroid(const AlignSource& source,
                           const AlignModel& model,
                           const IcpOptions& icp) {
+  icp.Validate();
   const auto t0 = Clock::now();
   AlignResult out;
   out.rough.translation() = model.center_of_mass - source.centroid;

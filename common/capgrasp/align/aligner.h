@@ -55,6 +55,8 @@ struct ModelPrepOptions {
   int samples = 20000;  // dense surface samples (k-d tree correspondences, silhouettes)
   std::uint64_t seed = 1;
   int seed_grid_cells = 48;  // the k-d tree's seed grid (exact, faster queries); 0: none
+  // Throws Error(kInvalidInput) naming the bad field and value.
+  void Validate() const;
 };
 
 struct AlignModel {
@@ -101,6 +103,8 @@ struct SourceOptions {
   int stride = 2;                       // back-projection pixel stride
   double voxel_radius_fraction = 0.04;  // ICP voxel, of the scan's bounding radius
   std::size_t max_icp_points = 600;
+  // Throws Error(kInvalidInput) naming the bad field and value.
+  void Validate() const;
 };
 
 // A scan: frames and the query cap built from them (BuildQueryCap: its centroid, centre
@@ -121,6 +125,8 @@ struct RoughOptions {
   double coarse_step_deg = 10;
   // Both refined roll peaks of each view become candidates (for the short-ICP selection).
   bool roll_peaks_as_candidates = false;
+  // Throws Error(kInvalidInput) naming the bad field and value.
+  void Validate() const;
 };
 
 // kSamples: the nearest surface sample (k-d tree); kSurface: the exact closest surface point
@@ -143,6 +149,8 @@ struct IcpOptions {
   // ICP stops (keeping the last pose) rather than move the source centroid farther than this
   // from the model's centre of mass, in model radii: a partial scan's centroid lies inside.
   double max_offset_fraction = 2.0;
+  // Throws Error(kInvalidInput) naming the bad field and value.
+  void Validate() const;
 };
 
 // The defaults are ours (measured best; the paper's recipe: candidate_views 1, visible_centroid
@@ -186,6 +194,9 @@ struct AlignOptions {
   int prescreen_keep = 0;
   std::size_t prescreen_points = 100;
   int prescreen_iterations = 4;
+  // Checks rough and icp too.
+  // Throws Error(kInvalidInput) naming the bad field and value.
+  void Validate() const;
 };
 
 struct IcpResult {

@@ -850,7 +850,7 @@ std::string_view DynamicOutcomeName(DynamicOutcome outcome) {
   return "unknown";
 }
 
-void DynamicGraspOptions::Check() const {
+void DynamicGraspOptions::Validate() const {
   auto fail = [](const std::string& field, double value, const std::string& rule) {
     ThrowInvalid("DynamicGraspOptions." + field + " = " + std::to_string(value) + ": " + rule);
   };
@@ -890,8 +890,8 @@ void DynamicGraspOptions::Check() const {
   if (!object_linear_velocity.allFinite() || !object_angular_velocity.allFinite())
     ThrowInvalid("DynamicGraspOptions.object_*_velocity: must be finite");
   if (record_every < 0) fail("record_every", record_every, "must be >= 0");
-  quality.Check();
-  mass.Check();
+  quality.Validate();
+  mass.Validate();
 }
 
 DynamicGraspResult RunDynamicGrasp(const HandModel& hand,
@@ -899,7 +899,7 @@ DynamicGraspResult RunDynamicGrasp(const HandModel& hand,
                                    const Isometry3d& palm_pose,
                                    const Eigen::VectorXd& pregrasp_dofs,
                                    const DynamicGraspOptions& options) {
-  options.Check();
+  options.Validate();
   const MassProperties mass = ComputeMassProperties(object.mesh(), options.mass);
   return RunDynamicGrasp(hand, object, mass, palm_pose, pregrasp_dofs, options);
 }
@@ -910,7 +910,7 @@ DynamicGraspResult RunDynamicGrasp(const HandModel& hand,
                                    const Isometry3d& palm_pose,
                                    const Eigen::VectorXd& pregrasp_dofs,
                                    const DynamicGraspOptions& options) {
-  options.Check();
+  options.Validate();
   ode::OdeThreadScope ode_thread;
   hand.CheckDofs(pregrasp_dofs, 1e-9);
   for (const auto& link : hand.links())

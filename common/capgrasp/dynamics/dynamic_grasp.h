@@ -150,7 +150,7 @@ struct DynamicGraspOptions {
   int record_every = 0;
 
   // Throws Error(kInvalidInput) naming the first bad field and its value.
-  void Check() const;
+  void Validate() const;
 };
 
 // The state at one instant, for pictures: the palm in the object's frame at that time.

@@ -107,7 +107,7 @@ std::string_view MassSourceName(MassSource source) {
   return source == MassSource::kClosedMesh ? "closed_mesh" : "convex_hull";
 }
 
-void MassOptions::Check() const {
+void MassOptions::Validate() const {
   if (!(density_kg_m3 > 0) || !std::isfinite(density_kg_m3))
     ThrowInvalid("MassOptions.density_kg_m3 = " + std::to_string(density_kg_m3) + ": must be > 0");
   if (mass_kg && (!(*mass_kg > 0) || !std::isfinite(*mass_kg)))
@@ -115,7 +115,7 @@ void MassOptions::Check() const {
 }
 
 MassProperties ComputeMassProperties(const Mesh& mesh, const MassOptions& options) {
-  options.Check();
+  options.Validate();
   if (mesh.empty()) ThrowInvalid("mass properties: the mesh has no triangles");
   const MeshStats stats = ComputeMeshStats(mesh);
   MassProperties out;

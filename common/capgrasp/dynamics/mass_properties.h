@@ -41,7 +41,7 @@ struct MassOptions {
   std::optional<double> mass_kg;  // e.g. the release's mass for the model
 
   // Throws Error(kInvalidInput) naming the bad field and its value.
-  void Check() const;
+  void Validate() const;
 };
 
 // Throws Error(kInvalidInput) for an empty mesh, a mesh (or hull) without volume, or bad

@@ -25,7 +25,7 @@ GraspObject::GraspObject(const Mesh& mesh) : mesh_(mesh), collider_(mesh_) {
   if (!(torque_radius_ > 0)) ThrowInvalid("grasp object: the mesh has no extent");
 }
 
-void AutoGraspOptions::Check() const {
+void AutoGraspOptions::Validate() const {
   auto fail = [](const std::string& field, double value, const std::string& rule) {
     ThrowInvalid("AutoGraspOptions." + field + " = " + std::to_string(value) + ": " + rule);
   };
@@ -34,14 +34,14 @@ void AutoGraspOptions::Check() const {
     fail("contact_tolerance", contact_tolerance, "must be >= stop_distance");
   if (!(merge_distance >= 0)) fail("merge_distance", merge_distance, "must be >= 0");
   if (max_steps_per_dof < 1) fail("max_steps_per_dof", max_steps_per_dof, "must be >= 1");
-  quality.Check();
+  quality.Validate();
 }
 
 GraspSimulator::GraspSimulator(const HandModel& hand,
                                const GraspObject& object,
                                const AutoGraspOptions& options)
     : hand_(hand), object_(object), options_(options) {
-  options_.Check();
+  options_.Validate();
   const int num_links = static_cast<int>(hand_.links().size());
   for (const auto& link : hand_.links())
     for (const auto& shape : link.collision)

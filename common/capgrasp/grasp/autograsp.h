@@ -87,7 +87,7 @@ struct AutoGraspOptions {
   bool evaluate_quality = true;
 
   // Throws Error(kInvalidInput) naming the first bad field and its value.
-  void Check() const;
+  void Validate() const;
 };
 
 struct HandContact {

@@ -63,7 +63,7 @@ struct Candidate {
 
 }  // namespace
 
-void PlannerOptions::Check() const {
+void PlannerOptions::Validate() const {
   auto fail = [](const std::string& field, double value, const std::string& rule) {
     ThrowInvalid("PlannerOptions." + field + " = " + std::to_string(value) + ": " + rule);
   };
@@ -75,7 +75,7 @@ void PlannerOptions::Check() const {
   if (!(min_rotation >= 0)) fail("min_rotation", min_rotation, "must be >= 0");
   if (!(approach_gap > 0)) fail("approach_gap", approach_gap, "must be > 0");
   if (!(max_backoff >= 0)) fail("max_backoff", max_backoff, "must be >= 0");
-  autograsp.Check();
+  autograsp.Validate();
 }
 
 double RotationDistance(const Eigen::Isometry3d& a, const Eigen::Isometry3d& b) {
@@ -123,7 +123,7 @@ double EpsilonUpperBound(std::span<const Wrench> wrenches) {
 PlanResult PlanGrasps(const HandModel& hand,
                       const GraspObject& object,
                       const PlannerOptions& options) {
-  options.Check();
+  options.Validate();
   AutoGraspOptions closing = options.autograsp;
   closing.evaluate_quality = false;
   const GraspSimulator simulator(hand, object, closing);

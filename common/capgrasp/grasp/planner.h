@@ -57,7 +57,7 @@ struct PlannerOptions {
   AutoGraspOptions autograsp;
 
   // Throws Error(kInvalidInput) naming the first bad field and its value.
-  void Check() const;
+  void Validate() const;
 };
 
 struct PlannedGrasp {

@@ -8,7 +8,7 @@
 
 namespace capgrasp {
 
-void TransferOptions::Check() const {
+void TransferOptions::Validate() const {
   auto fail = [](const std::string& field, double value, const std::string& rule) {
     ThrowInvalid("TransferOptions." + field + " = " + std::to_string(value) + ": " + rule);
   };
@@ -22,7 +22,7 @@ TransferResult ApproachToContact(const GraspSimulator& simulator,
                                  const Eigen::Isometry3d& palm_pose,
                                  const Eigen::VectorXd& pregrasp_dofs,
                                  const TransferOptions& options) {
-  options.Check();
+  options.Validate();
   const Eigen::Vector3d axis = palm_pose.linear().col(2);
   const Eigen::Vector3d start = palm_pose.translation() - axis * options.backoff_m;
   const double gap = options.approach_gap_m;

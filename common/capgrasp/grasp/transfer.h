@@ -33,7 +33,7 @@ struct TransferOptions {
   double approach_gap_m = 1.5e-4;
 
   // Throws Error(kInvalidInput) naming the first bad field and its value.
-  void Check() const;
+  void Validate() const;
 };
 
 struct TransferResult {

@@ -177,7 +177,7 @@ std::string_view ClosureStateName(ClosureState state) {
   return "unknown";
 }
 
-void WrenchSpaceOptions::Check() const {
+void WrenchSpaceOptions::Validate() const {
   if (!std::isfinite(mu) || mu < 0.0)
     ThrowInvalid("WrenchSpaceOptions.mu must be finite and >= 0, got " + std::to_string(mu));
   if (friction_edges < 3)
@@ -195,7 +195,7 @@ std::vector<Wrench> ContactWrenches(std::span<const GraspContact> contacts,
                                     const Eigen::Vector3d& center_of_mass,
                                     double torque_radius,
                                     const WrenchSpaceOptions& options) {
-  options.Check();
+  options.Validate();
   if (!center_of_mass.allFinite())
     ThrowInvalid("center_of_mass must be finite, got " + VectorText(center_of_mass));
   if (!std::isfinite(torque_radius) || torque_radius <= 0.0)
@@ -235,7 +235,7 @@ std::vector<Wrench> ContactWrenches(std::span<const GraspContact> contacts,
 
 GraspQuality EvaluateWrenchSet(std::span<const Wrench> wrenches,
                                const WrenchSpaceOptions& options) {
-  options.Check();
+  options.Validate();
   GraspQuality quality;
   quality.num_wrenches = static_cast<int>(wrenches.size());
   if (wrenches.empty()) return quality;  // kNoContacts

@@ -58,7 +58,7 @@ struct WrenchSpaceOptions {
   bool compute_volume = true;
 
   // Throws Error(kInvalidInput) naming the first bad field and its value.
-  void Check() const;
+  void Validate() const;
 };
 
 struct GraspQuality {

@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <chrono>
+#include <cmath>
 #include <cstdio>
 #include <nlohmann/json.hpp>
 #include <opencv2/imgcodecs.hpp>
@@ -140,12 +141,40 @@ std::string BuildReport::Text() const {
   return s.str();
 }
 
+void BuildOptions::Validate() const {
+  auto bad = [](const std::string& field, const std::string& value, const std::string& want) {
+    ThrowInvalid("BuildOptions." + field + " = " + value + ": must be " + want);
+  };
+  auto num = [](double v) {
+    std::ostringstream os;
+    os << v;
+    return os.str();
+  };
+  if (out.empty()) bad("out", "\"\"", "a file path");
+  if (stages.empty()) bad("stages", "[]", "at least one stage");
+  if (inputs.empty() && stages.front() == "ingest")
+    bad("inputs", "[]", "at least one input when the ingest stage runs");
+  if (view_resolution < 16 || view_resolution > 4096)
+    bad("view_resolution", std::to_string(view_resolution), "in [16, 4096]");
+  if (scales.empty()) bad("scales", "[]", "at least one scale");
+  for (double v : scales)
+    if (!(v > 0 && v <= 100)) bad("scales", num(v), "in (0, 100] each");
+  if (grasps_per_instance < 1)
+    bad("grasps_per_instance", std::to_string(grasps_per_instance), ">= 1");
+  if (!(mu >= 0) || !std::isfinite(mu)) bad("mu", num(mu), ">= 0");
+  if (grasp_trials < 1) bad("grasp_trials", std::to_string(grasp_trials), ">= 1");
+  if (crosstest_neighbours < 1)
+    bad("crosstest_neighbours", std::to_string(crosstest_neighbours), ">= 1");
+  if (!(transfer.backoff_m <= 1)) bad("transfer.backoff_m", num(transfer.backoff_m), "in [0, 1]");
+  if (hand.empty()) bad("hand", "\"\"", "a hand name");
+  sift.Validate();
+  codebook.Validate();
+  neighbours.Validate();
+  transfer.Validate();
+}
+
 BuildReport RunBuild(const BuildOptions& options) {
-  if (options.inputs.empty() && options.stages.front() == "ingest")
-    ThrowInvalid("no --input given");
-  if (options.view_resolution < 16 || options.view_resolution > 4096)
-    ThrowInvalid("--view-size: " + std::to_string(options.view_resolution) +
-                 " is outside [16, 4096]");
+  options.Validate();
   const int jobs = options.jobs > 0 ? options.jobs : HardwareJobs();
   BuildReport report;
 

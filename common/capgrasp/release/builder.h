@@ -74,6 +74,10 @@ struct BuildOptions {
   std::optional<std::filesystem::path> dump_views;
   // No progress output.
   bool quiet = false;
+
+  // Throws Error(kInvalidInput) "BuildOptions.<field> = <value>: must be ..." (or the nested
+  // struct's own message, "SiftOptions.contrast_threshold = ..."). RunBuild calls it first.
+  void Validate() const;
 };
 
 struct StageTiming {

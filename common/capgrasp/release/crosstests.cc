@@ -22,11 +22,11 @@ double EpsilonOf(const TransferResult& t) {
 
 }  // namespace
 
-void CrossTestOptions::Check() const {
+void CrossTestOptions::Validate() const {
   if (neighbours < 1)
     ThrowInvalid("CrossTestOptions.neighbours = " + std::to_string(neighbours) + ": must be >= 1");
-  transfer.Check();
-  autograsp.Check();
+  transfer.Validate();
+  autograsp.Validate();
 }
 
 std::size_t NearestInstance(const std::vector<store::InstanceRecord>& instances, double radius_m) {
@@ -53,7 +53,7 @@ Eigen::Isometry3d CarryPose(const Eigen::Isometry3d& palm_in_i,
 std::vector<store::CrossTestRecord> CrossTestModel(const HandModel& hand,
                                                    const CrossTestInput& input,
                                                    const CrossTestOptions& options) {
-  options.Check();
+  options.Validate();
   AutoGraspOptions closing = options.autograsp;
   closing.evaluate_quality = true;
   std::map<std::int64_t, const store::InstanceRecord*> own;

@@ -27,7 +27,7 @@ struct CrossTestOptions {
   int neighbours = 10;         // nearest neighbours each grasp is tested on, >= 1
   TransferOptions transfer;    // approach-to-contact (3 cm back-off)
   AutoGraspOptions autograsp;  // closing and quality (autograsp.quality.mu: the release's mu)
-  void Check() const;          // throws Error(kInvalidInput) naming the field
+  void Validate() const;       // throws Error(kInvalidInput) naming the field
 };
 
 // One neighbour j of the model: its rank, alignment, mesh (scale 1.0) and instances.

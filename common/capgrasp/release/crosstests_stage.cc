@@ -22,7 +22,7 @@ class CrossTestsStage final : public PerModelStage {
     co.neighbours = options.crosstest_neighbours;
     co.transfer = options.transfer;
     co.autograsp.quality.mu = options.mu;
-    co.Check();
+    co.Validate();
     return RunPerModel<CrossTestInput, std::vector<store::CrossTestRecord>>(
         context,
         *this,

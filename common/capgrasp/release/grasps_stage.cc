@@ -30,7 +30,7 @@ class GraspsStage final : public PerModelStage {
     planner.max_trials = options.grasp_trials;
     planner.seed = options.grasp_seed;
     planner.autograsp.quality.mu = options.mu;
-    planner.Check();
+    planner.Validate();
     return RunPerModel<MeshAndInstances, std::vector<store::StoredGrasp>>(
         context,
         *this,

@@ -14,10 +14,10 @@ std::string NeighbourDistanceName(NeighbourDistance d) {
 NeighbourDistance ParseNeighbourDistance(const std::string& text) {
   if (text == "paper") return NeighbourDistance::kPaper;
   if (text == "idf") return NeighbourDistance::kIdf;
-  ThrowInvalid("--neighbour-distance: '" + text + "' is not paper or idf");
+  ThrowInvalid("neighbours.distance: '" + text + "' is not paper or idf");
 }
 
-void NeighbourOptions::Check() const {
+void NeighbourOptions::Validate() const {
   if (count < 1)
     ThrowInvalid("NeighbourOptions.count = " + std::to_string(count) + ": must be >= 1");
   if (!(omega_sr >= 0 && omega_sr <= 4 * 3.14159265358979323846 + 1e-9))
@@ -29,7 +29,7 @@ NeighbourIndex::NeighbourIndex(std::vector<std::int64_t> ids,
                                const std::vector<std::vector<Bag>>& view_bags,
                                const NeighbourOptions& options)
     : ids_(std::move(ids)), options_(options) {
-  options_.Check();
+  options_.Validate();
   if (view_bags.size() != ids_.size())
     ThrowInvalid("NeighbourIndex: " + std::to_string(ids_.size()) + " ids and " +
                  std::to_string(view_bags.size()) + " bag lists");

@@ -27,7 +27,7 @@ struct NeighbourOptions {
   int count = 20;                                // neighbours stored per model, >= 1
   double omega_sr = 4 * 3.14159265358979323846;  // CapSet solid angle
   NeighbourDistance distance = NeighbourDistance::kPaper;
-  void Check() const;  // throws Error(kInvalidInput) naming the field
+  void Validate() const;  // throws Error(kInvalidInput) naming the field
 };
 
 struct NeighbourMatch {

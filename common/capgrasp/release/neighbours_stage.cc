@@ -50,7 +50,7 @@ class NeighboursStage final : public PerModelStage {
   std::size_t Run(StageContext& context) const override {
     const BuildOptions& options = context.options;
     auto& release = context.release;
-    options.neighbours.Check();
+    options.neighbours.Validate();
     std::set<std::string> failed;
     for (const auto& r : release.Rejects()) failed.insert(r.source_path);
     for (auto id : release.ModelsMissingStage(store::kBagsStage))

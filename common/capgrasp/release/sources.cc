@@ -248,7 +248,7 @@ Sources DiscoverSources(const std::vector<fs::path>& inputs, const SourceOptions
                      ": --input must be a directory, a manifest .csv, a .cla file or a mesh");
       }
     } else {
-      ThrowIo(input.string() + ": --input does not exist");
+      ThrowIo(input.string() + ": input does not exist");
     }
   }
   // The same file named twice (two inputs overlapping) is ingested once.

@@ -17,10 +17,16 @@ std::string CliArgs::Required(const std::string& flag) const {
   return it->second;
 }
 
+std::vector<std::string> CliArgs::All(const std::string& flag) const {
+  auto it = repeated.find(flag);
+  return it == repeated.end() ? std::vector<std::string>{} : it->second;
+}
+
 CliArgs ParseCliArgs(const std::vector<std::string>& argv,
                      const std::vector<std::string>& valued,
                      const std::vector<std::string>& switches,
-                     const std::map<std::string, int>& gather) {
+                     const std::map<std::string, int>& gather,
+                     const std::vector<std::string>& repeatable) {
   auto is_in = [](const std::vector<std::string>& list, const std::string& s) {
     return std::find(list.begin(), list.end(), s) != list.end();
   };
@@ -32,7 +38,8 @@ CliArgs ParseCliArgs(const std::vector<std::string>& argv,
   CliArgs args;
   for (std::size_t i = 0; i < argv.size(); ++i) {
     const std::string& flag = argv[i];
-    if (args.Has(flag)) throw UsageError{flag + " given twice"};
+    const bool repeats = is_in(repeatable, flag);
+    if (args.Has(flag) && !repeats) throw UsageError{flag + " given twice"};
     if (is_in(switches, flag)) {
       args.values[flag] = "";
     } else if (is_in(valued, flag)) {
@@ -51,6 +58,7 @@ CliArgs ParseCliArgs(const std::vector<std::string>& argv,
         value = compact;
       }
       args.values[flag] = value;
+      if (repeats) args.repeated[flag].push_back(value);
     } else {
       throw UsageError{"unknown argument '" + flag + "'"};
     }
