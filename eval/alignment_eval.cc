@@ -373,8 +373,9 @@ int RunAlignment(const std::vector<std::string>& argv) {
           scene, pose * e.stats.sphere_center, e.stats.sphere_radius_m, centre, s.omega, seed);
       try {
         const auto t0 = Clock::now();
-        const QueryCap q = BuildQueryCap(frames, quantiser, qopts);
-        s.source = align::ScanSource(frames, q);
+        const ScanFrames scan = PrepareScanFrames(frames);
+        const QueryCap q = BuildQueryCap(scan, quantiser, qopts, &device);
+        s.source = align::ScanSource(scan, q);
         s.source_seconds = Since(t0);
       } catch (const Error& err) {
         if (err.kind() != ErrorKind::kInvalidInput) throw;

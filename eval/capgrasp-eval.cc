@@ -846,10 +846,15 @@ std::vector<std::vector<capgrasp::QueryCap>> ScanQueries(
         frames.push_back(
             {capgrasp::RenderSensorView(scene, intrinsics, pose, noise, 1), intrinsics, pose});
       }
+      const bool pictures = !setup.pictures_dir.empty() && i < kPictureModels && k == 0;
+      std::optional<capgrasp::ScanFrames> scan;  // prepared once for every config
       for (std::size_t cfg = 0; cfg < configs.size(); ++cfg) {
         capgrasp::QueryCap q;
         try {
-          q = capgrasp::BuildQueryCap(frames, quantiser, configs[cfg]);
+          if (!scan) scan = capgrasp::PrepareScanFrames(frames);
+          capgrasp::QueryCapOptions options = configs[cfg];
+          options.keep_debug = pictures;  // the views only where they are written
+          q = capgrasp::BuildQueryCap(*scan, quantiser, options, &device);
         } catch (const capgrasp::Error& e) {
           // A view that sees nothing (a flat model edge-on) is a failed query, not a failed
           // run: its empty cap ranks every model at distance 1.
@@ -859,7 +864,7 @@ std::vector<std::vector<capgrasp::QueryCap>> ScanQueries(
           q.omega = omega;
         }
         if (cfg == 0 && q.omega != omega) ++*omega_mismatches;
-        if (!setup.pictures_dir.empty() && i < kPictureModels && k == 0) {
+        if (pictures) {
           for (std::size_t j = 0; j < q.canonical_views.size(); ++j) {
             std::string omega_name(capgrasp::SolidAngleName(omega));
             std::replace(omega_name.begin(), omega_name.end(), '/', '_');
@@ -873,7 +878,6 @@ std::vector<std::vector<capgrasp::QueryCap>> ScanQueries(
           }
         }
         q.canonical_views.clear();
-        q.points.clear();
         caps[cfg][i * c + k] = std::move(q);
       }
     }

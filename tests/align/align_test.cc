@@ -402,6 +402,20 @@ TEST(Align, BaselinesRunAndAxisRotationsAreTheCubeGroup) {
   EXPECT_LT(AddSError(b, r.transform, truth), 0.01 * Diameter(a.samples.points));
 }
 
+// The scan source from frames prepared once (the query cap's) is the per-call one.
+TEST(Align, ScanSourceFromPreparedFramesIsTheSame) {
+  const Mesh mesh = AsymmetricMesh();
+  const auto frames = SensorScan(mesh, Pose(25, {0, 1, 1}, {0.1, 0, 0.2}), {0.3, -1, 0.5});
+  const QueryCap q = CapOf(frames);
+  const AlignSource a = ScanSource(frames, q);
+  const AlignSource b = ScanSource(PrepareScanFrames(frames), q);
+  ASSERT_GT(a.points.size(), 100u);
+  EXPECT_EQ(a.points.points, b.points.points);
+  EXPECT_EQ(a.points.normals, b.points.normals);
+  EXPECT_EQ(a.icp_points.points, b.icp_points.points);
+  EXPECT_EQ(a.cameras.size(), b.cameras.size());
+}
+
 // Each options struct refuses a bad value naming its field and the value, and the entry points
 // refuse it before any work (an empty model and source would otherwise be read).
 TEST(Align, OptionsValidateNamesTheFieldAndTheEntryPointsRefuseFirst) {

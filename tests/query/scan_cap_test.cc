@@ -123,6 +123,7 @@ TEST(BuildQueryCap, TsdfFusionGivesViewsNearerTheNoiseFreeOnes) {
   const Quantiser q = RandomQuantiser();
   QueryCapOptions paper;
   paper.framing = Framing::kSphere;
+  paper.keep_debug = true;  // the test compares the canonical views
   QueryCapOptions fused = paper;
   fused.fusion = QueryFusion::kTsdf;
   const QueryCap clean = BuildQueryCap(frames_of(false), q, paper);
@@ -242,6 +243,7 @@ TEST(BuildQueryCap, RerenderedViewsAreTheDatabaseCapsViewsOfTheScan) {
   QueryCapOptions o;
   o.framing = Framing::kSphere;
   o.views = QueryViews::kRerendered;
+  o.keep_debug = true;  // the views and their directions are checked
   const QueryCap cap = BuildQueryCap(frames, q, o);
   EXPECT_EQ(cap.omega, SolidAngle::kPi);
   ASSERT_EQ(cap.frame_bags.size(), 12u);
@@ -265,6 +267,61 @@ TEST(BuildQueryCap, RerenderedViewsAreTheDatabaseCapsViewsOfTheScan) {
   const cv::Mat a = cap.canonical_views[0] > 0, b = truth.image8 > 0;
   const double iou = static_cast<double>(cv::countNonZero(a & b)) / cv::countNonZero(a | b);
   EXPECT_GT(iou, 0.85);
+}
+
+// Frames prepared once and the caller's device give the query cap the per-call path gives, for
+// each way a cap is made (sensor frames with the median, whose mask is recomputed, and the
+// smoothing, whose mask is shared; re-rendered; fused); the debug payloads only when asked.
+TEST(BuildQueryCap, PreparedFramesAndTheCallersDeviceGiveTheSameCapDebugOnlyWhenAsked) {
+  const Mesh box = MakeBox({0.12, 0.09, 0.06});
+  const EmbreeDevice device("threads=1");
+  const EmbreeScene scene(device, box);
+  const PinholeIntrinsics k;
+  std::vector<DepthFrame> frames;
+  int seed = 11;
+  for (const Eigen::Vector3d& dir :
+       RingCameraDirections(Eigen::Vector3d(0.4, -0.3, 0.8), SolidAngle::kPi)) {
+    const Eigen::Isometry3d pose = LookAt(0.6 * dir, Eigen::Vector3d::Zero());
+    SensorNoise noise;
+    noise.enabled = true;
+    noise.seed = static_cast<std::uint64_t>(seed++);
+    frames.push_back({RenderSensorView(scene, k, pose, noise, 1), k, pose});
+  }
+  const ScanFrames scan = PrepareScanFrames(frames);
+  ASSERT_EQ(scan.size(), frames.size());
+  std::vector<Eigen::Vector3d> all;
+  for (const DepthFrame& f : frames) {
+    const auto pts = BackProject(f, 2);
+    all.insert(all.end(), pts.begin(), pts.end());
+  }
+  EXPECT_EQ(scan.AllPoints(), all);
+  const Quantiser q = RandomQuantiser();
+  std::vector<QueryCapOptions> variants(5);
+  variants[0].framing = Framing::kSphere;
+  variants[1].depth_median_px = 5;
+  variants[2].depth_smooth_px = 1.5;
+  variants[3].views = QueryViews::kRerendered;
+  variants[4].fusion = QueryFusion::kTsdf;
+  for (std::size_t v = 0; v < variants.size(); ++v) {
+    QueryCapOptions o = variants[v];
+    const QueryCap lean = BuildQueryCap(scan, q, o, &device);
+    o.keep_debug = true;
+    const QueryCap full = BuildQueryCap(frames, q, o);
+    EXPECT_GT(full.features, 0) << v;
+    EXPECT_EQ(lean.cap, full.cap) << v;
+    EXPECT_EQ(lean.frame_bags, full.frame_bags) << v;
+    EXPECT_EQ(lean.features, full.features) << v;
+    EXPECT_EQ(lean.centroid, full.centroid) << v;
+    EXPECT_EQ(lean.center_direction, full.center_direction) << v;
+    EXPECT_EQ(lean.omega, full.omega) << v;
+    EXPECT_TRUE(lean.canonical_views.empty() && lean.points.empty() && lean.view_directions.empty())
+        << v;
+    EXPECT_EQ(full.canonical_views.size(), full.frame_bags.size()) << v;
+    EXPECT_EQ(full.points, all) << v;
+  }
+  std::vector<DepthFrame> bad = frames;
+  bad[1].depth_mm = cv::Mat::zeros(10, 10, CV_16UC1);
+  EXPECT_THROW(PrepareScanFrames(bad), Error);
 }
 
 }  // namespace

@@ -263,12 +263,14 @@ AlignModel PrepareModel(const EmbreeDevice& device,
   return m;
 }
 
-AlignSource ScanSource(std::span<const DepthFrame> frames,
-                       const QueryCap& query,
-                       const SourceOptions& options) {
-  options.Validate();
+namespace {
+
+AlignSource SourceOf(OrientedPoints points,
+                     std::span<const DepthFrame> frames,
+                     const QueryCap& query,
+                     const SourceOptions& options) {
   AlignSource s;
-  s.points = BackProjectOriented(frames, options.stride);
+  s.points = std::move(points);
   if (s.points.size() < 10) ThrowInvalid("scan source: fewer than 10 object points with normals");
   s.icp_points = ThinForIcp(s.points, options);
   s.centroid = query.centroid;
@@ -277,6 +279,22 @@ AlignSource ScanSource(std::span<const DepthFrame> frames,
   s.omega_sr = Steradians(query.omega);
   for (const DepthFrame& f : frames) s.cameras.push_back({f.intrinsics, f.camera_to_world});
   return s;
+}
+
+}  // namespace
+
+AlignSource ScanSource(std::span<const DepthFrame> frames,
+                       const QueryCap& query,
+                       const SourceOptions& options) {
+  options.Validate();
+  return SourceOf(BackProjectOriented(frames, options.stride), frames, query, options);
+}
+
+AlignSource ScanSource(const ScanFrames& scan,
+                       const QueryCap& query,
+                       const SourceOptions& options) {
+  options.Validate();
+  return SourceOf(BackProjectOriented(scan, options.stride), scan.frames, query, options);
 }
 
 AlignSource WholeModelSource(const AlignModel& model,

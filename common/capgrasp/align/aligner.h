@@ -112,6 +112,11 @@ struct SourceOptions {
 AlignSource ScanSource(std::span<const DepthFrame> frames,
                        const QueryCap& query,
                        const SourceOptions& options = {});
+// The same from the frames the query cap was built from (PrepareScanFrames): their depth and
+// object masks are not computed again.
+AlignSource ScanSource(const ScanFrames& scan,
+                       const QueryCap& query,
+                       const SourceOptions& options = {});
 // A whole model seen as a source, centred on its view `view`, with the cap of `omega_sr`.
 AlignSource WholeModelSource(const AlignModel& model,
                              int view,

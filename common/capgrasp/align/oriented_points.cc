@@ -101,12 +101,15 @@ OrientedPoints Subsample(const OrientedPoints& in, std::size_t max_count) {
   return out;
 }
 
-OrientedPoints BackProjectOriented(std::span<const DepthFrame> frames, int stride) {
-  if (stride < 1) ThrowInvalid("back-projection: stride must be >= 1");
-  OrientedPoints out;
-  for (const DepthFrame& frame : frames) {
-    const DepthImage depth = DepthImageFromMillimetres(frame.depth_mm);
-    const cv::Mat mask = ObjectMask(depth);
+namespace {
+
+void AppendOriented(const DepthFrame& frame,
+                    const DepthImage& depth,
+                    const cv::Mat& mask,
+                    int stride,
+                    OrientedPoints* out_points) {
+  OrientedPoints& out = *out_points;
+  {
     const Eigen::Vector3d eye = frame.camera_to_world.translation();
     auto point = [&](int u, int v) -> Eigen::Vector3d {
       return frame.intrinsics.PixelRay(u, v) * static_cast<double>(depth.at(u, v));
@@ -136,6 +139,25 @@ OrientedPoints BackProjectOriented(std::span<const DepthFrame> frames, int strid
       }
     }
   }
+}
+
+}  // namespace
+
+OrientedPoints BackProjectOriented(std::span<const DepthFrame> frames, int stride) {
+  if (stride < 1) ThrowInvalid("back-projection: stride must be >= 1");
+  OrientedPoints out;
+  for (const DepthFrame& frame : frames) {
+    const DepthImage depth = DepthImageFromMillimetres(frame.depth_mm);
+    AppendOriented(frame, depth, ObjectMask(depth), stride, &out);
+  }
+  return out;
+}
+
+OrientedPoints BackProjectOriented(const ScanFrames& scan, int stride) {
+  if (stride < 1) ThrowInvalid("back-projection: stride must be >= 1");
+  OrientedPoints out;
+  for (std::size_t i = 0; i < scan.size(); ++i)
+    AppendOriented(scan.frames[i], scan.depth[i], scan.masks[i], stride, &out);
   return out;
 }
 

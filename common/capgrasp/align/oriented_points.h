@@ -41,6 +41,8 @@ OrientedPoints Subsample(const OrientedPoints& in, std::size_t max_count);
 // differences over `stride` pixels, oriented toward its camera). Pixels at a depth
 // discontinuity or on the image border get no normal and are left out.
 OrientedPoints BackProjectOriented(std::span<const DepthFrame> frames, int stride = 2);
+// The same from frames prepared once (their depth and object masks, not recomputed).
+OrientedPoints BackProjectOriented(const ScanFrames& scan, int stride = 2);
 
 // Principal axes of points (columns, by decreasing variance, right-handed) about their centroid.
 Eigen::Matrix3d PrincipalAxes(std::span<const Eigen::Vector3d> points);

@@ -109,6 +109,8 @@ class ModelCache {
   // many.
   std::size_t Prewarm(const std::atomic<bool>* cancel = nullptr);
   ModelCacheStats Stats() const;
+  // The process's Embree device (models' scenes, the queries' re-rendered views): thread-safe.
+  const EmbreeDevice& device() const { return *device_; }
 
  private:
   std::shared_ptr<const PreparedModel> Prepare(const ModelInfo& info) const;

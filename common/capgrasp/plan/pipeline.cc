@@ -178,12 +178,14 @@ PlanResult QueryGrasps(const GraspRelease& release,
 
   // 2. Query cap.
   t = Clock::now();
-  const QueryCap q = BuildQueryCap(frames, release.quantiser(), release.query_options());
+  const ScanFrames scan = PrepareScanFrames(frames);  // masks and points once, for all below
+  const QueryCap q =
+      BuildQueryCap(scan, release.quantiser(), release.query_options(), &cache.device());
   result.centroid_world = q.centroid;
   result.center_direction = q.center_direction;
   result.omega_sr = q.omega_sr;
   result.omega = q.omega;
-  result.scan_points = q.points;
+  result.scan_points = scan.AllPoints();
   result.times.query_cap_ms = MsSince(t);
   CheckDeadline(options, "the search");
 
@@ -201,7 +203,7 @@ PlanResult QueryGrasps(const GraspRelease& release,
 
   // 5. Alignment to the bracketing instances.
   t = Clock::now();
-  const align::AlignSource source = align::ScanSource(frames, q);
+  const align::AlignSource source = align::ScanSource(scan, q);
   result.size_m = align::EstimateScanSize(source.points.points, source.center_direction).estimate_m;
   struct Chosen {
     std::size_t model;     // index into models
@@ -311,11 +313,11 @@ PlanResult QueryGrasps(const GraspRelease& release,
     r.crosstest_closed = cand.closed;
     r.crosstest_tested = cand.tested;
     r.mean_epsilon = cand.MeanEpsilon();
-    r.scan_points_inside =
-        std::max(ScanPointsInsideHand(
-                     hand, r.palm_world, r.pregrasp_joints, q.points, options.scan_penetration_m),
-                 ScanPointsInsideHand(
-                     hand, r.palm_world, r.final_joints, q.points, options.scan_penetration_m));
+    r.scan_points_inside = std::max(
+        ScanPointsInsideHand(
+            hand, r.palm_world, r.pregrasp_joints, result.scan_points, options.scan_penetration_m),
+        ScanPointsInsideHand(
+            hand, r.palm_world, r.final_joints, result.scan_points, options.scan_penetration_m));
     r.collides_with_scan = r.scan_points_inside >= options.scan_penetration_points;
     if (r.collides_with_scan && options.scan_check == ScanCheck::kDrop) {
       ++result.dropped_by_scan_check;

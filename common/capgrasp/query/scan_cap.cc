@@ -103,9 +103,12 @@ cv::Mat ObjectMask(const DepthImage& depth) {
   return labels == best;
 }
 
-std::vector<Eigen::Vector3d> BackProject(const DepthFrame& frame, int stride) {
-  const DepthImage depth = DepthImageFromMillimetres(frame.depth_mm);
-  const cv::Mat mask = ObjectMask(depth);
+namespace {
+
+std::vector<Eigen::Vector3d> BackProjectMasked(const DepthFrame& frame,
+                                               const DepthImage& depth,
+                                               const cv::Mat& mask,
+                                               int stride) {
   std::vector<Eigen::Vector3d> pts;
   for (int v = 0; v < depth.height; v += stride) {
     for (int u = 0; u < depth.width; u += stride) {
@@ -115,6 +118,32 @@ std::vector<Eigen::Vector3d> BackProject(const DepthFrame& frame, int stride) {
     }
   }
   return pts;
+}
+
+}  // namespace
+
+std::vector<Eigen::Vector3d> BackProject(const DepthFrame& frame, int stride) {
+  const DepthImage depth = DepthImageFromMillimetres(frame.depth_mm);
+  return BackProjectMasked(frame, depth, ObjectMask(depth), stride);
+}
+
+std::vector<Eigen::Vector3d> ScanFrames::AllPoints() const {
+  std::vector<Eigen::Vector3d> all;
+  for (const auto& pts : points) all.insert(all.end(), pts.begin(), pts.end());
+  return all;
+}
+
+ScanFrames PrepareScanFrames(std::span<const DepthFrame> frames) {
+  if (frames.empty()) ThrowInvalid("scan: no depth frames");
+  for (std::size_t i = 0; i < frames.size(); ++i) CheckFrame(frames[i], i);
+  ScanFrames scan;
+  scan.frames.assign(frames.begin(), frames.end());
+  for (const DepthFrame& f : frames) {
+    scan.depth.push_back(DepthImageFromMillimetres(f.depth_mm));
+    scan.masks.push_back(ObjectMask(scan.depth.back()));
+    scan.points.push_back(BackProjectMasked(f, scan.depth.back(), scan.masks.back(), 2));
+  }
+  return scan;
 }
 
 Bag CanonicalViewBag(const cv::Mat& image8,
@@ -170,18 +199,28 @@ namespace {
 
 // The frame's depth as the query sees it: the optional median (millimetres), then the optional
 // smoothing (metres).
-DepthImage QueryDepth(const DepthFrame& frame, const QueryCapOptions& options) {
-  DepthImage depth = DepthImageFromMillimetres(
-      options.depth_median_px > 0 ? MedianFilterDepth(frame.depth_mm, options.depth_median_px)
-                                  : frame.depth_mm);
+DepthImage QueryDepth(const ScanFrames& scan, std::size_t i, const QueryCapOptions& options) {
+  const DepthFrame& frame = scan.frames[i];
+  DepthImage depth =
+      options.depth_median_px > 0
+          ? DepthImageFromMillimetres(MedianFilterDepth(frame.depth_mm, options.depth_median_px))
+          : scan.depth[i];
   if (options.depth_smooth_px > 0)
     depth = SmoothDepth(depth, options.depth_smooth_px, options.mesh_max_jump_px, frame.intrinsics);
   return depth;
 }
 
-// Only the object's pixels (ObjectMask) of a depth image.
-DepthImage ObjectDepth(DepthImage depth) {
-  const cv::Mat mask = ObjectMask(depth);
+// The object mask of QueryDepth(scan, i): the prepared one unless the median changed which
+// pixels are valid (the smoothing keeps them: each valid pixel averages itself and neighbours).
+cv::Mat QueryMask(const ScanFrames& scan,
+                  std::size_t i,
+                  const DepthImage& depth,
+                  const QueryCapOptions& options) {
+  return options.depth_median_px > 0 ? ObjectMask(depth) : scan.masks[i];
+}
+
+// Only the object's pixels (`mask`) of a depth image.
+DepthImage ObjectDepth(DepthImage depth, const cv::Mat& mask) {
   for (int v = 0; v < depth.height; ++v)
     for (int u = 0; u < depth.width; ++u)
       if (!mask.at<std::uint8_t>(v, u))
@@ -189,8 +228,10 @@ DepthImage ObjectDepth(DepthImage depth) {
   return depth;
 }
 
-Mesh RangeImageMeshOf(const DepthImage& depth, const DepthFrame& frame, double max_jump_px) {
-  const cv::Mat mask = ObjectMask(depth);
+Mesh RangeImageMeshOf(const DepthImage& depth,
+                      const cv::Mat& mask,
+                      const DepthFrame& frame,
+                      double max_jump_px) {
   const double focal = 0.5 * (frame.intrinsics.fx + frame.intrinsics.fy);
   Mesh mesh;
   cv::Mat index(depth.height, depth.width, CV_32S, cv::Scalar(-1));
@@ -227,7 +268,8 @@ Mesh RangeImageMeshOf(const DepthImage& depth, const DepthFrame& frame, double m
 
 Mesh RangeImageMesh(const DepthFrame& frame, double max_jump_px) {
   if (!(max_jump_px > 0)) ThrowInvalid("RangeImageMesh: max_jump_px must be > 0");
-  return RangeImageMeshOf(DepthImageFromMillimetres(frame.depth_mm), frame, max_jump_px);
+  const DepthImage depth = DepthImageFromMillimetres(frame.depth_mm);
+  return RangeImageMeshOf(depth, ObjectMask(depth), frame, max_jump_px);
 }
 
 namespace {
@@ -262,20 +304,24 @@ DepthImage AverageRenders(const std::vector<EmbreeScene>& scenes,
 // QueryViews::kRerendered: the fused range-image meshes of the frames (or the TSDF `volume`
 // when there is one), rendered by the builder's camera from the database cap's layout around
 // the centre direction.
-void AddRerenderedViews(std::span<const DepthFrame> frames,
+void AddRerenderedViews(const ScanFrames& scan,
                         const Quantiser& quantiser,
                         const QueryCapOptions& options,
                         const Eigen::Vector3d& sphere_c,
                         double sphere_r,
                         const TsdfVolume* volume,
+                        const EmbreeDevice* caller_device,
                         QueryCap* q) {
   // One scene per frame: where several frames saw a surface their depths are averaged (a
   // z-buffer over all of them would keep the nearest of their noisy copies: speckle).
-  const EmbreeDevice device("threads=1");
+  std::optional<EmbreeDevice> own;
+  const EmbreeDevice& device = caller_device ? *caller_device : own.emplace("threads=1");
   std::vector<EmbreeScene> scenes;
   if (!volume) {
-    for (const DepthFrame& f : frames) {
-      const Mesh mesh = RangeImageMeshOf(QueryDepth(f, options), f, options.mesh_max_jump_px);
+    for (std::size_t i = 0; i < scan.size(); ++i) {
+      const DepthImage depth = QueryDepth(scan, i, options);
+      const Mesh mesh = RangeImageMeshOf(
+          depth, QueryMask(scan, i, depth, options), scan.frames[i], options.mesh_max_jump_px);
       if (!mesh.triangles.empty()) scenes.emplace_back(device, mesh);
     }
     if (scenes.empty()) return;
@@ -292,8 +338,10 @@ void AddRerenderedViews(std::span<const DepthFrame> frames,
         options.framing == Framing::kSphere
             ? NormaliseViewDepth(depth, frame.near_m, frame.far_m)
             : MakeSilhouetteView(depth, frame.intrinsics, options.canonical).image8;
-    q->view_directions.push_back(dir.normalized());
-    q->canonical_views.push_back(image8);
+    if (options.keep_debug) {
+      q->view_directions.push_back(dir.normalized());
+      q->canonical_views.push_back(image8);
+    }
     q->frame_bags.push_back(
         depth.CountHits() == 0
             ? Bag(quantiser.size())
@@ -309,24 +357,27 @@ QueryCap BuildQueryCap(std::span<const DepthFrame> frames,
                        const Quantiser& quantiser,
                        const QueryCapOptions& options) {
   options.Validate();
-  if (frames.empty()) ThrowInvalid("scan: no depth frames");
-  for (std::size_t i = 0; i < frames.size(); ++i) CheckFrame(frames[i], i);
+  return BuildQueryCap(PrepareScanFrames(frames), quantiser, options, nullptr);
+}
+
+QueryCap BuildQueryCap(const ScanFrames& scan,
+                       const Quantiser& quantiser,
+                       const QueryCapOptions& options,
+                       const EmbreeDevice* device) {
+  options.Validate();
+  if (scan.frames.empty()) ThrowInvalid("scan: no depth frames");
+  const std::span<const DepthFrame> frames = scan.frames;
   QueryCap q;
   q.cap = Bag(quantiser.size());
 
   // Object points of all frames: the centroid (and, for the sphere framing, a sphere).
-  std::vector<std::vector<Eigen::Vector3d>> per_frame(frames.size());
+  const std::vector<std::vector<Eigen::Vector3d>>& per_frame = scan.points;
   std::size_t total = 0;
-  for (std::size_t i = 0; i < frames.size(); ++i) {
-    per_frame[i] = BackProject(frames[i], 2);
-    total += per_frame[i].size();
-  }
+  for (const auto& pts : per_frame) total += pts.size();
   if (total == 0) ThrowInvalid("scan: no object pixel in any frame");
   for (const auto& pts : per_frame)
     for (const auto& p : pts) q.centroid += p;
   q.centroid /= static_cast<double>(total);
-  for (const auto& pts : per_frame) q.points.insert(q.points.end(), pts.begin(), pts.end());
-
   // Directions from the object to each camera; the centre view is the frame nearest their mean.
   std::vector<Eigen::Vector3d> dirs;
   Eigen::Vector3d mean = Eigen::Vector3d::Zero();
@@ -353,19 +404,24 @@ QueryCap BuildQueryCap(std::span<const DepthFrame> frames,
   double sphere_r = 0;
   if (options.framing == Framing::kSphere || options.views == QueryViews::kRerendered ||
       options.fusion == QueryFusion::kTsdf) {
-    BoundingSphere(q.points, sphere_c, sphere_r);
+    BoundingSphere(scan.AllPoints(), sphere_c, sphere_r);
   }
+  if (options.keep_debug) q.points = scan.AllPoints();
   std::optional<TsdfVolume> volume;
   if (options.fusion == QueryFusion::kTsdf) {
     TsdfOptions tsdf = options.tsdf;
     tsdf.max_jump_px = options.mesh_max_jump_px;
     volume.emplace(sphere_c, sphere_r, tsdf);
-    for (const DepthFrame& f : frames)
-      volume->Integrate(ObjectDepth(QueryDepth(f, options)), f.intrinsics, f.camera_to_world);
+    for (std::size_t i = 0; i < frames.size(); ++i) {
+      const DepthImage depth = QueryDepth(scan, i, options);
+      volume->Integrate(ObjectDepth(depth, QueryMask(scan, i, depth, options)),
+                        frames[i].intrinsics,
+                        frames[i].camera_to_world);
+    }
   }
   if (options.views == QueryViews::kRerendered) {
     AddRerenderedViews(
-        frames, quantiser, options, sphere_c, sphere_r, volume ? &*volume : nullptr, &q);
+        scan, quantiser, options, sphere_c, sphere_r, volume ? &*volume : nullptr, device, &q);
     return q;
   }
 
@@ -373,7 +429,7 @@ QueryCap BuildQueryCap(std::span<const DepthFrame> frames,
     q.frame_bags.emplace_back(quantiser.size());
     const DepthImage depth = volume
                                  ? volume->RayCast(frames[i].intrinsics, frames[i].camera_to_world)
-                                 : QueryDepth(frames[i], options);
+                                 : QueryDepth(scan, i, options);
     CanonicalView view;
     if (options.framing == Framing::kSilhouette) {
       view = MakeSilhouetteView(depth, frames[i].intrinsics, options.canonical);
@@ -386,7 +442,7 @@ QueryCap BuildQueryCap(std::span<const DepthFrame> frames,
                             SphereFill(options.sphere_distance_factor),
                             options.canonical.size);
     }
-    q.canonical_views.push_back(view.image8);
+    if (options.keep_debug) q.canonical_views.push_back(view.image8);
     if (view.pixels == 0) continue;
     q.frame_bags.back() = CanonicalViewBag(
         view.image8, quantiser, options.sift, &q.features, options.words_per_feature);

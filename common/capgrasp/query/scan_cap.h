@@ -10,7 +10,12 @@
 // the sensor depth, and re-rendering the scan (range-image meshes) in the builder's own camera at
 // the database cap's view layout (QueryViews::kRerendered), and fusing all frames in a TSDF
 // first (QueryFusion::kTsdf, query/tsdf.h).
-// Thread-safe: everything is per call (the Quantiser is only read).
+// A scan's frames are prepared once (PrepareScanFrames: each frame's metric depth, object mask
+// and points) and shared by the query cap, the alignment's scan source and the plan; the Embree
+// device the re-rendered views are traced on is the caller's. The canonical views and points of
+// the QueryCap (debugging, pictures) are kept only when QueryCapOptions::keep_debug asks.
+// Thread-safe: everything is per call (the Quantiser, the ScanFrames and the device are only
+// read).
 #pragma once
 
 #include <Eigen/Core>
@@ -26,9 +31,12 @@
 #include "capgrasp/query/tsdf.h"
 #include "capgrasp/views/camera.h"
 #include "capgrasp/views/canonical.h"
+#include "capgrasp/views/depth_render.h"
 #include "capgrasp/views/viewpoints.h"
 
 namespace capgrasp {
+
+class EmbreeDevice;
 
 struct DepthFrame {
   cv::Mat depth_mm;  // CV_16UC1, linear depth along the optical axis in millimetres; 0 = missing
@@ -94,6 +102,9 @@ struct QueryCapOptions {
   // their depths differ by less than this many pixel footprints (z / f): steeper than about 83
   // degrees is a jump.
   double mesh_max_jump_px = 8.0;
+  // Keep QueryCap::canonical_views, view_directions and points (pictures, debugging); off, the
+  // query carries only what the search and the alignment use.
+  bool keep_debug = false;
   // Throws Error(kInvalidInput) naming the bad field.
   void Validate() const;
 };
@@ -108,11 +119,28 @@ struct QueryCap {
   SolidAngle omega = SolidAngle::k0;  // the standard solid angle whose cap half-angle is nearest
   int features = 0;                   // SIFT features over all frames
   std::vector<Bag> frame_bags;        // per canonical view (empty bag for one without features)
+  // Only with QueryCapOptions::keep_debug (empty otherwise):
   // CV_8UC1 (for pictures and debugging): per frame, or per re-rendered view (kRerendered)
   std::vector<cv::Mat> canonical_views;
   std::vector<Eigen::Vector3d> view_directions;  // kRerendered: sphere centre -> camera, unit
   std::vector<Eigen::Vector3d> points;           // object points (world, metres), every 2nd pixel
 };
+
+// A scan's frames prepared once for every consumer: the query cap, the alignment's scan source
+// (align::ScanSource) and the plan's scan points.
+struct ScanFrames {
+  std::vector<DepthFrame> frames;  // as given (cv::Mat shares the pixels)
+  std::vector<DepthImage> depth;   // DepthImageFromMillimetres of each frame
+  std::vector<cv::Mat> masks;      // ObjectMask of each depth
+  // Each frame's object points (BackProject at stride 2: world, metres).
+  std::vector<std::vector<Eigen::Vector3d>> points;
+  std::size_t size() const { return frames.size(); }
+  // Every frame's points, in frame order (QueryCap::points).
+  std::vector<Eigen::Vector3d> AllPoints() const;
+};
+
+// Throws Error(kInvalidInput) as BuildQueryCap does for bad frames.
+ScanFrames PrepareScanFrames(std::span<const DepthFrame> frames);
 
 // The bag of one canonical 8-bit view: its SIFT features (`sift`) quantised on `quantiser`
 // (each to its words_per_feature nearest codewords);
@@ -150,6 +178,12 @@ std::vector<Eigen::Vector3d> BackProject(const DepthFrame& frame, int stride = 1
 QueryCap BuildQueryCap(std::span<const DepthFrame> frames,
                        const Quantiser& quantiser,
                        const QueryCapOptions& options = {});
+// The same from prepared frames; `device` traces the re-rendered views (kRerendered; null: a
+// device made for the call). Same result as the overload above.
+QueryCap BuildQueryCap(const ScanFrames& scan,
+                       const Quantiser& quantiser,
+                       const QueryCapOptions& options,
+                       const EmbreeDevice* device);
 
 // The standard solid angle whose cap half-angle is nearest `half_angle_rad`.
 SolidAngle NearestStandardSolidAngle(double half_angle_rad);
