@@ -20,12 +20,9 @@ GraspDatabase GraspDatabase::Load(const std::filesystem::path& path, const Parts
   db.parameters_ = ReleaseParameters::FromJson(*parameters);
   db.query_options_ = db.parameters_.QueryOptions();
   db.meta_ = LoadReleaseMeta(release.db());
-  {
-    auto st = release.db().Prepare(
-        "SELECT 1 FROM sqlite_master WHERE type = 'table' AND name = 'crosstests'");
-    if (st.Step()) db.crosstest_count_ = release.Count("crosstests");  // schema 005 on
-  }
   db.transfers_ = LoadGraspTransfers(release.db());
+  // Every cross-test row belongs to one grasp's summary.
+  for (const GraspTransfer& t : db.transfers_) db.crosstest_count_ += t.tested;
   db.models_ = release.Models();
   db.rejects_ = release.Rejects();
   std::map<std::int64_t, std::vector<ViewBag>> bags = LoadAllViewBags(release.db());
