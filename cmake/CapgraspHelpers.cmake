@@ -103,3 +103,23 @@ function(capgrasp_add_tool name)
   add_executable(${name} ${ARGN})
   target_link_libraries(${name} PRIVATE capgrasp_common)
 endfunction()
+
+# Generates OUTPUT, a header holding FILES (NAME=PATH each) as bytes in namespace NAMESPACE
+# (cmake/EmbedFiles.cmake); rebuilt when a file or the list changes.
+function(capgrasp_embed_files)
+  cmake_parse_arguments(ARG "" "OUTPUT;NAMESPACE" "FILES" ${ARGN})
+  set(manifest ${ARG_OUTPUT}.files)
+  string(REPLACE ";" "\n" lines "${ARG_FILES}")
+  file(CONFIGURE OUTPUT ${manifest} CONTENT "${lines}\n")
+  set(paths "")
+  foreach(pair ${ARG_FILES})
+    string(REGEX REPLACE "^[^=]*=" "" path "${pair}")
+    list(APPEND paths ${path})
+  endforeach()
+  add_custom_command(
+    OUTPUT ${ARG_OUTPUT}
+    COMMAND ${CMAKE_COMMAND} -DOUTPUT=${ARG_OUTPUT} -DMANIFEST=${manifest}
+            -DNAMESPACE=${ARG_NAMESPACE} -P ${CMAKE_SOURCE_DIR}/cmake/EmbedFiles.cmake
+    DEPENDS ${paths} ${manifest} ${CMAKE_SOURCE_DIR}/cmake/EmbedFiles.cmake
+    COMMENT "Embedding ${ARG_NAMESPACE} files")
+endfunction()

@@ -3,12 +3,17 @@
 #include <chrono>
 #include <iostream>
 #include <regex>
+#include <set>
+#include <sstream>
 #include <thread>
 
+#include "capgrasp/serve/gltf.h"
 #include "capgrasp/serve/problem.h"
 #include "capgrasp/serve/response.h"
+#include "capgrasp/serve/viewer_data.h"
 #include "metrics.h"
 #include "openapi.h"
+#include "viewer_files.h"
 
 // clang-format off
 #include <httplib.h>  // last: its <resolv.h> defines _res, which breaks Eigen after it
@@ -22,9 +27,15 @@ using Json = nlohmann::json;
 
 thread_local Clock::time_point t_request_start;
 
+// cpp-httplib compresses "application/json" and "text/*" bodies itself, with brotli when the
+// client accepts it (every browser does) at a quality that takes seconds for a megabyte on a
+// loaded core. Answers are sent as they are (the charset parameter keeps httplib from
+// compressing); a body of a few hundred kB costs nothing on a local network.
+constexpr const char* kJsonType = "application/json; charset=utf-8";
+
 void SendJson(httplib::Response& res, int status, const Json& body) {
   res.status = status;
-  res.set_content(body.dump(), "application/json");
+  res.set_content(body.dump(), kJsonType);
 }
 
 void SendProblem(httplib::Response& res, const serve::Problem& p) {
@@ -53,6 +64,38 @@ int QueryInt(const httplib::Request& req, const std::string& name, int fallback,
         name,
         "'" + text + "': expected an integer in " + std::to_string(lo) + ".." + std::to_string(hi));
   return static_cast<int>(v);
+}
+
+// A comma-separated query parameter of names from `allowed` (400 naming it otherwise).
+std::set<std::string> QueryNames(const httplib::Request& req,
+                                 const std::string& name,
+                                 const std::set<std::string>& allowed) {
+  std::set<std::string> out;
+  if (!req.has_param(name.c_str())) return out;
+  std::string item;
+  std::stringstream text(req.get_param_value(name.c_str()));
+  while (std::getline(text, item, ',')) {
+    if (!allowed.count(item)) {
+      std::string list;
+      for (const std::string& a : allowed) list += (list.empty() ? "" : ", ") + a;
+      throw serve::RequestError(
+          serve::ProblemClass::kMalformed, name, "'" + item + "': expected some of " + list);
+    }
+    out.insert(item);
+  }
+  return out;
+}
+
+void SendFile(httplib::Response& res, const StaticFile& file) {
+  res.status = 200;
+  res.set_content(std::string(file.bytes), std::string(file.content_type));
+  // Compiled into this binary: unchanged for as long as it runs.
+  res.set_header("Cache-Control", "no-cache");
+}
+
+std::string Lower(std::string s) {
+  for (char& c : s) c = static_cast<char>(std::tolower(static_cast<unsigned char>(c)));
+  return s;
 }
 
 }  // namespace
@@ -166,17 +209,89 @@ struct HttpServer::Impl {
     const plan::PlanResult result =
         plan::QueryGrasps(release, cache, request.images, request.options);
     metrics.ObserveStages(result.times);
-    SendJson(res, 200, serve::PlanResultJson(result, release, request.frame_id));
+    Json answer = serve::PlanResultJson(result, release, request.frame_id);
+    if (request.include.any())
+      serve::AddPlanDetail(answer, result, release, cache, request.include);
+    SendJson(res, 200, answer);
   }
 
   const plan::ModelInfo& ModelOf(const httplib::Request& req) const {
     const std::string id = req.matches[1];
+    if (id.size() > 18) throw std::out_of_range("model " + id);
     const plan::ModelInfo* m = release.FindModel(std::stoll(id));
     if (!m) throw std::out_of_range("model " + id);
     return *m;
   }
 
+  int ViewOf(const httplib::Request& req) const {
+    const std::string view = req.matches[2];
+    if (view.size() > 4) throw std::out_of_range("view " + view);
+    return std::stoi(view);
+  }
+
+  // The viewer's and the release browser's routes (viewer_files.h, serve/viewer_data.h);
+  // false when `op` is not one of them.
+  bool HandleViewer(const std::string& op, const httplib::Request& req, httplib::Response& res) {
+    if (op == "getViewer") {
+      SendFile(res, *FindViewerFile("index.html"));
+    } else if (op == "getViewerFile") {
+      const std::string name = req.matches[1];
+      const auto file = FindViewerFile(name);
+      if (file) {
+        SendFile(res, *file);
+      } else if (!ViewerHasThree() && name.rfind("three", 0) == 0) {
+        SendProblem(res,
+                    serve::HttpProblem(503,
+                                       "three.js was not installed when this server was built "
+                                       "(make deps runs npm ci in server/viewer)",
+                                       "file"));
+      } else {
+        SendProblem(res, serve::HttpProblem(404, "no viewer file '" + name + "'", "file"));
+      }
+    } else if (op == "getHand") {
+      SendJson(res, 200, serve::HandJson(release.hand()));
+    } else if (op == "getHandLinks") {
+      res.status = 200;
+      res.set_content(serve::HandLinksGlb(release.hand()), serve::kGlbContentType);
+    } else if (op == "getModelMesh") {
+      res.status = 200;
+      res.set_content(serve::ModelMeshGlb(release, ModelOf(req).model_id), serve::kGlbContentType);
+    } else if (op == "listModelViews") {
+      SendJson(res, 200, serve::ViewsJson(ModelOf(req)));
+    } else if (op == "getModelView") {
+      const plan::ModelInfo& m = ModelOf(req);
+      res.status = 200;
+      res.set_content(serve::ViewPng(release, m.model_id, ViewOf(req)), "image/png");
+    } else if (op == "getContactSheet") {
+      res.status = 200;
+      res.set_content(serve::ContactSheetPng(release, ModelOf(req).model_id), "image/png");
+    } else if (op == "getModelNeighbours") {
+      const int limit = QueryInt(req, "limit", 10, 1, 100);
+      SendJson(res, 200, serve::NeighboursJson(release, ModelOf(req).model_id, limit));
+    } else if (op == "getDemoScan") {
+      const plan::ModelInfo& m = ModelOf(req);
+      serve::DemoScanOptions o;
+      const std::string omega = req.has_param("omega") ? req.get_param_value("omega") : "pi";
+      if (omega == "0")
+        o.omega = SolidAngle::k0;
+      else if (omega != "pi")
+        throw serve::RequestError(
+            serve::ProblemClass::kMalformed, "omega", "'" + omega + "': expected 0 or pi");
+      o.seed = static_cast<std::uint64_t>(QueryInt(req, "seed", 1, 0, 1 << 30));
+      const std::string noise = req.has_param("noise") ? req.get_param_value("noise") : "true";
+      if (noise != "true" && noise != "false")
+        throw serve::RequestError(
+            serve::ProblemClass::kMalformed, "noise", "'" + noise + "': expected true or false");
+      o.noise = noise == "true";
+      SendJson(res, 200, serve::DemoScanJson(release, m.model_id, o));
+    } else {
+      return false;
+    }
+    return true;
+  }
+
   void Handle(const std::string& op, const httplib::Request& req, httplib::Response& res) {
+    if (HandleViewer(op, req, res)) return;
     if (op == "getHealth") {
       SendJson(res, 200, {{"status", "alive"}});
     } else if (op == "getReady") {
@@ -201,10 +316,13 @@ struct HttpServer::Impl {
       const int offset = QueryInt(req, "offset", 0, 0, 1 << 30);
       const int limit = QueryInt(req, "limit", 100, 1, 1000);
       const std::string cls = req.has_param("class") ? req.get_param_value("class") : "";
+      const std::string search =
+          req.has_param("search") ? Lower(req.get_param_value("search")) : "";
       Json models = Json::array();
       int matched = 0;
       for (const plan::ModelInfo& m : release.models()) {
         if (!cls.empty() && m.class_name != cls) continue;
+        if (!search.empty() && Lower(m.name).find(search) == std::string::npos) continue;
         if (matched >= offset && matched < offset + limit) models.push_back(serve::ModelJson(m));
         ++matched;
       }
@@ -214,11 +332,16 @@ struct HttpServer::Impl {
       SendJson(res, 200, serve::ModelJson(ModelOf(req)));
     } else if (op == "getModelGrasps") {
       const plan::ModelInfo& m = ModelOf(req);
+      const std::set<std::string> include = QueryNames(req, "include", {"hand", "contacts"});
       const auto prepared = cache.Get(m.model_id);
       Json grasps = Json::array();
       for (const plan::PreparedInstance& inst : prepared->instances)
-        for (const store::StoredGrasp& g : inst.grasps)
-          grasps.push_back(serve::StoredGraspJson(g, inst.info, release.hand()));
+        for (const store::StoredGrasp& g : inst.grasps) {
+          Json j = serve::StoredGraspJson(g, inst.info, release.hand());
+          serve::AddStoredGraspDetail(
+              j, g, release.hand(), include.count("hand") > 0, include.count("contacts") > 0);
+          grasps.push_back(std::move(j));
+        }
       SendJson(res,
                200,
                {{"model_id", m.model_id}, {"hand", release.summary().hand}, {"grasps", grasps}});
@@ -291,6 +414,11 @@ struct HttpServer::Impl {
       metrics.CountRequest(r ? r->path : "other", res.status, s);
     });
     http.set_payload_max_length(options.limits.max_body_bytes);
+    // One request per connection: httplib holds a pool thread for as long as a kept-alive
+    // connection is open (5 s idle by default), so a browser's six parallel connections to a
+    // server of two threads stalled the viewer's page for seconds. A new loopback or LAN
+    // connection costs well under a millisecond beside a plan's hundreds.
+    http.set_keep_alive_max_count(1);
     const auto timeout = static_cast<time_t>(std::max(1.0, options.limits.request_timeout_s));
     http.set_read_timeout(timeout, 0);
     http.set_write_timeout(timeout, 0);

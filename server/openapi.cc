@@ -1,5 +1,7 @@
 #include "openapi.h"
 
+#include <utility>
+
 namespace capgrasp::server {
 namespace {
 
@@ -87,7 +89,14 @@ Json Schemas() {
         {"scan_check",
          {{"type", "string"}, {"enum", Json::array({"drop", "flag"})}, {"default", "drop"}}},
         {"workspace", {{"type", "object"}, {"properties", {{"min_m", vec3}, {"max_m", vec3}}}}},
-        {"frame_id", {{"type", "string"}, {"default", "world"}}}}}};
+        {"frame_id", {{"type", "string"}, {"default", "world"}}},
+        {"include",
+         {{"type", "array"},
+          {"items",
+           {{"type", "string"}, {"enum", Json::array({"scan_points", "hand", "contacts"})}}},
+          {"description",
+           "optional parts of the answer: scan.points_m, grasps[].hand (link poses, 4 x 4 "
+           "row-major, pre and final), grasps[].contacts"}}}}}};
   Json grasp = {
       {"type", "object"},
       {"properties",
@@ -141,6 +150,19 @@ Json Operation(const Route& r) {
   if (r.path.find("{id}") != std::string::npos)
     params.push_back(
         {{"name", "id"}, {"in", "path"}, {"required", true}, {"schema", {{"type", "integer"}}}});
+  if (r.path.find("{view}") != std::string::npos)
+    params.push_back({{"name", "view"},
+                      {"in", "path"},
+                      {"required", true},
+                      {"schema", {{"type", "integer"}, {"minimum", 0}, {"maximum", 59}}}});
+  if (r.path.find("{file}") != std::string::npos)
+    params.push_back({{"name", "file"},
+                      {"in", "path"},
+                      {"required", true},
+                      {"schema", {{"type", "string"}, {"pattern", "^[A-Za-z0-9._-]+$"}}}});
+  const auto query = [&params](const std::string& name, const Json& schema) {
+    params.push_back({{"name", name}, {"in", "query"}, {"schema", schema}});
+  };
   const auto ok = [](const std::string& type, const Json& schema) {
     return Json{{"description", "OK"}, {"content", {{type, {{"schema", schema}}}}}};
   };
@@ -158,7 +180,34 @@ Json Operation(const Route& r) {
           {"application/json", {{"schema", Ref("GraspPlanRequest")}}}}}};
     responses = ProblemResponses({400, 401, 413, 415, 422, 503});
     responses["200"] = ok("application/json", Ref("GraspPlan"));
+  } else if (r.operation_id == "getViewer" || r.operation_id == "getViewerFile") {
+    responses = ProblemResponses({404});
+    responses["200"] =
+        ok(r.operation_id == "getViewer" ? "text/html" : "text/javascript", {{"type", "string"}});
+  } else if (r.operation_id == "getHandLinks" || r.operation_id == "getModelMesh") {
+    responses = ProblemResponses({401, 404});
+    responses["200"] = ok("model/gltf-binary", {{"type", "string"}, {"format", "binary"}});
+  } else if (r.operation_id == "getModelView" || r.operation_id == "getContactSheet") {
+    responses = ProblemResponses({401, 404});
+    responses["200"] = ok("image/png", {{"type", "string"}, {"format", "binary"}});
+  } else if (r.operation_id == "getModelNeighbours") {
+    query("limit", {{"type", "integer"}, {"default", 10}, {"minimum", 1}, {"maximum", 100}});
+    responses = ProblemResponses({400, 401, 404});
+    responses["200"] = ok("application/json", {{"type", "object"}});
+  } else if (r.operation_id == "getDemoScan") {
+    query("omega", {{"type", "string"}, {"enum", Json::array({"0", "pi"})}, {"default", "pi"}});
+    query("seed", {{"type", "integer"}, {"default", 1}, {"minimum", 0}});
+    query("noise", {{"type", "boolean"}, {"default", true}});
+    responses = ProblemResponses({400, 401, 404});
+    responses["200"] = ok("application/json", {{"type", "object"}});
+  } else if (r.operation_id == "getModelGrasps") {
+    query("include",
+          {{"type", "string"},
+           {"description", "comma-separated: hand (link poses), contacts (points, normals)"}});
+    responses = ProblemResponses({400, 401, 404});
+    responses["200"] = ok("application/json", {{"type", "object"}});
   } else if (r.operation_id == "listModels") {
+    query("search", {{"type", "string"}, {"description", "name contains (any case)"}});
     params.push_back({{"name", "class"}, {"in", "query"}, {"schema", {{"type", "string"}}}});
     params.push_back(
         {{"name", "offset"}, {"in", "query"}, {"schema", {{"type", "integer"}, {"default", 0}}}});
@@ -184,6 +233,12 @@ Json Operation(const Route& r) {
 
 const std::vector<Route>& Routes() {
   static const std::vector<Route> routes = {
+      {"GET", "/", "getViewer", "The web viewer (a single page; no token asked)", true},
+      {"GET",
+       "/viewer/{file}",
+       "getViewerFile",
+       "The viewer's scripts and styles, three.js and its licence",
+       true},
       {"GET", "/v1/health", "getHealth", "Alive", true},
       {"GET",
        "/v1/ready",
@@ -198,6 +253,34 @@ const std::vector<Route>& Routes() {
        "getModelGrasps",
        "A model's stored grasps per instance",
        false},
+      {"GET",
+       "/v1/models/{id}/mesh",
+       "getModelMesh",
+       "A model's mesh at scale 1 (metres, model frame) as binary glTF",
+       false},
+      {"GET", "/v1/models/{id}/views", "listModelViews", "A model's 60 view directions", false},
+      {"GET", "/v1/models/{id}/views/{view}", "getModelView", "One 8-bit view (PNG)", false},
+      {"GET",
+       "/v1/models/{id}/contact-sheet",
+       "getContactSheet",
+       "A model's 60 views in one 10 x 6 sheet (PNG)",
+       false},
+      {"GET",
+       "/v1/models/{id}/neighbours",
+       "getModelNeighbours",
+       "A model's stored neighbours and the cross-test matrix among them",
+       false},
+      {"GET",
+       "/v1/models/{id}/demo-scan",
+       "getDemoScan",
+       "A sensor scan of the model rendered by the server, as a grasp-plan request to post",
+       false},
+      {"GET", "/v1/hand", "getHand", "The release's hand: links, joints, DOFs", false},
+      {"GET",
+       "/v1/hand/links",
+       "getHandLinks",
+       "The hand's link meshes as binary glTF, node i = link i in its own frame",
+       false},
       {"POST",
        "/v1/grasp-plans",
        "createGraspPlan",
@@ -211,8 +294,10 @@ const std::vector<Route>& Routes() {
 
 std::string RoutePattern(const Route& route) {
   std::string p = route.path;
-  const auto at = p.find("{id}");
-  if (at != std::string::npos) p.replace(at, 4, R"((\d+))");
+  for (const auto& [name, pattern] : {std::pair<std::string, std::string>{"{id}", R"((\d+))"},
+                                      {"{view}", R"((\d+))"},
+                                      {"{file}", R"(([A-Za-z0-9._-]+))"}})
+    if (const auto at = p.find(name); at != std::string::npos) p.replace(at, name.size(), pattern);
   return p;
 }
 

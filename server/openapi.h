@@ -19,7 +19,8 @@ struct Route {
 };
 
 const std::vector<Route>& Routes();
-// The path template as a regular expression for cpp-httplib ("{id}" -> "(\d+)").
+// The path template as a regular expression for cpp-httplib ("{id}", "{view}" -> "(\d+)",
+// "{file}" -> a file name of letters, digits, dots, dashes and underscores).
 std::string RoutePattern(const Route& route);
 nlohmann::json OpenApiDocument();
 

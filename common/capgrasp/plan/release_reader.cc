@@ -3,6 +3,7 @@
 #include <algorithm>
 
 #include "capgrasp/store/grasp_database.h"
+#include "capgrasp/store/neighbours_store.h"
 #include "capgrasp/store/release_parameters.h"
 #include "capgrasp/util/error.h"
 
@@ -10,7 +11,9 @@ namespace capgrasp::plan {
 namespace {
 
 // The reader over the one read side of a release (store::GraspDatabase): everything is loaded
-// once and immutable, so no call locks.
+// once and immutable, so those calls do not lock. The viewer's cold reads (view images,
+// neighbours, cross-tests) go through one read-only connection opened on first use, behind a
+// mutex.
 class ReleaseFile final : public ReleaseReader {
  public:
   explicit ReleaseFile(const std::filesystem::path& path)
@@ -74,9 +77,42 @@ class ReleaseFile final : public ReleaseReader {
   }
   std::vector<store::GraspTransfer> LoadGraspTransfers() override { return db_.transfers(); }
 
+  std::vector<std::vector<std::uint8_t>> LoadViewImages(std::int64_t model_id) override {
+    std::lock_guard lock(mutex_);
+    std::vector<std::vector<std::uint8_t>> out;
+    for (store::ViewRecord& v : Store().Views(model_id, true)) {
+      if (v.view_index >= static_cast<int>(out.size())) out.resize(v.view_index + 1);
+      out[v.view_index] = std::move(v.image_png);
+    }
+    return out;
+  }
+  std::vector<store::NeighbourRecord> LoadNeighbours(std::int64_t model_id) override {
+    std::lock_guard lock(mutex_);
+    if (!HasTable("neighbours")) return {};
+    return store::LoadNeighbours(Store().db(), model_id);
+  }
+  std::vector<store::CrossTestRecord> LoadCrossTests(std::int64_t model_id) override {
+    std::lock_guard lock(mutex_);
+    if (!HasTable("crosstests")) return {};
+    return store::LoadCrossTests(Store().db(), model_id);
+  }
+
  private:
+  store::ReleaseStore& Store() {  // mutex_ held
+    if (!store_) store_.emplace(store::ReleaseStore::OpenReadOnly(path_));
+    return *store_;
+  }
+  bool HasTable(const std::string& name) {  // mutex_ held; a release before schema 005 has none
+    auto st = Store().db().Prepare(
+        "SELECT count(*) FROM sqlite_master WHERE type = 'table' AND name = ?");
+    st.Bind(1, name);
+    return st.Step() && st.Int(0) > 0;
+  }
+
   std::filesystem::path path_;
   const store::GraspDatabase db_;
+  std::mutex mutex_;
+  std::optional<store::ReleaseStore> store_;
 };
 
 }  // namespace

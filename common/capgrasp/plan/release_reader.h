@@ -71,6 +71,19 @@ class ReleaseReader {
   // Every stored grasp's cross-test summary by (instance, rank); empty when the release stores
   // none (the pipeline then cross-tests live).
   virtual std::vector<store::GraspTransfer> LoadGraspTransfers() { return {}; }
+  // The viewer's cold reads, read from the file on each call (not kept in memory): a model's
+  // 8-bit view PNGs by view index (empty when it has none), its stored neighbours (nearest
+  // first; empty before the neighbours stage) and its grasps' cross-tests (empty before the
+  // crosstests stage).
+  virtual std::vector<std::vector<std::uint8_t>> LoadViewImages(std::int64_t /*model_id*/) {
+    return {};
+  }
+  virtual std::vector<store::NeighbourRecord> LoadNeighbours(std::int64_t /*model_id*/) {
+    return {};
+  }
+  virtual std::vector<store::CrossTestRecord> LoadCrossTests(std::int64_t /*model_id*/) {
+    return {};
+  }
 };
 
 // The reader over store/ (release_store.h, features_store.h, grasps_store.h).

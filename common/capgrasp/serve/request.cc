@@ -391,6 +391,21 @@ PlanRequest ParseRequestObject(const Json& j, const Bytes& bytes, const Limits& 
   if (const Json* v = Optional(j, "top_n")) r.options.top_n = Integer(*v, "top_n", 1, 1000);
   if (const Json* v = Optional(j, "frame_id")) r.frame_id = String(*v, "frame_id");
   if (const Json* v = Optional(j, "hand")) r.hand = String(*v, "hand");
+  if (const Json* v = Optional(j, "include")) {
+    if (!v->is_array()) Malformed("include", "expected an array of names");
+    for (std::size_t i = 0; i < v->size(); ++i) {
+      const std::string field = "include[" + std::to_string(i) + "]";
+      const std::string s = String((*v)[i], field);
+      if (s == "scan_points")
+        r.include.scan_points = true;
+      else if (s == "hand")
+        r.include.hand = true;
+      else if (s == "contacts")
+        r.include.contacts = true;
+      else
+        Unprocessable(field, "'" + s + "': expected scan_points, hand or contacts");
+    }
+  }
   if (const Json* v = Optional(j, "crosstest")) {
     const std::string s = String(*v, "crosstest");
     if (s == "stored")

@@ -9,7 +9,8 @@
 // {"matrix": 16 numbers row-major}; required with more than one image), an optional mask (a PNG
 // part or base64, non-zero = object) or pixel "box" {x, y, width, height}. Globally: k, top_n,
 // crosstest ("stored" / "live"), workspace {min_m, max_m}, scan_check ("drop" / "flag"),
-// frame_id (echoed), hand (must be the release's).
+// frame_id (echoed), hand (must be the release's), include (what a viewer wants beside the
+// grasps: "scan_points", "hand" link poses, "contacts"; see serve/plan_detail.h).
 // Every fault throws RequestError naming the field (a JSON path such as images[1].camera_info.K)
 // and its problem class: malformed (the request cannot be read: bad JSON, missing or mistyped
 // field, undecodable image), too large (a configured limit), unprocessable (well-formed but
@@ -59,6 +60,13 @@ struct PlanRequest {
   plan::PlanOptions options;
   std::string frame_id = "world";
   std::string hand;  // empty: the release's
+  // Optional parts of the answer (request field "include").
+  struct Include {
+    bool scan_points = false;  // scan.points_m
+    bool hand = false;         // grasps[].hand: link poses, pre and final
+    bool contacts = false;     // grasps[].contacts: points and inward normals
+    bool any() const { return scan_points || hand || contacts; }
+  } include;
 };
 
 // A body part of a multipart request.
