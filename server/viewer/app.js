@@ -69,7 +69,7 @@ async function drawAnswer(answer) {
   v.clear();
   queryView.neighbourGroup = v.group();
   queryView.graspGroup = v.group();
-  if (answer.scan && answer.scan.points_m) v.addPoints(answer.scan.points_m);
+  queryView.scanPoints = answer.scan && answer.scan.points_m ? v.addPoints(answer.scan.points_m) : null;
   // Every neighbour instance once, fetched in parallel.
   const seen = new Map();
   for (const n of answer.neighbours) if (!seen.has(neighbourKey(n))) seen.set(neighbourKey(n), n);
@@ -111,7 +111,7 @@ function selectGrasp(i) {
   group.clear();
   const g = state.answer.grasps[i];
   if (g && g.hand && hand) {
-    hand.draw(queryView.view, g.hand.final, { parent: group });
+    queryView.finalHand = hand.draw(queryView.view, g.hand.final, { parent: group });
     if ($('show-pre').checked) hand.draw(queryView.view, g.hand.pre, { opacity: 0.3, parent: group });
   }
   if (g && g.contacts) queryView.view.addContacts(g.contacts, new THREE.Matrix4(), group);
@@ -157,7 +157,15 @@ async function showAnswer(answer, started) {
     `${answer.grasps.length} grasps${outcome}; server ${fmt(t.total, 0)} ms ` +
     `(align ${fmt(t.align, 0)}, query cap ${fmt(t.query_cap, 0)}); cross-tests ${answer.crosstest}`;
   await drawAnswer(answer);
-  if (answer.grasps.length) selectGrasp(0);
+  if (answer.grasps.length) {
+    selectGrasp(0);
+    // Framed on the scan and the best grasp's closed hand.
+    const v = queryView.view;
+    const box = v.contentBox([queryView.scanPoints || v.content, queryView.finalHand || v.content]);
+    const dir = answer.scan && answer.scan.center_direction
+      ? new THREE.Vector3(...answer.scan.center_direction) : undefined;
+    v.frame(box, dir);
+  }
   if (started !== undefined) {
     state.timings.query_to_picture_ms = performance.now() - started;
     $('query-status').textContent += `; query to picture ${fmt(state.timings.query_to_picture_ms, 0)} ms`;
@@ -252,7 +260,10 @@ async function loadModelList() {
     li.addEventListener('click', () => showModel(m.model_id).catch(showError));
     ul.appendChild(li);
   }
-  if (!releaseView.model && list.models.length) await showModel(list.models[0].model_id);
+  if (!releaseView.model && list.models.length) {
+    const asked = Number(new URLSearchParams(location.search).get('model'));
+    await showModel(list.models.some((m) => m.model_id === asked) ? asked : list.models[0].model_id);
+  }
 }
 
 function drawStoredGrasp(i) {

@@ -179,6 +179,8 @@ TEST_F(EndToEnd, OpenApiDocumentMatchesTheServedRoutes) {
       ++operations;
       std::string url = path;
       if (auto at = url.find("{id}"); at != std::string::npos) url.replace(at, 4, id);
+      if (auto at = url.find("{view}"); at != std::string::npos) url.replace(at, 6, "0");
+      if (auto at = url.find("{file}"); at != std::string::npos) url.replace(at, 6, "app.js");
       httplib::Result r =
           method == "get"
               ? client.Get(url.c_str(), ServerProcess::Auth())
