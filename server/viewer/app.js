@@ -112,7 +112,7 @@ function selectGrasp(i) {
   const g = state.answer.grasps[i];
   if (g && g.hand && hand) {
     queryView.finalHand = hand.draw(queryView.view, g.hand.final, { parent: group });
-    if ($('show-pre').checked) hand.draw(queryView.view, g.hand.pre, { opacity: 0.3, parent: group });
+    if ($('show-pre').checked) hand.draw(queryView.view, g.hand.pre, { opacity: 0.22, parent: group });
   }
   if (g && g.contacts) queryView.view.addContacts(g.contacts, new THREE.Matrix4(), group);
   drawNeighbours();
@@ -186,7 +186,9 @@ async function runDemo() {
     request.crosstest = $('demo-crosstest').value;
     state.timings.scan_ms = performance.now() - started;
     const answer = await postJson('/v1/grasp-plans', request);
+    state.timings.answer_ms = performance.now() - started;
     await showAnswer(answer, started);
+    state.timings.picture_ms = performance.now() - started - state.timings.answer_ms;
   } catch (e) {
     showError(e);
   } finally {
