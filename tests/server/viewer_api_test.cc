@@ -134,7 +134,13 @@ TEST_F(ViewerApi, ThePageAndItsFilesAreServedWithoutTheToken) {
     auto r = client.Get(("/viewer/" + file).c_str());
     ASSERT_TRUE(r) << file;
     EXPECT_EQ(r->status, 200) << file;
-    EXPECT_EQ(r->body, std::string(server::FindViewerFile(file)->bytes)) << file;
+    // Byte for byte the source file (the embedding round-trips).
+    std::ifstream source(fs::path(CAPGRASP_SOURCE_DIR) / "server" / "viewer" / file,
+                         std::ios::binary);
+    const std::string bytes{std::istreambuf_iterator<char>(source), {}};
+    EXPECT_FALSE(bytes.empty()) << file;
+    EXPECT_TRUE(r->body == bytes) << file << ": " << r->body.size() << " bytes served, "
+                                  << bytes.size() << " in the source";
   }
   auto missing = client.Get("/viewer/nothing.js");
   ASSERT_TRUE(missing);
