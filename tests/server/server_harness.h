@@ -241,6 +241,16 @@ inline Eigen::Isometry3d ObjectPose() {
   return pose;
 }
 
+// An answer's pose {position_m, orientation_xyzw}.
+inline Eigen::Isometry3d PoseOf(const Json& j) {
+  const auto& p = j.at("position_m");
+  const auto& q = j.at("orientation_xyzw");
+  Eigen::Isometry3d pose = Eigen::Isometry3d::Identity();
+  pose.linear() = Eigen::Quaterniond(q[3], q[0], q[1], q[2]).normalized().toRotationMatrix();
+  pose.translation() = Eigen::Vector3d(p[0], p[1], p[2]);
+  return pose;
+}
+
 inline Mesh Posed(Mesh mesh, const Eigen::Isometry3d& pose) {
   mesh.Transform(Eigen::Affine3d(pose.matrix()));
   return mesh;

@@ -18,15 +18,6 @@
 namespace capgrasp::testing {
 namespace {
 
-Eigen::Isometry3d PoseOf(const Json& j) {
-  const auto& p = j.at("position_m");
-  const auto& q = j.at("orientation_xyzw");
-  Eigen::Isometry3d pose = Eigen::Isometry3d::Identity();
-  pose.linear() = Eigen::Quaterniond(q[3], q[0], q[1], q[2]).normalized().toRotationMatrix();
-  pose.translation() = Eigen::Vector3d(p[0], p[1], p[2]);
-  return pose;
-}
-
 Eigen::Matrix4d Matrix16(const Json& m) {
   Eigen::Matrix4d out;
   for (int r = 0; r < 4; ++r)
