@@ -2,8 +2,11 @@
 // server/viewer/package.json). Against a running capgrasp-serve:
 //   node viewer_test.mjs --url http://127.0.0.1:PORT --modules server/viewer/node_modules
 //                        [--token T] [--chromium PATH] [--model ID]
+//                        [--depth-dir DIR --depth-expected MODEL,MODEL,...]
 // loads the page, runs a demo-scan query from the query view, checks that the grasp list has
-// as many rows as the same request posted directly answers, that the canvas is drawn (pixels
+// as many rows as the same request posted directly answers, that the depth PNGs and sidecars
+// of DIR picked in the file input list the grasps' source models they get posted directly, that the canvas
+// is drawn (pixels
 // other than the background), that clicking a row selects that grasp, that the release view
 // shows a model's contact sheet and cross-test matrix, and that no console error, page error
 // or failed request happened. Prints the page's timings; exit 0 when every check passed.
@@ -98,6 +101,26 @@ try {
     await page.click('#grasp-list tbody tr:nth-child(2)');
     const selected = await page.evaluate(() => [window.capgrasp.selected, document.querySelector('#grasp-list tbody tr:nth-child(2)').classList.contains('selected')]);
     check(selected[0] === 1 && selected[1], 'clicking the second row shows that grasp');
+  }
+
+  if (args['depth-dir']) {
+    // The file picker: depth PNGs and their capgrasp-depth sidecars, posted as multipart.
+    const fs = await import('node:fs');
+    const files = fs.readdirSync(args['depth-dir']).sort().map((f) => path.join(args['depth-dir'], f));
+    const input = await page.$('#depth-files');
+    await input.uploadFile(...files);
+    await page.evaluate(() => {
+      window.capgrasp.answer = null;
+      window.capgrasp.selected = -1;
+    });
+    await page.click('#depth-run');
+    await page.waitForFunction('window.capgrasp.answer && window.capgrasp.selected >= 0 || window.capgrasp.errors.length', { timeout: 60000 });
+    const picked = await page.$$eval('#grasp-list tbody tr td:nth-child(5)', (c) => c.map((x) => x.textContent));
+    const frames = await page.evaluate(() => window.capgrasp.answer?.scan.images_used);
+    check(
+      picked.join(',') === args['depth-expected'] && frames === files.length / 2,
+      `picked depth files (${files.length / 2} frames, ${frames} used): ${picked.length} rows with the source models posted directly gets`,
+    );
   }
 
   await page.click('#tab-release');
