@@ -6,6 +6,7 @@
 #include <random>
 #include <stdexcept>
 
+#include "capgrasp/grasp/wrench_space.h"
 #include "capgrasp/hand/hand_geometry.h"
 #include "capgrasp/query/scan_cameras.h"
 #include "capgrasp/serve/depth_sidecar.h"
@@ -22,7 +23,7 @@ namespace {
 using Json = nlohmann::json;
 
 constexpr std::size_t kMaxScanPoints = 20000;
-constexpr int kClosedState = 3;  // ClosureState::kClosed as the crosstests table stores it
+constexpr int kClosedState = static_cast<int>(ClosureState::kClosed);  // as crosstests stores it
 
 Json Vec(const Eigen::Vector3d& v) { return Json::array({v.x(), v.y(), v.z()}); }
 
