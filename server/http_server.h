@@ -1,5 +1,7 @@
 // The query server's HTTP layer (cpp-httplib): the routes of openapi.h over the pipeline
-// (plan/pipeline.h), request parsing (serve/request.h) and problem documents (serve/problem.h).
+// (plan/pipeline.h), request parsing (serve/request.h) and problem documents (serve/problem.h),
+// and the web viewer: its page and scripts (viewer_files.h) and the data it reads
+// (serve/viewer_data.h).
 // Requests run on a fixed thread pool; the release is only read, so one request never affects
 // another. Stop() (from a signal thread) stops accepting, lets in-flight requests finish, and
 // makes Listen() return. httplib.h stays inside http_server.cc (its <resolv.h> `_res` macro
