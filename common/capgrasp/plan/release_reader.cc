@@ -81,6 +81,7 @@ class ReleaseFile final : public ReleaseReader {
     std::lock_guard lock(mutex_);
     std::vector<std::vector<std::uint8_t>> out;
     for (store::ViewRecord& v : Store().Views(model_id, true)) {
+      if (v.view_index < 0 || v.view_index >= kNumViews) continue;  // not one of the 60
       if (v.view_index >= static_cast<int>(out.size())) out.resize(v.view_index + 1);
       out[v.view_index] = std::move(v.image_png);
     }
