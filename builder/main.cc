@@ -7,12 +7,15 @@
 #include <utility>
 #include <vector>
 
+#include "build_flags.h"
 #include "capgrasp/geometry/scales.h"
 #include "capgrasp/release/builder.h"
+#include "capgrasp/release/digest.h"
 #include "capgrasp/release/inspect.h"
 #include "capgrasp/util/cli_args.h"
 #include "capgrasp/util/error.h"
 #include "capgrasp/util/strings.h"
+#include "work_commands.h"
 
 namespace {
 
@@ -20,6 +23,12 @@ constexpr const char* kUsage =
     R"(usage: capgrasp-build --input PATH [--input PATH]... --out FILE [options]
        capgrasp-build status FILE
        capgrasp-build verify FILE
+       capgrasp-build digest FILE
+       capgrasp-build plan --work DIR --shards K --input PATH... [build options]
+       capgrasp-build shard --work DIR --step models|bags|pairs [--shard k/K]
+       capgrasp-build codebook --work DIR
+       capgrasp-build merge --work DIR --out FILE
+       capgrasp-build run --work DIR --out FILE [--shard k/K]
 
 Builds a capgrasp release (one SQLite file) from 3D models, or resumes one: a rerun with the
 same --out skips every model already done and continues where the last run stopped.
@@ -66,17 +75,44 @@ status FILE: per stage, models done / rejected / left, and whether the release i
 each model's stage marks against its rows and every blob against its count columns; exit 1
 naming each problem.
 
+digest FILE: per table, its rows and the SHA-256 of their content (clocks, timings and machine
+columns left out), and one SHA-256 over the release: equal for two builds of the same inputs
+and parameters.
+
+Work-directory mode (docs/cluster.md), for a release built by many machines:
+  plan              fixes the model list, ids and parameters for K shards: DIR/plan.json. Takes
+                    the build options above (not --out or --stages); later steps read them there.
+  shard --step S    runs step S for one shard: models (ingest, render, features, grasps), bags,
+                    pairs (neighbours over every shard's bags, cross-tests)
+  codebook          once, after every shard's models step: the codebook over all of them
+  merge             once, after every shard's pairs step: the one release, --out FILE
+  run               every step for this shard, waiting for the others' files between steps;
+                    shard 0 also runs codebook and merge (mpirun, Kubernetes indexed Jobs)
+  --work DIR        the work directory (shared by every machine)
+  --shards K        plan: the number of shards
+  --step S          shard: models, bags or pairs
+  --shard k/K       this shard (0-based); default from the launcher's environment:
+                    OMPI_COMM_WORLD_RANK, SLURM_ARRAY_TASK_ID, JOB_COMPLETION_INDEX or
+                    AWS_BATCH_JOB_ARRAY_INDEX (K from the plan)
+  --local-dir D     where shard files are written before they are moved into DIR (a local
+                    disk; default $CAPGRASP_LOCAL_DIR, else $TMPDIR, else /tmp)
+  --jobs N, --quiet as above
+
 Exit status: 0 when the release is complete (rejected inputs are listed, not fatal); 1 when
 nothing usable came out or the run failed; 2 for a usage error.
 )";
 
-// capgrasp-build status|verify FILE.
+// capgrasp-build status|verify|digest FILE.
 int Inspect(const std::string& command, int argc, char** argv) {
   if (argc != 3) {
     std::fprintf(stderr, "capgrasp-build: usage: capgrasp-build %s FILE\n", command.c_str());
     return 2;
   }
   try {
+    if (command == "digest") {
+      std::fputs(capgrasp::release::DigestRelease(argv[2]).Text().c_str(), stdout);
+      return 0;
+    }
     if (command == "status") {
       const auto status = capgrasp::release::ReadStatus(argv[2]);
       std::fputs(status.Text().c_str(), stdout);
@@ -92,91 +128,22 @@ int Inspect(const std::string& command, int argc, char** argv) {
   }
 }
 
-// Runs `apply` on the value of `flag` when given; an error in it is reported naming the flag.
-template <typename F>
-void MapFlag(const capgrasp::CliArgs& args, const std::string& flag, F apply) {
-  const auto value = args.Get(flag);
-  if (!value) return;
-  try {
-    apply(*value);
-  } catch (const capgrasp::Error& e) {
-    throw capgrasp::UsageError{std::string(e.what()) + " (flag " + flag + ")"};
-  }
-}
-
-long long NonNegative(const std::string& text, const std::string& flag) {
-  const long long v = capgrasp::ParseInt(text, flag);
-  if (v < 0) throw capgrasp::UsageError{flag + ": " + text + " must be >= 0"};
-  return v;
-}
-
-// The flag of each options field Validate() may name (its message starts "Struct.field =").
-constexpr std::pair<const char*, const char*> kFlagOfField[] = {
-    {"BuildOptions.out", "--out"},
-    {"BuildOptions.inputs", "--input"},
-    {"BuildOptions.stages", "--stages"},
-    {"BuildOptions.view_resolution", "--view-size"},
-    {"BuildOptions.scales", "--scales"},
-    {"BuildOptions.grasps_per_instance", "--grasps-per-instance"},
-    {"BuildOptions.mu", "--mu"},
-    {"BuildOptions.grasp_trials", "--grasp-trials"},
-    {"BuildOptions.crosstest_neighbours", "--crosstest-neighbours"},
-    {"BuildOptions.transfer.backoff_m", "--transfer-backoff-m"},
-    {"BuildOptions.hand", "--hand"},
-    {"TransferOptions.backoff_m", "--transfer-backoff-m"},
-    {"SiftOptions.contrast_threshold", "--sift-contrast"},
-    {"CodebookOptions.target_words", "--codebook-words"},
-    {"CodebookOptions.knn", "--codebook-knn"},
-    {"NeighbourOptions.count", "--neighbours"},
-};
-
-// options.Validate(), its message completed with the flag that sets the field at fault.
-void ValidateNamingFlags(const capgrasp::release::BuildOptions& options) {
-  try {
-    options.Validate();
-  } catch (const capgrasp::Error& e) {
-    const std::string message = e.what();
-    for (const auto& [field, flag] : kFlagOfField)
-      if (message.rfind(std::string(field) + " ", 0) == 0)
-        throw capgrasp::UsageError{message + " (flag " + flag + ")"};
-    throw capgrasp::UsageError{message};
-  }
-}
-
 }  // namespace
 
 int main(int argc, char** argv) {
   using capgrasp::release::BuildOptions;
   BuildOptions options;
-  if (argc >= 2 && (std::string(argv[1]) == "status" || std::string(argv[1]) == "verify"))
-    return Inspect(argv[1], argc, argv);
+  const std::string command = argc >= 2 ? argv[1] : "";
+  if (command == "status" || command == "verify" || command == "digest")
+    return Inspect(command, argc, argv);
+  if (capgrasp::build_cli::IsWorkCommand(command))
+    return capgrasp::build_cli::RunWorkCommand(command,
+                                               std::vector<std::string>(argv + 2, argv + argc));
   try {
+    std::vector<std::string> valued = capgrasp::build_cli::BuildValuedFlags();
     const capgrasp::CliArgs args =
         capgrasp::ParseCliArgs(std::vector<std::string>(argv + 1, argv + argc),
-                               {"--input",
-                                "--out",
-                                "--classes",
-                                "--units",
-                                "--stages",
-                                "--jobs",
-                                "--scales",
-                                "--view-size",
-                                "--framing",
-                                "--rotate-views",
-                                "--codebook-method",
-                                "--codebook-words",
-                                "--codebook-knn",
-                                "--sift-contrast",
-                                "--hand",
-                                "--grasps-per-instance",
-                                "--mu",
-                                "--grasp-seed",
-                                "--grasp-trials",
-                                "--neighbours",
-                                "--neighbour-distance",
-                                "--crosstest-neighbours",
-                                "--transfer-backoff-m",
-                                "--dump-views"},
+                               valued,
                                {"--help", "-h", "--version", "--quiet"},
                                {},
                                {"--input"});
@@ -188,69 +155,9 @@ int main(int argc, char** argv) {
       std::printf("capgrasp-build %s\n", CAPGRASP_VERSION);
       return 0;
     }
-    using capgrasp::ParseDouble;
-    using capgrasp::ParseInt;
-    for (const std::string& input : args.All("--input")) options.inputs.emplace_back(input);
-    MapFlag(args, "--out", [&](const std::string& v) { options.out = v; });
-    MapFlag(args, "--classes", [&](const std::string& v) { options.classes = v; });
-    MapFlag(args, "--units", [&](const std::string& v) {
-      options.directory_units = capgrasp::ParseLengthUnit(v);
-    });
-    MapFlag(args, "--stages", [&](const std::string& v) {
-      options.stages = capgrasp::release::ParseStages(v);
-    });
-    MapFlag(args, "--jobs", [&](const std::string& v) {
-      options.jobs = capgrasp::IntArg(v, "--jobs", 1, 1 << 16);  // 0 (all cores) only by default
-    });
-    MapFlag(
-        args, "--scales", [&](const std::string& v) { options.scales = capgrasp::ParseScales(v); });
-    MapFlag(args, "--view-size", [&](const std::string& v) {
-      options.view_resolution = static_cast<int>(ParseInt(v, "--view-size"));
-    });
-    MapFlag(args, "--framing", [&](const std::string& v) {
-      options.framing = capgrasp::ParseFraming(v);
-    });
-    MapFlag(args, "--rotate-views", [&](const std::string& v) {
-      options.view_rotation_seed = static_cast<std::uint64_t>(NonNegative(v, "--rotate-views"));
-    });
-    MapFlag(args, "--codebook-method", [&](const std::string& v) {
-      options.codebook.method = capgrasp::ParseCodebookMethod(v);
-    });
-    MapFlag(args, "--codebook-words", [&](const std::string& v) {
-      options.codebook.target_words = static_cast<int>(ParseInt(v, "--codebook-words"));
-    });
-    MapFlag(args, "--codebook-knn", [&](const std::string& v) {
-      options.codebook.knn = static_cast<int>(ParseInt(v, "--codebook-knn"));
-    });
-    MapFlag(args, "--sift-contrast", [&](const std::string& v) {
-      options.sift.contrast_threshold = ParseDouble(v, "--sift-contrast");
-    });
-    MapFlag(args, "--hand", [&](const std::string& v) { options.hand = v; });
-    MapFlag(args, "--grasps-per-instance", [&](const std::string& v) {
-      options.grasps_per_instance = static_cast<int>(ParseInt(v, "--grasps-per-instance"));
-    });
-    MapFlag(args, "--mu", [&](const std::string& v) { options.mu = ParseDouble(v, "--mu"); });
-    MapFlag(args, "--grasp-seed", [&](const std::string& v) {
-      options.grasp_seed = static_cast<std::uint64_t>(NonNegative(v, "--grasp-seed"));
-    });
-    MapFlag(args, "--grasp-trials", [&](const std::string& v) {
-      options.grasp_trials = static_cast<int>(ParseInt(v, "--grasp-trials"));
-    });
-    MapFlag(args, "--neighbours", [&](const std::string& v) {
-      options.neighbours.count = static_cast<int>(ParseInt(v, "--neighbours"));
-    });
-    MapFlag(args, "--neighbour-distance", [&](const std::string& v) {
-      options.neighbours.distance = capgrasp::release::ParseNeighbourDistance(v);
-    });
-    MapFlag(args, "--crosstest-neighbours", [&](const std::string& v) {
-      options.crosstest_neighbours = static_cast<int>(ParseInt(v, "--crosstest-neighbours"));
-    });
-    MapFlag(args, "--transfer-backoff-m", [&](const std::string& v) {
-      options.transfer.backoff_m = ParseDouble(v, "--transfer-backoff-m");
-    });
-    MapFlag(args, "--dump-views", [&](const std::string& v) { options.dump_views = v; });
+    capgrasp::build_cli::MapBuildFlags(args, options);
     options.quiet = args.Has("--quiet");
-    ValidateNamingFlags(options);
+    capgrasp::build_cli::ValidateNamingFlags(options);
   } catch (const capgrasp::UsageError& e) {
     std::fprintf(stderr, "capgrasp-build: %s (see --help)\n", e.message.c_str());
     return 2;

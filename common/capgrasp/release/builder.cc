@@ -167,6 +167,10 @@ void BuildOptions::Validate() const {
     bad("crosstest_neighbours", std::to_string(crosstest_neighbours), ">= 1");
   if (!(transfer.backoff_m <= 1)) bad("transfer.backoff_m", num(transfer.backoff_m), "in [0, 1]");
   if (hand.empty()) bad("hand", "\"\"", "a hand name");
+  if (shard && (shard->count < 1 || shard->index < 0 || shard->index >= shard->count))
+    bad("shard",
+        std::to_string(shard->index) + "/" + std::to_string(shard->count),
+        "k/K with 0 <= k < K");
   sift.Validate();
   codebook.Validate();
   neighbours.Validate();
@@ -186,7 +190,11 @@ BuildReport RunBuild(const BuildOptions& options) {
     SourceOptions so;
     so.directory_units = options.directory_units;
     so.classes = options.classes;
-    store::RecordInputs(release.db(), DescribeInputsJson(options.inputs, so), HardwareJobs(), jobs);
+    store::RecordInputs(
+        release.db(),
+        options.inputs_json ? *options.inputs_json : DescribeInputsJson(options.inputs, so),
+        HardwareJobs(),
+        jobs);
   }
   std::vector<Eigen::Vector3d> dirs(ViewDirections().begin(), ViewDirections().end());
   release.EnsureViewpoints(dirs);

@@ -6,6 +6,7 @@
 // stopped and produces the same rows as a clean build.
 #pragma once
 
+#include <cstdint>
 #include <filesystem>
 #include <optional>
 #include <string>
@@ -26,6 +27,16 @@ namespace capgrasp::release {
 std::vector<std::string> AllStages();
 // Parses "ingest,render" or "all"; throws Error(kInvalidInput) naming an unknown stage.
 std::vector<std::string> ParseStages(const std::string& text);
+
+// Shard `index` of `count` (0 <= index < count) of a work-directory build (cluster.h).
+struct ShardSpec {
+  int index = 0;
+  int count = 1;
+  // The rule that gives a model to a shard: by its plan id (1-based position in the sorted
+  // sources), never by timing.
+  bool Owns(std::int64_t model_id) const { return (model_id - 1) % count == index; }
+  bool operator==(const ShardSpec&) const = default;
+};
 
 struct BuildOptions {
   // Directories of meshes, manifest .csv files or .cla files (see sources.h).
@@ -74,6 +85,13 @@ struct BuildOptions {
   std::optional<std::filesystem::path> dump_views;
   // No progress output.
   bool quiet = false;
+  // Work-directory mode (cluster.h): the per-model stages work only on this shard's models, and
+  // ingest stores each under its plan id (its position in the sorted sources, plus one) and its
+  // instances under (plan id - 1) x scales + scale index + 1. Unset: every model, next free ids.
+  std::optional<ShardSpec> shard;
+  // The inputs as DescribeInputsJson describes them, when already described (a work-directory
+  // plan hashes the inputs once, not once per shard and step). Unset: described by RunBuild.
+  std::optional<std::string> inputs_json;
 
   // Throws Error(kInvalidInput) "BuildOptions.<field> = <value>: must be ..." (or the nested
   // struct's own message, "SiftOptions.contrast_threshold = ..."). RunBuild calls it first.

@@ -98,9 +98,17 @@ class IngestStage final : public Stage {
     const std::string stage(name());
     for (const auto& r : found.rejects)
       if (!known.count(r.path)) release.InsertReject({r.path, r.name, stage, r.reason});
+    // A shard takes its own sources under their plan ids (position in the sorted list + 1).
     std::vector<SourceItem> todo;
-    for (auto& item : found.items)
-      if (!known.count(item.path.string())) todo.push_back(std::move(item));
+    std::vector<std::int64_t> plan_ids;
+    const auto& shard = options.shard;
+    for (std::size_t i = 0; i < found.items.size(); ++i) {
+      const auto plan_id = static_cast<std::int64_t>(i) + 1;
+      if (shard && !shard->Owns(plan_id)) continue;
+      if (known.count(found.items[i].path.string())) continue;
+      todo.push_back(std::move(found.items[i]));
+      plan_ids.push_back(plan_id);
+    }
     Progress progress(stage, todo.size(), options.quiet);
     std::size_t done = 0;
     OrderedBatches<IngestResult>(
@@ -108,7 +116,14 @@ class IngestStage final : public Stage {
         context.pool,
         [&](std::size_t i) { return Ingest(todo[i]); },
         [&](std::size_t i, IngestResult& r) {
-          if (r.ok) {
+          if (r.ok && shard) {
+            r.model.model_id = plan_ids[i];
+            const auto n = static_cast<std::int64_t>(options.scales.size());
+            std::vector<std::int64_t> instances;
+            for (std::int64_t j = 0; j < n; ++j) instances.push_back((plan_ids[i] - 1) * n + j + 1);
+            release.InsertModel(r.model, r.mesh, options.scales, r.seconds, instances);
+            ++done;
+          } else if (r.ok) {
             release.InsertModel(r.model, r.mesh, options.scales, r.seconds);
             ++done;
           } else {

@@ -25,7 +25,9 @@ std::vector<std::int64_t> ModelsToDo(StageContext& context, const Stage& stage) 
     if (FindStage(dep).scope() == StageScope::kPerModel)
       waiting.push_back(release.ModelsMissingStage(std::string(dep)));
   std::vector<std::int64_t> ids;
+  const auto& shard = context.options.shard;
   for (auto id : release.ModelsMissingStage(name)) {
+    if (shard && !shard->Owns(id)) continue;
     if (!failed.empty() && failed.count(sources[id])) continue;
     bool ready = true;
     for (const auto& w : waiting) ready = ready && !std::binary_search(w.begin(), w.end(), id);
@@ -41,8 +43,9 @@ std::vector<std::string> VerifyPerModel(StageContext& context, const Stage& stag
   std::map<std::int64_t, std::string> sources;
   for (const auto& m : release.Models()) sources[m.model_id] = m.source_path;
   std::vector<std::string> missing;
+  const auto& shard = context.options.shard;
   for (auto id : release.ModelsMissingStage(std::string(stage.name())))
-    if (!failed.count(sources[id])) missing.push_back(sources[id]);
+    if (!failed.count(sources[id]) && (!shard || shard->Owns(id))) missing.push_back(sources[id]);
   if (missing.empty()) return {};
   return {"stage " + std::string(stage.name()) + ": " + std::to_string(missing.size()) +
           (missing.size() == 1 ? " model" : " models") + " not done and not rejected (first: " +

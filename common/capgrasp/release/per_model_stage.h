@@ -21,10 +21,12 @@ namespace capgrasp::release {
 double SecondsSince(std::chrono::steady_clock::time_point start);
 
 // Models (ids ascending) that still lack `stage`: not done, not rejected at this stage before
-// (a rerun does not retry a reject), and done with each of its per-model dependencies.
+// (a rerun does not retry a reject), done with each of its per-model dependencies, and of the
+// build's shard when it has one.
 std::vector<std::int64_t> ModelsToDo(StageContext& context, const Stage& stage);
 
-// The per-model Verify: models neither done nor rejected, as one line.
+// The per-model Verify: models (of the build's shard, when it has one) neither done nor
+// rejected, as one line.
 std::vector<std::string> VerifyPerModel(StageContext& context, const Stage& stage);
 
 // Runs work() on `pool` over batches, calling commit() on this thread in index order,

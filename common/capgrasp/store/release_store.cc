@@ -160,11 +160,13 @@ std::set<std::string> ReleaseStore::KnownSources() {
 std::int64_t ReleaseStore::InsertModel(const ModelRecord& model,
                                        const Mesh& mesh,
                                        const std::vector<double>& scales,
-                                       double seconds) {
+                                       double seconds,
+                                       std::span<const std::int64_t> instance_ids) {
   Transaction tx(db_);
   const MeshStats& s = model.stats;
   // Built explicitly to keep the column list in one place.
-  std::string placeholders = "NULL";
+  // ?35: the model id, NULL (the next free one) unless the caller fixes it.
+  std::string placeholders = "?35";
   for (int i = 2; i <= 35; ++i) placeholders += ", ?" + std::to_string(i - 1);
   auto ins = db_.Prepare(std::string("INSERT INTO models (") + kModelColumns +
                          ", ingested_at) VALUES (" + placeholders + ")");
@@ -194,6 +196,10 @@ std::int64_t ReleaseStore::InsertModel(const ModelRecord& model,
   ins.Bind(c++, s.sphere_radius_m);
   ins.Bind(c++, s.max_vertex_distance_m);
   ins.Bind(c++, UtcNowIso8601());
+  if (model.model_id > 0)
+    ins.Bind(35, model.model_id);
+  else
+    ins.BindNull(35);
   ins.Run();
   const std::int64_t id = db_.LastInsertId();
 
@@ -244,10 +250,19 @@ std::int64_t ReleaseStore::InsertModel(const ModelRecord& model,
     rep.Bind(k++, r.seconds);
     rep.Run();
   }
+  if (!instance_ids.empty() && instance_ids.size() != scales.size())
+    ThrowInternal(__FILE__, __LINE__, "InsertModel: one instance id per scale");
   auto inst = db_.Prepare(
-      "INSERT INTO model_instances (model_id, scale, sphere_radius_m) VALUES (?1, ?2, ?3)");
-  for (double scale : scales)
-    inst.Bind(1, id).Bind(2, scale).Bind(3, scale * s.sphere_radius_m).Run();
+      "INSERT INTO model_instances (instance_id, model_id, scale, sphere_radius_m) VALUES (?4, "
+      "?1, ?2, ?3)");
+  for (std::size_t j = 0; j < scales.size(); ++j) {
+    inst.Bind(1, id).Bind(2, scales[j]).Bind(3, scales[j] * s.sphere_radius_m);
+    if (instance_ids.empty())
+      inst.BindNull(4);
+    else
+      inst.Bind(4, instance_ids[j]);
+    inst.Run();
+  }
   db_.Prepare(
          "INSERT INTO model_stages (model_id, stage, finished_at, seconds) VALUES (?1, 'ingest', "
          "?2, ?3)")

@@ -11,6 +11,7 @@
 #include <filesystem>
 #include <optional>
 #include <set>
+#include <span>
 #include <string>
 #include <vector>
 
@@ -85,11 +86,14 @@ class ReleaseStore {
   // Source paths already ingested or rejected.
   std::set<std::string> KnownSources();
   // Writes the model, its mesh, its instances (one per scale) and the ingest stage mark in one
-  // transaction; returns the model id.
+  // transaction; returns the model id. The ids are the next free ones unless fixed by the caller
+  // (model.model_id > 0, one instance id per scale): a shard of a work-directory build stores
+  // its models under the plan's ids.
   std::int64_t InsertModel(const ModelRecord& model,
                            const Mesh& mesh,
                            const std::vector<double>& scales,
-                           double seconds);
+                           double seconds,
+                           std::span<const std::int64_t> instance_ids = {});
   void InsertReject(const RejectRecord& reject);
   std::vector<RejectRecord> Rejects();
 

@@ -5,7 +5,9 @@
 namespace capgrasp::store {
 
 Database::Database(const std::filesystem::path& path, Mode mode) : path_(path) {
-  int flags = SQLITE_OPEN_NOMUTEX;
+  // URI names allow ATTACH 'file:...?immutable=1' (a work-directory build reads finished shard
+  // files on a shared filesystem without taking locks there).
+  int flags = SQLITE_OPEN_NOMUTEX | SQLITE_OPEN_URI;
   switch (mode) {
     case Mode::kReadOnly:
       flags |= SQLITE_OPEN_READONLY;

@@ -45,6 +45,8 @@ class Statement {
   void Reset();
 
   int ColumnCount() const { return sqlite3_column_count(stmt_.get()); }
+  // SQLITE_INTEGER, SQLITE_FLOAT, SQLITE_TEXT, SQLITE_BLOB or SQLITE_NULL.
+  int ColumnType(int col) const { return sqlite3_column_type(stmt_.get(), col); }
   bool IsNull(int col) const;
   std::int64_t Int(int col) const;
   double Double(int col) const;
