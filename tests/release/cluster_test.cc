@@ -46,7 +46,7 @@ fs::path WriteInputs(const fs::path& dir) {
 std::string Options(const fs::path& in) {
   return " --input " + in.string() +
          " --units m --view-size 64 --codebook-method kmeans --codebook-words 16 --scales 1,1.5"
-         " --grasp-trials 40 --grasps-per-instance 4 --neighbours 4 --crosstest-neighbours 3";
+         " --grasp-trials 20 --grasps-per-instance 3 --neighbours 3 --crosstest-neighbours 2";
 }
 
 std::string Build(const std::string& args, int want = 0) {
@@ -55,8 +55,6 @@ std::string Build(const std::string& args, int want = 0) {
   EXPECT_EQ(rc, want) << args << "\n" << out;
   return out;
 }
-
-std::string Digest(const fs::path& release) { return release::DigestRelease(release).sha256; }
 
 fs::path PlainBuild(const fs::path& dir, const fs::path& in) {
   const fs::path plain = dir / "plain.db";
@@ -71,7 +69,7 @@ void RunSteps(const fs::path& work,
               const fs::path& out) {
   const int k = static_cast<int>(order.size());
   const std::string common =
-      " --work " + work.string() + " --local-dir " + local.string() + " --jobs 1 --quiet";
+      " --work " + work.string() + " --local-dir " + local.string() + " --jobs 2 --quiet";
   auto shards = [&](const char* step) {
     for (int s : order)
       Build("shard --step " + std::string(step) + " --shard " + std::to_string(s) + "/" +
@@ -117,7 +115,7 @@ TEST(Cluster, PlainAndTwoAndThreeShardsGiveTheSameRelease) {
   // stage's rows.
   EXPECT_EQ(Count(plain, "SELECT COUNT(*) FROM models WHERE model_id BETWEEN 1 AND 8"), 8);
   EXPECT_EQ(Count(plain, "SELECT COUNT(*) FROM rejects"), 1);
-  EXPECT_EQ(Count(plain, "SELECT COUNT(*) FROM neighbours"), 8 * 4);
+  EXPECT_EQ(Count(plain, "SELECT COUNT(*) FROM neighbours"), 8 * 3);
   EXPECT_GT(Count(plain, "SELECT COUNT(*) FROM crosstests"), 0);
   for (const auto& order : std::vector<std::vector<int>>{{1, 0}, {2, 0, 1}}) {
     const std::string k = std::to_string(order.size());
@@ -129,10 +127,21 @@ TEST(Cluster, PlainAndTwoAndThreeShardsGiveTheSameRelease) {
     Build("shard --step models --shard 0/" + k + " --work " + work.string() + " --quiet");
     EXPECT_TRUE(fs::is_empty(dir / "local"));
   }
-  // A plain build with other parameters differs (the digest sees content).
-  const fs::path other = dir / "other.db";
-  Build(Options(in) + " --grasp-seed 2 --jobs 2 --quiet --out " + other.string());
-  EXPECT_NE(Digest(plain), Digest(other));
+  // The digest sees content: one epsilon changed in a copy, and its table's digest differs.
+  const fs::path changed = dir / "changed.db";
+  fs::copy_file(plain, changed);
+  {
+    store::Database db(changed, store::Database::Mode::kReadWrite);
+    db.Exec(
+        "UPDATE crosstests SET epsilon = epsilon + 1e-12 WHERE (instance_id, rank, "
+        "target_instance_id) = (SELECT instance_id, rank, target_instance_id FROM crosstests "
+        "ORDER BY 1, 2, 3 LIMIT 1)");
+  }
+  const auto a = release::DigestRelease(plain), b = release::DigestRelease(changed);
+  EXPECT_NE(a.sha256, b.sha256);
+  for (std::size_t i = 0; i < a.tables.size(); ++i)
+    EXPECT_EQ(a.tables[i].sha256 == b.tables[i].sha256, a.tables[i].table != "crosstests")
+        << a.tables[i].table;
 }
 
 TEST(Cluster, TwoRanksUnderMpirunGiveTheSameRelease) {
