@@ -14,6 +14,7 @@ report=$out/cluster_speedup.txt
 now() { date +%s.%N; }
 run_k() {
   local k=$1 work=$out/work$1 local_dir=$out/local$1
+  shift
   rm -rf "$work" "$local_dir" "$out/release$1.db"
   "$bin" plan --work "$work" --shards "$k" "$@" > /dev/null
   for step in models codebook bags pairs merge; do
@@ -35,9 +36,8 @@ run_k() {
   done
 }
 load_before=$(cut -d' ' -f1-3 /proc/loadavg)
-k1_opts=("$@")
-run_k 1 "${k1_opts[@]}"
-run_k 2 "${k1_opts[@]}"
+run_k 1 "$@"
+run_k 2 "$@"
 load_after=$(cut -d' ' -f1-3 /proc/loadavg)
 {
   echo "cores: $(nproc); load average before: $load_before; after: $load_after"

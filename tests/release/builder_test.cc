@@ -10,6 +10,7 @@
 #include <fstream>
 #include <thread>
 
+#include "builder_process.h"
 #include "capgrasp/store/release_store.h"
 #include "capgrasp/util/error.h"
 #include "release_content.h"
@@ -18,7 +19,9 @@
 namespace capgrasp {
 namespace {
 
-std::string BuildBinary() { return (testing::BinaryDir() / "builder/capgrasp-build").string(); }
+using testing::BuildBinary;
+using testing::CountRows;
+using testing::StartBuild;
 
 TEST(Builder, RejectsBadFilesWithReasonsAndBuildsTheRest) {
   const auto dir = testing::ScratchDir("in");
@@ -151,16 +154,6 @@ TEST(Builder, StagesRunOneAtATime) {
 }
 
 using testing::ReleaseContent;
-
-std::int64_t CountRows(const std::filesystem::path& path, const std::string& sql) {
-  try {
-    store::Database db(path, store::Database::Mode::kReadOnly);
-    auto st = db.Prepare(sql);
-    return st.Step() ? st.Int(0) : 0;
-  } catch (const std::exception&) {
-    return 0;  // not created yet
-  }
-}
 
 TEST(Builder, KilledBuildResumesToTheContentOfACleanBuild) {
   CAPGRASP_REQUIRE_SHARED_DATA("psb-subset/psb_subset_20class.cla");
@@ -363,39 +356,13 @@ void WriteEight(const std::filesystem::path& dir) {
   }
 }
 
-pid_t StartBuild(const std::vector<std::string>& args) {
-  const pid_t pid = fork();
-  if (pid == 0) {
-    std::vector<char*> argv;
-    const std::string bin = BuildBinary();
-    argv.push_back(const_cast<char*>(bin.c_str()));
-    for (const auto& a : args) argv.push_back(const_cast<char*>(a.c_str()));
-    argv.push_back(nullptr);
-    execv(bin.c_str(), argv.data());
-    _exit(127);
-  }
-  return pid;
-}
-
 // Starts the build and kills it (SIGKILL) once `stage` is marked done for some but not all of
 // the 8 models; returns how many were done then (-1: it finished first).
 int KillDuring(const std::vector<std::string>& args,
                const std::filesystem::path& db,
                const std::string& stage) {
-  const pid_t pid = StartBuild(args);
-  const std::string sql = "SELECT COUNT(*) FROM model_stages WHERE stage = '" + stage + "'";
-  const auto deadline = std::chrono::steady_clock::now() + std::chrono::minutes(3);
-  std::int64_t done = 0;
-  while (std::chrono::steady_clock::now() < deadline) {
-    done = CountRows(db, sql);
-    if (done >= 1) break;
-    std::this_thread::sleep_for(std::chrono::milliseconds(2));
-  }
-  kill(pid, SIGKILL);
-  int status = 0;
-  waitpid(pid, &status, 0);
-  if (!WIFSIGNALED(status)) return -1;
-  return static_cast<int>(CountRows(db, sql));
+  return testing::KillWhen(
+      args, db, "SELECT COUNT(*) FROM model_stages WHERE stage = '" + stage + "'");
 }
 
 TEST(Builder, KilledInGraspsNeighboursAndCrosstestsResumesToTheContentOfACleanBuild) {

@@ -15,6 +15,7 @@
 #include <map>
 #include <thread>
 
+#include "builder_process.h"
 #include "capgrasp/geometry/mesh.h"
 #include "capgrasp/release/digest.h"
 #include "capgrasp/store/sqlite.h"
@@ -27,7 +28,8 @@ namespace {
 
 namespace fs = std::filesystem;
 
-std::string BuildBinary() { return (testing::BinaryDir() / "builder/capgrasp-build").string(); }
+using testing::BuildBinary;
+using testing::CountRows;
 
 // 4 boxes, 4 cylinders and a file assimp cannot read, which sorts first (plan id 1 rejected).
 fs::path WriteInputs(const fs::path& dir) {
@@ -97,26 +99,16 @@ void ExpectSameRelease(const fs::path& a, const fs::path& b) {
   EXPECT_EQ(testing::RunCommand(BuildBinary() + " verify " + b.string(), &out), 0) << out;
 }
 
-std::int64_t Count(const fs::path& db, const std::string& sql) {
-  try {
-    store::Database d(db, store::Database::Mode::kReadOnly);
-    auto st = d.Prepare(sql);
-    return st.Step() ? st.Int(0) : 0;
-  } catch (const std::exception&) {
-    return 0;  // not created yet
-  }
-}
-
 TEST(Cluster, PlainAndTwoAndThreeShardsGiveTheSameRelease) {
   const auto dir = testing::ScratchDir("k23");
   const auto in = WriteInputs(dir);
   const auto plain = PlainBuild(dir, in);
   // The release the others must equal: 8 models numbered 1 to 8, 2 instances each, with every
   // stage's rows.
-  EXPECT_EQ(Count(plain, "SELECT COUNT(*) FROM models WHERE model_id BETWEEN 1 AND 8"), 8);
-  EXPECT_EQ(Count(plain, "SELECT COUNT(*) FROM rejects"), 1);
-  EXPECT_EQ(Count(plain, "SELECT COUNT(*) FROM neighbours"), 8 * 3);
-  EXPECT_GT(Count(plain, "SELECT COUNT(*) FROM crosstests"), 0);
+  EXPECT_EQ(CountRows(plain, "SELECT COUNT(*) FROM models WHERE model_id BETWEEN 1 AND 8"), 8);
+  EXPECT_EQ(CountRows(plain, "SELECT COUNT(*) FROM rejects"), 1);
+  EXPECT_EQ(CountRows(plain, "SELECT COUNT(*) FROM neighbours"), 8 * 3);
+  EXPECT_GT(CountRows(plain, "SELECT COUNT(*) FROM crosstests"), 0);
   for (const auto& order : std::vector<std::vector<int>>{{1, 0}, {2, 0, 1}}) {
     const std::string k = std::to_string(order.size());
     const fs::path work = dir / ("work" + k), out = dir / ("k" + k + ".db");
@@ -167,28 +159,7 @@ TEST(Cluster, TwoRanksUnderMpirunGiveTheSameRelease) {
   ExpectSameRelease(plain, out);
 }
 
-// Starts capgrasp-build with `args`, kills it (SIGKILL) once `sql` on `db` counts at least one
-// row; returns that count then (-1: it finished first).
-int KillWhen(const std::vector<std::string>& args, const fs::path& db, const std::string& sql) {
-  const pid_t pid = fork();
-  if (pid == 0) {
-    std::vector<char*> argv;
-    const std::string bin = BuildBinary();
-    argv.push_back(const_cast<char*>(bin.c_str()));
-    for (const auto& a : args) argv.push_back(const_cast<char*>(a.c_str()));
-    argv.push_back(nullptr);
-    execv(bin.c_str(), argv.data());
-    _exit(127);
-  }
-  const auto deadline = std::chrono::steady_clock::now() + std::chrono::minutes(2);
-  while (std::chrono::steady_clock::now() < deadline && Count(db, sql) < 1)
-    std::this_thread::sleep_for(std::chrono::milliseconds(2));
-  kill(pid, SIGKILL);
-  int status = 0;
-  waitpid(pid, &status, 0);
-  if (!WIFSIGNALED(status)) return -1;
-  return static_cast<int>(Count(db, sql));
-}
+using testing::KillWhen;
 
 TEST(Cluster, AKilledShardRerunAloneCompletesTheSameRelease) {
   const auto dir = testing::ScratchDir("kill");
@@ -213,7 +184,7 @@ TEST(Cluster, AKilledShardRerunAloneCompletesTheSameRelease) {
                                 models_local,
                                 "SELECT COUNT(*) FROM model_stages WHERE stage = 'features'");
   ASSERT_GE(featured, 0) << "the shard finished before it could be killed";
-  EXPECT_LT(Count(models_local, "SELECT COUNT(*) FROM model_stages WHERE stage = 'grasps'"), 4)
+  EXPECT_LT(CountRows(models_local, "SELECT COUNT(*) FROM model_stages WHERE stage = 'grasps'"), 4)
       << "killed too late";
   EXPECT_FALSE(fs::exists(work / "shards/models.1-of-2.db")) << "a killed shard published";
   // The codebook needs every shard's models: refused, naming the missing file.

@@ -11,6 +11,7 @@
 #include <regex>
 #include <sstream>
 
+#include "builder_process.h"
 #include "capgrasp/store/release_store.h"
 #include "release_content.h"
 #include "test_support.h"
@@ -18,7 +19,7 @@
 namespace capgrasp {
 namespace {
 
-std::string BuildBinary() { return (testing::BinaryDir() / "builder/capgrasp-build").string(); }
+using testing::BuildBinary;
 
 std::int64_t Query(const std::filesystem::path& db, const std::string& sql) {
   store::Database d(db, store::Database::Mode::kReadOnly);
