@@ -170,7 +170,8 @@ BuildReport PairsStep(const BuildOptions& options, const WorkPlan& plan, const W
   RequireFiles(bags, "pairs");
   const fs::path local = LocalFile(work, plan, "pairs." + ShardTag(work.shard));
   if (!fs::exists(local))
-    GatherForPairs(bags, work.shard, local, plan.parameters_json, plan.sources_json);
+    GatherForPairs(
+        bags, work.shard, options.neighbours, local, plan.parameters_json, plan.sources_json);
   auto report =
       RunBuild(StepOptions(options, plan, local, work.shard, {"neighbours", "crosstests"}));
   report.complete = StepComplete(report);

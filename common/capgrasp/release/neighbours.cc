@@ -3,7 +3,9 @@
 #include <algorithm>
 #include <cmath>
 
+#include "capgrasp/store/features_store.h"
 #include "capgrasp/util/error.h"
+#include "capgrasp/views/viewpoints.h"
 
 namespace capgrasp::release {
 
@@ -98,6 +100,18 @@ NeighbourAlignment AlignNeighbour(const align::AlignModel& model,
   out.residual_m = r.icp.rms_m;
   out.inlier_fraction = std::min(r.icp.inlier_fraction, 1.0);
   return out;
+}
+
+CandidateBags LoadCandidateBags(store::Database& db) {
+  CandidateBags c;
+  for (auto& [id, bags] : store::LoadAllViewBags(db)) {
+    if (bags.size() != static_cast<std::size_t>(kNumViews)) continue;
+    c.ids.push_back(id);
+    std::vector<Bag> by_view(kNumViews);
+    for (auto& b : bags) by_view.at(b.view_index) = std::move(b.bag);
+    c.bags.push_back(std::move(by_view));
+  }
+  return c;
 }
 
 }  // namespace capgrasp::release

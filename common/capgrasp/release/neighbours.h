@@ -15,6 +15,7 @@
 #include "capgrasp/align/aligner.h"
 #include "capgrasp/features/bag.h"
 #include "capgrasp/features/weighted_distance.h"
+#include "capgrasp/store/sqlite.h"
 
 namespace capgrasp::release {
 
@@ -54,6 +55,14 @@ class NeighbourIndex {
   std::unique_ptr<CapIndex> jaccard_;
   std::unique_ptr<WeightedCapIndex> weighted_;
 };
+
+// Every model of a release with its 60 view bags (ids ascending, bags by view index): the
+// neighbour candidates. Models with fewer bags (not bagged yet, or rejected) are left out.
+struct CandidateBags {
+  std::vector<std::int64_t> ids;
+  std::vector<std::vector<Bag>> bags;
+};
+CandidateBags LoadCandidateBags(store::Database& db);
 
 struct NeighbourAlignment {
   Eigen::Isometry3d transform = Eigen::Isometry3d::Identity();  // neighbour -> model

@@ -58,15 +58,9 @@ class NeighboursStage final : public PerModelStage {
         ThrowInvalid("neighbours: model " + std::to_string(id) +
                      " has no bags yet; run the bags stage first");
     // Every model with its 60 bags is a candidate.
-    std::vector<std::int64_t> candidates;
-    std::vector<std::vector<Bag>> candidate_bags;
-    for (auto& [id, bags] : store::LoadAllViewBags(release.db())) {
-      if (bags.size() != static_cast<std::size_t>(kNumViews)) continue;
-      candidates.push_back(id);
-      std::vector<Bag> by_view(kNumViews);
-      for (auto& b : bags) by_view.at(b.view_index) = std::move(b.bag);
-      candidate_bags.push_back(std::move(by_view));
-    }
+    CandidateBags all = LoadCandidateBags(release.db());
+    const std::vector<std::int64_t>& candidates = all.ids;
+    const std::vector<std::vector<Bag>>& candidate_bags = all.bags;
     const NeighbourIndex index(candidates, candidate_bags, options.neighbours);
     std::vector<std::int64_t> ids;  // models with bags and without neighbours
     for (auto id : ModelsToDo(context, *this))

@@ -7,6 +7,7 @@
 #include <set>
 
 #include "capgrasp/release/inspect.h"
+#include "capgrasp/release/neighbours.h"
 #include "capgrasp/release/per_model_stage.h"
 #include "capgrasp/store/neighbours_store.h"
 #include "capgrasp/store/release_meta.h"
@@ -206,6 +207,7 @@ void CopyWithCodebook(const fs::path& models_file,
 
 void GatherForPairs(const std::vector<fs::path>& bags_files,
                     const ShardSpec& shard,
+                    const NeighbourOptions& neighbours,
                     const fs::path& local,
                     const std::string& parameters_json,
                     const std::string& sources_json) {
@@ -215,17 +217,39 @@ void GatherForPairs(const std::vector<fs::path>& bags_files,
       std::to_string(shard.count) + " = " + std::to_string(shard.index) + ")";
   BuildThrough(local, [&](const fs::path& part) {
     auto release = FreshRelease(part, parameters_json, sources_json);
+    auto& db = release.db();
     for (const auto& f : bags_files)
-      CopyAll(release.db(),
+      CopyAll(db,
               f,
               {{"models"},
-               {"meshes"},
                {"model_instances"},
                {"model_stages"},
                {"rejects", "", false, true},
                {"views", "", false, false, {"image_png"}},
                {"view_bags"},
                {"grasps", own}});
+    // Meshes only of the shard's models and the models they name as neighbours (what the
+    // alignments and cross-tests load): the same lists the neighbours stage will compute.
+    std::set<std::int64_t> needed;
+    {
+      const CandidateBags all = LoadCandidateBags(db);
+      const NeighbourIndex index(all.ids, all.bags, neighbours);
+      for (const auto id : all.ids) {
+        if (!shard.Owns(id)) continue;
+        needed.insert(id);
+        for (const auto& m : index.Nearest(id)) needed.insert(m.model_id);
+      }
+    }
+    db.Exec("CREATE TEMP TABLE needed_meshes (model_id INTEGER PRIMARY KEY)");
+    {
+      store::Transaction tx(db);
+      auto ins = db.Prepare("INSERT INTO temp.needed_meshes VALUES (?1)");
+      for (const auto id : needed) ins.Bind(1, id).Run();
+      tx.Commit();
+    }
+    for (const auto& f : bags_files)
+      CopyAll(db, f, {{"meshes", "s.model_id IN (SELECT model_id FROM temp.needed_meshes)"}});
+    db.Exec("DROP TABLE temp.needed_meshes");
   });
 }
 

@@ -33,10 +33,12 @@ void CopyWithCodebook(const std::filesystem::path& models_file,
                       const std::filesystem::path& codebook_file,
                       const std::filesystem::path& local);
 // A fresh release file at `local` with what neighbours and cross-tests read: every shard's
-// models, meshes, instances, stage marks, rejects, view directions and bags, and the grasps of
-// `shard`'s models.
+// models, instances, stage marks, rejects, view directions and bags; the grasps of `shard`'s
+// models; the meshes of `shard`'s models and of the models they name as neighbours (by
+// `neighbours`, the release's options).
 void GatherForPairs(const std::vector<std::filesystem::path>& bags_files,
                     const ShardSpec& shard,
+                    const NeighbourOptions& neighbours,
                     const std::filesystem::path& local,
                     const std::string& parameters_json,
                     const std::string& sources_json);
