@@ -5,12 +5,15 @@
 # and the merge run once either way. Both releases must have the same digest.
 # Usage: bench/cluster_speedup.sh BUILD_DIR OUT_DIR BUILD_OPTIONS...   (--input ... etc.)
 # Writes OUT_DIR/cluster_speedup.txt: per step the wall seconds with 1 and 2 workers and their
-# ratio, the machine's load average before and after, and the two digests.
+# ratio, the machine's load average before and after; the CPU seconds of the per-model steps with
+# K = 1, with K = 2 in all and on the slowest worker (their ratio: the speed-up when each worker
+# has a core to itself, which a shared machine may not give); and the two digests.
 set -euo pipefail
 bin=$1/builder/capgrasp-build; out=$2; shift 2
 mkdir -p "$out"
 report=$out/cluster_speedup.txt
 : > "$out/times.txt"
+: > "$out/cpu.txt"
 now() { date +%s.%N; }
 run_k() {
   local k=$1 work=$out/work$1 local_dir=$out/local$1
@@ -26,7 +29,8 @@ run_k() {
       *)
         local pids=()
         for ((i = 0; i < k; i++)); do
-          "$bin" shard --step "$step" --shard "$i/$k" --work "$work" --local-dir "$local_dir" \
+          /usr/bin/time -f "$k $step $i %e %U %S" -a -o "$out/cpu.txt" \
+            "$bin" shard --step "$step" --shard "$i/$k" --work "$work" --local-dir "$local_dir" \
             --jobs 1 --quiet > "$out/$step.$i-of-$k.log" &
           pids+=($!)
         done
@@ -51,6 +55,21 @@ load_after=$(cut -d' ' -f1-3 /proc/loadavg)
   a=$(awk '$1 == 1 && ($2 == "models" || $2 == "bags" || $2 == "pairs") {t += $3} END {print t}' "$out/times.txt")
   b=$(awk '$1 == 2 && ($2 == "models" || $2 == "bags" || $2 == "pairs") {t += $3} END {print t}' "$out/times.txt")
   printf '%-9s %10.1f %10.1f %8.2f\n' per-model "$a" "$b" "$(awk -v a="$a" -v b="$b" 'BEGIN {print a / b}')"
+  # CPU seconds (user + sys) of the per-model steps: in all, and of the slowest worker, whose
+  # CPU bounds the wall time when each worker has a core of its own.
+  echo
+  printf '%-9s %12s %12s %14s %10s\n' step "CPU K=1" "CPU K=2 sum" "K=2 slowest" "bound"
+  for step in models bags pairs; do
+    awk -v s=$step '
+      $2 == s && $1 == 1 {a += $5 + $6}
+      $2 == s && $1 == 2 {b += $5 + $6; if ($5 + $6 > m) m = $5 + $6}
+      END {printf "%-9s %12.1f %12.1f %14.1f %10.2f\n", s, a, b, m, a / m}' "$out/cpu.txt"
+  done
+  awk '
+    $1 == 1 {a += $5 + $6}
+    $1 == 2 {b += $5 + $6; w[$3] += $5 + $6}
+    END {m = w[0] > w[1] ? w[0] : w[1];
+         printf "%-9s %12.1f %12.1f %14.1f %10.2f\n", "per-model", a, b, m, a / m}' "$out/cpu.txt"
   echo "digest K=1: $("$bin" digest "$out/release1.db" | tail -1)"
   echo "digest K=2: $("$bin" digest "$out/release2.db" | tail -1)"
 } > "$report"

@@ -96,7 +96,10 @@ int Step(const std::string& command, const std::vector<std::string>& argv) {
   } else if (args.Has("--shard")) {
     throw UsageError{command + ": runs once for every shard; --shard is not an option"};
   }
-  if (command == "merge" || command == "run") work.out = args.Required("--out");
+  if (command == "merge" || command == "run")
+    work.out = args.Required("--out");
+  else if (args.Has("--out"))
+    throw UsageError{command + ": --out is for merge and run (the release file)"};
   release::BuildReport report;
   if (command == "run") {
     report = release::RunWorkAll(options, plan, work);

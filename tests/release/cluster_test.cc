@@ -289,6 +289,8 @@ TEST(Cluster, PlansAndStepsRefuseWhatWouldMixReleases) {
   EXPECT_NE(refused.find("the plan has 2 shards"), std::string::npos) << refused;
   refused = Build("shard --step merge --shard 0/2 --work " + work.string(), 2);
   EXPECT_NE(refused.find("codebook and merge run once"), std::string::npos) << refused;
+  refused = Build("shard --step models --shard 0/2 --out x.db --work " + work.string(), 2);
+  EXPECT_NE(refused.find("--out is for merge and run"), std::string::npos) << refused;
   // A later step before its inputs: refused naming the missing file.
   refused = Build("shard --step bags --shard 0/2 --work " + work.string(), 1);
   EXPECT_NE(refused.find("models.0-of-2.db is missing"), std::string::npos) << refused;
