@@ -83,7 +83,9 @@ struct WorkOptions {
   std::filesystem::path work_dir;
   // Where shard files are built before they are moved into the work directory: a local disk.
   std::filesystem::path local_dir;
-  ShardSpec shard;  // per-shard steps; RunWorkAll: k = 0 also runs the rest
+  // This process's shard (count = the plan's K for every step, the once-only ones too);
+  // RunWorkAll: shard 0 also runs the codebook and the merge.
+  ShardSpec shard;
   std::optional<std::filesystem::path> out;  // the merge's release file
   double poll_seconds = 0.2;                 // RunWorkAll's barrier polling
 };
