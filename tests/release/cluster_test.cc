@@ -200,14 +200,18 @@ TEST(Cluster, AKilledShardRerunAloneCompletesTheSameRelease) {
   for (const char* k : {"0/2", "1/2"})
     Build("shard --step bags --shard " + std::string(k) + " --work " + work.string() +
           " --local-dir " + local.string() + " --quiet");
-  // Shard 0 killed in its pairs step once its neighbours are stored (its cross-tests under
-  // way), then rerun alone.
+  // Shard 0 killed in its pairs step once it has gathered every shard's bags (its local file
+  // appears whole), while it prepares and aligns its neighbours; then rerun alone.
   const fs::path pairs_local =
       local / ("capgrasp-" + plan.plan_id.substr(0, 12) + "-pairs.0-of-2.db");
-  const int paired = KillWhen(with({"shard", "--step", "pairs", "--shard", "0/2"}),
-                              pairs_local,
-                              "SELECT COUNT(*) FROM model_stages WHERE stage = 'neighbours'");
-  ASSERT_GE(paired, 0) << "the pairs step finished before it could be killed";
+  const int gathered = KillWhen(with({"shard", "--step", "pairs", "--shard", "0/2"}),
+                                pairs_local,
+                                "SELECT COUNT(*) FROM models");
+  ASSERT_GE(gathered, 0) << "the pairs step finished before it could be killed";
+  EXPECT_EQ(gathered, 8) << "the gathered file holds every shard's models";
+  EXPECT_LT(CountRows(pairs_local, "SELECT COUNT(*) FROM model_stages WHERE stage = 'crosstests'"),
+            4)
+      << "killed too late";
   ASSERT_FALSE(fs::exists(work / "shards/pairs.0-of-2.db")) << "killed too late";
   Build("shard --step pairs --shard 1/2 --work " + work.string() + " --local-dir " +
         local.string() + " --quiet");
