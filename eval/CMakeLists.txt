@@ -1,5 +1,12 @@
 # Accuracy experiments (thin binaries over capgrasp_common); runtime benchmarks live in bench/.
-capgrasp_add_tool(capgrasp-eval capgrasp-eval.cc alignment_eval.cc repair_eval.cc)
+capgrasp_add_tool(capgrasp-eval
+                  capgrasp-eval.cc
+                  alignment_eval.cc
+                  grasping_eval.cc
+                  grasping_report.cc
+                  grasping_summary.cc
+                  repair_eval.cc
+                  scan_sim.cc)
 
 # The alignment benchmark's Open3D baseline (FPFH + RANSAC + ICP): optional, built only when
 # Debian's libopen3d-dev is installed; nothing else depends on it.

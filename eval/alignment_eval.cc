@@ -39,6 +39,7 @@
 #include "capgrasp/util/strings.h"
 #include "capgrasp/views/sensor.h"
 #include "capgrasp/views/shaded_render.h"
+#include "scan_sim.h"
 
 namespace capgrasp::eval_cli {
 
@@ -117,46 +118,6 @@ struct Outcome {
   double rough_ms = 0, icp_ms = 0;
   double adds = 0, adds_rel = 0, rot_deg = -1;
 };
-
-Eigen::Isometry3d RandomPose(std::uint64_t seed) {
-  std::mt19937_64 rng(seed);
-  std::normal_distribution<double> g;
-  std::uniform_real_distribution<double> u(-0.05, 0.05);
-  Eigen::Quaterniond q(g(rng), g(rng), g(rng), g(rng));
-  q.normalize();
-  Eigen::Isometry3d p = Eigen::Isometry3d::Identity();
-  p.linear() = q.toRotationMatrix();
-  p.translation() = Eigen::Vector3d(u(rng), u(rng), u(rng));
-  return p;
-}
-
-Eigen::Vector3d RandomDirection(std::uint64_t seed) {
-  std::mt19937_64 rng(seed);
-  std::normal_distribution<double> g;
-  Eigen::Vector3d d(g(rng), g(rng), g(rng));
-  return d.norm() > 1e-9 ? Eigen::Vector3d(d.normalized()) : Eigen::Vector3d::UnitZ();
-}
-
-std::vector<DepthFrame> RenderScan(const EmbreeScene& scene,
-                                   const Eigen::Vector3d& target,
-                                   double radius,
-                                   const Eigen::Vector3d& centre,
-                                   SolidAngle omega,
-                                   std::uint64_t seed) {
-  const PinholeIntrinsics intrinsics;  // 640 x 480, fx = fy = 525
-  std::vector<DepthFrame> frames;
-  const auto dirs = RingCameraDirections(centre, omega);
-  for (std::size_t f = 0; f < dirs.size(); ++f) {
-    const std::uint64_t h = MixSeed(seed ^ (f << 4));
-    const double distance = std::max(0.5 + 0.5 * (h >> 11) * 0x1.0p-53, radius + 0.2);
-    const Eigen::Isometry3d pose = LookAt(target + distance * dirs[f], target);
-    SensorNoise noise;
-    noise.enabled = true;
-    noise.seed = h;
-    frames.push_back({RenderSensorView(scene, intrinsics, pose, noise, 1), intrinsics, pose});
-  }
-  return frames;
-}
 
 void Score(Outcome& o, const Scan& s, const Entry& e) {
   o.adds = align::AddSError(e.model, o.transform, s.truth, 8);
@@ -369,7 +330,7 @@ int RunAlignment(const std::vector<std::string>& argv) {
       posed.Transform(Eigen::Affine3d(pose.matrix()));
       const EmbreeScene scene(device, posed);
       const Eigen::Vector3d centre = RandomDirection(seed ^ 0x5EED);
-      const auto frames = RenderScan(
+      const auto frames = RenderRingScan(
           scene, pose * e.stats.sphere_center, e.stats.sphere_radius_m, centre, s.omega, seed);
       try {
         const auto t0 = Clock::now();

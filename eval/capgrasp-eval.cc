@@ -58,6 +58,7 @@
 #include "capgrasp/views/model_views.h"
 #include "capgrasp/views/sensor.h"
 #include "capgrasp/views/viewpoints.h"
+#include "grasping_eval.h"
 #include "repair_eval.h"
 
 namespace {
@@ -1383,7 +1384,7 @@ int RunRetrieval(const std::vector<std::string>& argv) {
   // Plot.
   std::vector<capgrasp::eval::PlotCurve> curves;
   for (const Record& r : records) {
-    capgrasp::eval::PlotCurve c{.label = CurveLabel(r), .recall = {}, .precision = {}};
+    capgrasp::eval::PlotCurve c{.label = CurveLabel(r), .recall = {}, .precision = {}, .error = {}};
     for (int j = 0; j < capgrasp::eval::kRecallLevels; ++j) {
       c.recall.push_back((j + 1) / 20.0);
       c.precision.push_back(r.result.micro.precision_at_recall[j]);
@@ -1406,8 +1407,8 @@ int main(int argc, char** argv) {
   std::vector<std::string> args(argv + 1, argv + argc);
   for (const std::string& a : args) {
     if (a == "--help" || a == "-h") {
-      std::cout << kUsage << capgrasp::eval_cli::kAlignmentUsage
-                << capgrasp::eval_cli::kRepairUsage;
+      std::cout << kUsage << capgrasp::eval_cli::kAlignmentUsage << capgrasp::eval_cli::kRepairUsage
+                << capgrasp::eval_cli::kGraspingUsage << capgrasp::eval_cli::kGraspingReportUsage;
       return 0;
     }
   }
@@ -1417,7 +1418,12 @@ int main(int argc, char** argv) {
     if (args[0] == "alignment")
       return capgrasp::eval_cli::RunAlignment({args.begin() + 1, args.end()});
     if (args[0] == "repair") return capgrasp::eval_cli::RunRepair({args.begin() + 1, args.end()});
-    throw UsageError{"unknown command '" + args[0] + "' (known: retrieval, alignment, repair)"};
+    if (args[0] == "grasping")
+      return capgrasp::eval_cli::RunGrasping({args.begin() + 1, args.end()});
+    if (args[0] == "grasping-report")
+      return capgrasp::eval_cli::RunGraspingReport({args.begin() + 1, args.end()});
+    throw UsageError{"unknown command '" + args[0] +
+                     "' (known: retrieval, alignment, repair, grasping, grasping-report)"};
   } catch (const UsageError& e) {
     std::cerr << "capgrasp-eval: " << e.message << "\n(see capgrasp-eval --help)\n";
     return 2;

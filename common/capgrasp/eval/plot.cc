@@ -118,6 +118,12 @@ void PlotOptions::Validate() const {
     ThrowInvalid("PlotOptions.width: " + std::to_string(width) + " outside [320, 4096]");
   if (height < 320 || height > 4096)
     ThrowInvalid("PlotOptions.height: " + std::to_string(height) + " outside [320, 4096]");
+  if (!std::isfinite(x_min) || !std::isfinite(x_max) || !(x_max > x_min))
+    ThrowInvalid("PlotOptions.x_min/x_max: need finite x_min < x_max");
+  if (x_ticks < 1 || x_ticks > 50)
+    ThrowInvalid("PlotOptions.x_ticks: " + std::to_string(x_ticks) + " outside [1, 50]");
+  if (x_decimals < 0 || x_decimals > 6)
+    ThrowInvalid("PlotOptions.x_decimals: " + std::to_string(x_decimals) + " outside [0, 6]");
 }
 
 cv::Mat DrawPrecisionRecall(std::span<const PlotCurve> curves, const PlotOptions& options) {
@@ -126,6 +132,12 @@ cv::Mat DrawPrecisionRecall(std::span<const PlotCurve> curves, const PlotOptions
     if (c.recall.size() != c.precision.size())
       ThrowInvalid("plot curve '" + c.label + "': " + std::to_string(c.recall.size()) +
                    " recall but " + std::to_string(c.precision.size()) + " precision values");
+    if (!c.error.empty() && c.error.size() != c.recall.size())
+      ThrowInvalid("plot curve '" + c.label + "': " + std::to_string(c.error.size()) +
+                   " error bars for " + std::to_string(c.recall.size()) + " points");
+    for (double e : c.error)
+      if (!std::isfinite(e) || e < 0)
+        ThrowInvalid("plot curve '" + c.label + "': an error bar is negative or not finite");
     for (std::size_t i = 0; i < c.recall.size(); ++i) {
       if (!std::isfinite(c.recall[i]) || !std::isfinite(c.precision[i]))
         ThrowInvalid("plot curve '" + c.label + "': point " + std::to_string(i) + " is not finite");
@@ -139,7 +151,7 @@ cv::Mat DrawPrecisionRecall(std::span<const PlotCurve> curves, const PlotOptions
   const int left = static_cast<int>(95 * u), right = w - static_cast<int>(30 * u);
   const int top = static_cast<int>(70 * u), bottom = h - static_cast<int>(80 * u);
   auto px = [&](double x, double y) {
-    x = std::clamp(x, 0.0, 1.0);
+    x = std::clamp((x - options.x_min) / (options.x_max - options.x_min), 0.0, 1.0);
     y = std::clamp(y, 0.0, 1.0);
     return cv::Point2d(left + x * (right - left), bottom - y * (bottom - top));
   };
@@ -149,18 +161,18 @@ cv::Mat DrawPrecisionRecall(std::span<const PlotCurve> curves, const PlotOptions
 
   // Grid and ticks.
   const cv::Scalar grid(225, 225, 225), axis(40, 40, 40);
-  for (int i = 0; i <= 10; ++i) {
-    const double v = i / 10.0;
-    cv::line(img, ipt(px(v, 0)), ipt(px(v, 1)), grid, 1, cv::LINE_AA);
-    cv::line(img, ipt(px(0, v)), ipt(px(1, v)), grid, 1, cv::LINE_AA);
-    char label[16];
-    std::snprintf(label, sizeof label, "%.1f", v);
+  const double x0 = options.x_min, x1 = options.x_max;
+  for (int i = 0; i <= options.x_ticks; ++i) {
+    const double xv = x0 + (x1 - x0) * i / options.x_ticks;
+    cv::line(img, ipt(px(xv, 0)), ipt(px(xv, 1)), grid, 1, cv::LINE_AA);
+    char xlabel[32];
+    std::snprintf(xlabel, sizeof xlabel, "%.*f", options.x_decimals, xv);
     int base = 0;
-    const cv::Size ts = cv::getTextSize(label, kFont, font * 0.9, text_thick, &base);
-    const cv::Point2d xb = px(v, 0), yl = px(0, v);
+    const cv::Size ts = cv::getTextSize(xlabel, kFont, font * 0.9, text_thick, &base);
+    const cv::Point2d xb = px(xv, 0);
     cv::line(img, ipt(xb), ipt(xb + cv::Point2d(0, 7 * u)), axis, text_thick, cv::LINE_AA);
     cv::putText(img,
-                label,
+                xlabel,
                 cv::Point(static_cast<int>(xb.x - ts.width / 2),
                           static_cast<int>(xb.y + 12 * u + ts.height)),
                 kFont,
@@ -168,6 +180,15 @@ cv::Mat DrawPrecisionRecall(std::span<const PlotCurve> curves, const PlotOptions
                 axis,
                 text_thick,
                 cv::LINE_AA);
+  }
+  for (int i = 0; i <= 10; ++i) {
+    const double v = i / 10.0;
+    cv::line(img, ipt(px(x0, v)), ipt(px(x1, v)), grid, 1, cv::LINE_AA);
+    char label[16];
+    std::snprintf(label, sizeof label, "%.1f", v);
+    int base = 0;
+    const cv::Size ts = cv::getTextSize(label, kFont, font * 0.9, text_thick, &base);
+    const cv::Point2d yl = px(x0, v);
     cv::line(img, ipt(yl), ipt(yl - cv::Point2d(7 * u, 0)), axis, text_thick, cv::LINE_AA);
     cv::putText(img,
                 label,
@@ -240,6 +261,14 @@ cv::Mat DrawPrecisionRecall(std::span<const PlotCurve> curves, const PlotOptions
       pts.push_back(px(curves[c].recall[i], curves[c].precision[i]));
     const cv::Scalar colour = kColours[c % kColours.size()];
     DrawDashed(img, pts, kDashes[c % kDashes.size()], colour, line_thick);
+    for (std::size_t i = 0; i < curves[c].error.size(); ++i) {
+      const double x = curves[c].recall[i], y = curves[c].precision[i], e = curves[c].error[i];
+      const cv::Point2d lo = px(x, y - e), hi = px(x, y + e);
+      const cv::Point2d cap(5 * u, 0);
+      cv::line(img, ipt(lo), ipt(hi), colour, std::max(1, line_thick / 2), cv::LINE_AA);
+      cv::line(img, ipt(lo - cap), ipt(lo + cap), colour, std::max(1, line_thick / 2), cv::LINE_AA);
+      cv::line(img, ipt(hi - cap), ipt(hi + cap), colour, std::max(1, line_thick / 2), cv::LINE_AA);
+    }
     const Marker m = static_cast<Marker>(c % 7);
     for (std::size_t i = 0; i < pts.size(); i += std::max<std::size_t>(1, pts.size() / 10))
       DrawMarker(img, pts[i], m, colour, marker_r);

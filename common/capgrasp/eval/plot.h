@@ -2,7 +2,8 @@
 // with ticks and a grid every 0.1, axis labels, a title, and a legend, one curve per method in
 // a distinct colour, dash pattern and marker (the patterns repeat after 8 curves, the colours
 // after 10, so any two of the first 8 curves differ in both). The legend goes to whichever
-// corner of the plot area the curves cross least. Pure functions; thread-safe.
+// corner of the plot area the curves cross least. The x axis may span another range with its
+// own ticks (Figure 3's n = 1..5), and curves may carry error bars. Pure functions; thread-safe.
 #pragma once
 
 #include <filesystem>
@@ -17,6 +18,7 @@ struct PlotCurve {
   std::string label;
   std::vector<double> recall;     // x, in [0, 1]
   std::vector<double> precision;  // y, in [0, 1]; same length as recall
+  std::vector<double> error;      // empty, or +- bars on y (standard deviations), same length
 };
 
 struct PlotOptions {
@@ -26,6 +28,10 @@ struct PlotOptions {
   std::string title = "Precision / recall";
   std::string x_label = "Recall";
   std::string y_label = "Precision";
+  // The x axis: [x_min, x_max] with x_ticks intervals, labels with x_decimals digits.
+  double x_min = 0.0, x_max = 1.0;
+  int x_ticks = 10;
+  int x_decimals = 1;
 
   // Throws Error(kInvalidInput) naming the bad field.
   void Validate() const;

@@ -106,7 +106,7 @@ std::string_view CrossTestSourceName(CrossTestSource source) {
   return source == CrossTestSource::kStored ? "stored" : "live";
 }
 std::string_view ScanCheckName(ScanCheck check) {
-  return check == ScanCheck::kDrop ? "drop" : "flag";
+  return check == ScanCheck::kDrop ? "drop" : check == ScanCheck::kFlag ? "flag" : "skip";
 }
 
 void PlanOptions::Validate() const {
@@ -120,6 +120,13 @@ void PlanOptions::Validate() const {
   if (scan_penetration_points < 1) bad("scan_penetration_points", "must be >= 1");
   if (!(pregrasp_backoff_m >= 0) || !std::isfinite(pregrasp_backoff_m))
     bad("pregrasp_backoff_m", "must be finite and >= 0");
+  if (neighbour_ids.size() > 64)
+    bad("neighbour_ids", "holds " + std::to_string(neighbour_ids.size()) + " models, at most 64");
+  for (std::size_t i = 0; i < neighbour_ids.size(); ++i)
+    for (std::size_t j = 0; j < i; ++j)
+      if (neighbour_ids[i] == neighbour_ids[j])
+        bad("neighbour_ids", "repeats model " + std::to_string(neighbour_ids[i]));
+  transfer.Validate();
   if (workspace) {
     if (!workspace->min_m.allFinite() || !workspace->max_m.allFinite())
       bad("workspace", "must be finite");
@@ -150,6 +157,18 @@ int ScanPointsInsideHand(const HandModel& hand,
         break;
       }
   return inside;
+}
+
+void CheckAgainstScan(const HandModel& hand,
+                      std::span<const Eigen::Vector3d> scan_points,
+                      const PlanOptions& options,
+                      RankedGrasp& g) {
+  g.scan_points_inside =
+      std::max(ScanPointsInsideHand(
+                   hand, g.palm_world, g.pregrasp_joints, scan_points, options.scan_penetration_m),
+               ScanPointsInsideHand(
+                   hand, g.palm_world, g.final_joints, scan_points, options.scan_penetration_m));
+  g.collides_with_scan = g.scan_points_inside >= options.scan_penetration_points;
 }
 
 PlanResult QueryGrasps(const GraspRelease& release,
@@ -191,7 +210,23 @@ PlanResult QueryGrasps(const GraspRelease& release,
 
   // 3. Nearest models.
   t = Clock::now();
-  const std::vector<CapMatch> matches = release.Index(q.omega).Search(q.cap, options.k);
+  std::vector<CapMatch> matches;
+  if (options.neighbour_ids.empty()) {
+    int exclude = -1;
+    if (options.exclude_model_id)
+      if (const ModelInfo* info = release.FindModel(*options.exclude_model_id))
+        exclude = static_cast<int>(info - release.models().data());
+    matches = release.Index(q.omega).Search(q.cap, options.k, exclude);
+  } else {
+    const std::vector<CapMatch> all = release.Index(q.omega).MatchAll(q.cap);
+    for (std::int64_t id : options.neighbour_ids) {
+      const ModelInfo* info = release.FindModel(id);
+      if (!info)
+        ThrowInvalid("plan options: neighbour_ids: model " + std::to_string(id) +
+                     " is not in the release");
+      matches.push_back(all[static_cast<std::size_t>(info - release.models().data())]);
+    }
+  }
   result.times.search_ms = MsSince(t);
 
   // 4. Prepared models, the scan as an alignment source, its size.
@@ -287,11 +322,12 @@ PlanResult QueryGrasps(const GraspRelease& release,
       for (std::size_t c = 0; c < chosen.size(); ++c) {
         if (chosen[c].model == own_model) continue;
         const Eigen::Isometry3d palm = result.neighbours[c].instance_from_world * cand.palm_world;
-        const AutoGraspResult r = simulators[c]->Run(palm, cand.stored->grasp.pregrasp_dofs);
+        const TransferResult r = ApproachToContact(
+            *simulators[c], palm, cand.stored->grasp.pregrasp_dofs, options.transfer);
         ++cand.tested;
-        if (!r.pregrasp_collides && r.quality.state == ClosureState::kClosed) {
+        if (!r.start_collides && r.result.quality.state == ClosureState::kClosed) {
           ++cand.closed;
-          cand.epsilon_sum += r.quality.epsilon;
+          cand.epsilon_sum += r.result.quality.epsilon;
           ++cand.epsilon_count;
         }
       }
@@ -326,12 +362,8 @@ PlanResult QueryGrasps(const GraspRelease& release,
     r.crosstest_closed = cand.closed;
     r.crosstest_tested = cand.tested;
     r.mean_epsilon = cand.MeanEpsilon();
-    r.scan_points_inside = std::max(
-        ScanPointsInsideHand(
-            hand, r.palm_world, r.pregrasp_joints, result.scan_points, options.scan_penetration_m),
-        ScanPointsInsideHand(
-            hand, r.palm_world, r.final_joints, result.scan_points, options.scan_penetration_m));
-    r.collides_with_scan = r.scan_points_inside >= options.scan_penetration_points;
+    if (options.scan_check != ScanCheck::kSkip)
+      CheckAgainstScan(hand, result.scan_points, options, r);
     if (r.collides_with_scan && options.scan_check == ScanCheck::kDrop) {
       ++result.dropped_by_scan_check;
       continue;

@@ -5,14 +5,16 @@
 //     then the query cap keeps the largest connected component. Images left empty are dropped;
 //     none left is Error(kInvalidInput).
 //  2. Query cap (query/scan_cap.h) with the release's options; its Omega, centre direction.
-//  3. The k nearest models by eq. 1 on the CapIndex of the scan's standard Omega.
+//  3. The k nearest models by eq. 1 on the CapIndex of the scan's standard Omega (or the
+//     caller's own neighbours).
 //  4. The scan's size (align/measures.h) picks, per neighbour, the two instances whose
 //     bounding radii bracket it (the two smallest or largest when outside the range).
 //  5. The scan aligned to each instance (align/aligner.h; the scan is scaled by 1 / scale and
 //     aligned to the model at scale 1, so the instance's pose is rigid: x_inst = R x + s t).
 //  6. Every stored grasp of every chosen instance carried into the scan's (world) frame.
 //  7. Cross-testing among the chosen neighbours (grasp-quality.md): each grasp from a neighbour
-//     run by the static analysis on every chosen instance of the other neighbours (live), or
+//     run by approach-to-contact and the static analysis (grasp/transfer.h, as the release's
+//     cross-tests) on every chosen instance of the other neighbours (live), or
 //     read from the release's stored cross-tests; ranked by closed count, ties by the mean
 //     epsilon of its closed results including its own.
 //  8. The top N, best first, each checked against the scan points: a grasp whose open or
@@ -31,6 +33,7 @@
 #include <vector>
 
 #include "capgrasp/align/aligner.h"
+#include "capgrasp/grasp/transfer.h"
 #include "capgrasp/plan/grasp_release.h"
 #include "capgrasp/query/scan_cap.h"
 #include "capgrasp/util/error.h"
@@ -60,8 +63,9 @@ struct ScanImage {
 
 enum class CrossTestSource { kStored = 0, kLive = 1 };
 std::string_view CrossTestSourceName(CrossTestSource source);  // "stored", "live"
-enum class ScanCheck { kDrop = 0, kFlag = 1 };
-std::string_view ScanCheckName(ScanCheck check);  // "drop", "flag"
+// kSkip: no check in the pipeline (the caller checks the grasps it uses, CheckAgainstScan).
+enum class ScanCheck { kDrop = 0, kFlag = 1, kSkip = 2 };
+std::string_view ScanCheckName(ScanCheck check);  // "drop", "flag", "skip"
 
 struct PlanOptions {
   int k = 3;       // nearest models, in [1, 64]
@@ -72,6 +76,14 @@ struct PlanOptions {
   double scan_penetration_m = 0.004;  // deeper than this inside a link: a collision (noise)
   int scan_penetration_points = 3;    // at least this many such points
   double pregrasp_backoff_m = 0.10;   // the pre-grasp pose: the palm this far back on the approach
+  // A model left out of the search (an evaluation's query object, a model known to be wrong).
+  std::optional<std::int64_t> exclude_model_id;
+  // When not empty, these models (release ids, at most 64, no repeats) replace the search: the
+  // caller knows the neighbours (an evaluation's exact database cap, a user who knows the
+  // object's kind); each is reported at its eq. 1 distance to the scan's cap, in the given order.
+  std::vector<std::int64_t> neighbour_ids;
+  // Live cross-tests: the approach-to-contact of the release's cross-tests (grasp/transfer.h).
+  TransferOptions transfer;
   // When set, the pipeline stops between stages once it is past (DeadlineError).
   std::optional<std::chrono::steady_clock::time_point> deadline;
   align::AlignOptions align;
@@ -144,5 +156,12 @@ int ScanPointsInsideHand(const HandModel& hand,
                          const Eigen::VectorXd& joint_values,
                          std::span<const Eigen::Vector3d> points,
                          double depth_m);
+
+// Step 8 on one grasp: sets g.scan_points_inside (the larger of the open and closed hand's
+// count) and g.collides_with_scan (at least options.scan_penetration_points of them).
+void CheckAgainstScan(const HandModel& hand,
+                      std::span<const Eigen::Vector3d> scan_points,
+                      const PlanOptions& options,
+                      RankedGrasp& g);
 
 }  // namespace capgrasp::plan
