@@ -112,6 +112,8 @@ int main(int argc, char** argv) {
   std::string db_path, out_path = "dynamics_bench.json";
   int limit = 0, per_model = 0;
   double shift_mm = 10.0;
+  std::vector<std::pair<std::string, double>> overrides;
+  double density_override = 0;  // > 0: density instead of the release's mass
   for (int i = 1; i < argc; ++i) {
     const std::string a = argv[i];
     auto value = [&]() -> std::string {
@@ -131,9 +133,18 @@ int main(int argc, char** argv) {
       per_model = std::stoi(value());
     } else if (a == "--shift-mm") {
       shift_mm = std::stod(value());
+    } else if (a == "--set") {
+      // A dynamic option for sensitivity runs: name=value (see the list below).
+      const std::string kv = value();
+      const auto eq = kv.find('=');
+      if (eq == std::string::npos) {
+        std::cerr << "--set: expected name=value, got '" << kv << "'\n";
+        return 2;
+      }
+      overrides.emplace_back(kv.substr(0, eq), std::stod(kv.substr(eq + 1)));
     } else {
       std::cerr << "usage: capgrasp_dynamics_bench --db RELEASE.db [--out FILE.json] [--limit N]"
-                   " [--shift-mm D] [--per-model N]\n";
+                   " [--shift-mm D] [--per-model N] [--set NAME=VALUE]...\n";
       return 2;
     }
   }
@@ -158,6 +169,38 @@ int main(int argc, char** argv) {
     static_options.quality.mu = mu;
     capgrasp::DynamicGraspOptions dynamic_options;
     dynamic_options.quality.mu = mu;
+    for (const auto& [name, v] : overrides) {
+      auto& o = dynamic_options;
+      if (name == "time_step_s")
+        o.time_step_s = v;
+      else if (name == "closing_speed_rad_s")
+        o.closing_speed_rad_s = v;
+      else if (name == "contact_speed_factor")
+        o.contact_speed_factor = v;
+      else if (name == "max_correcting_speed_m_s")
+        o.max_correcting_speed_m_s = v;
+      else if (name == "contact_erp")
+        o.contact_erp = v;
+      else if (name == "contact_cfm")
+        o.contact_cfm = v;
+      else if (name == "core_margin_m")
+        o.core_margin_m = v;
+      else if (name == "contact_skin_m")
+        o.contact_skin_m = v;
+      else if (name == "max_contacts_per_primitive")
+        o.max_contacts_per_primitive = static_cast<int>(v);
+      else if (name == "density_kg_m3")
+        density_override = v;
+      else if (name == "mu")
+        o.quality.mu = v;
+      else if (name == "quickstep")
+        o.solver = v != 0 ? capgrasp::DynamicSolver::kQuickStep : capgrasp::DynamicSolver::kExact;
+      else {
+        std::cerr << "--set: unknown option '" << name << "'\n";
+        return 2;
+      }
+    }
+    dynamic_options.Validate();
     Tally stored, shifted;
     nlohmann::ordered_json rescued = nlohmann::ordered_json::array();
     nlohmann::ordered_json rows = nlohmann::ordered_json::array();
@@ -181,6 +224,10 @@ int main(int argc, char** argv) {
         const capgrasp::GraspObject object(mesh);
         capgrasp::MassOptions mass_options;
         if (model.mass_kg && scale == 1.0) mass_options.mass_kg = model.mass_kg;
+        if (density_override > 0) {
+          mass_options.mass_kg.reset();
+          mass_options.density_kg_m3 = density_override;
+        }
         const capgrasp::MassProperties mass = capgrasp::ComputeMassProperties(mesh, mass_options);
         const capgrasp::GraspSimulator sim(hand, object, static_options);
         for (int variant = 0; variant < 2; ++variant) {

@@ -19,6 +19,10 @@ foreach(dir ${module_dirs})
         target_link_libraries(${target} PRIVATE capgrasp_server)
         add_dependencies(${target} capgrasp-serve capgrasp-query capgrasp-build capgrasp-render)
       endif()
+      if(module STREQUAL "eval")
+        # The grasp experiment's test builds a release and runs the real binary.
+        add_dependencies(${target} capgrasp-eval capgrasp-build)
+      endif()
       target_compile_definitions(${target} PRIVATE
         CAPGRASP_DEFAULT_SHARED_DATA="${CAPGRASP_DEFAULT_SHARED_DATA}"
         CAPGRASP_BINARY_DIR="${CMAKE_BINARY_DIR}"

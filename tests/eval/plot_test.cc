@@ -4,6 +4,7 @@
 #include <gtest/gtest.h>
 
 #include <opencv2/imgcodecs.hpp>
+#include <opencv2/imgproc.hpp>
 #include <vector>
 
 #include "capgrasp/util/error.h"
@@ -15,7 +16,8 @@ namespace {
 std::vector<PlotCurve> SomeCurves() {
   std::vector<PlotCurve> curves;
   for (int c = 0; c < 7; ++c) {
-    PlotCurve curve{.label = "curve " + std::to_string(c), .recall = {}, .precision = {}};
+    PlotCurve curve{
+        .label = "curve " + std::to_string(c), .recall = {}, .precision = {}, .error = {}};
     for (int j = 1; j <= 20; ++j) {
       curve.recall.push_back(j / 20.0);
       curve.precision.push_back(std::max(0.0, 1.0 - (0.1 + 0.1 * c) * j / 20.0 * (1 + c * 0.3)));
@@ -53,11 +55,49 @@ TEST(Plot, CurvesAreDrawnInColour) {
 }
 
 TEST(Plot, RejectsBadInput) {
-  std::vector<PlotCurve> bad = {{.label = "x", .recall = {0.1, 0.2}, .precision = {1.0}}};
+  std::vector<PlotCurve> bad = {
+      {.label = "x", .recall = {0.1, 0.2}, .precision = {1.0}, .error = {}}};
   EXPECT_THROW(DrawPrecisionRecall(bad), Error);
   EXPECT_THROW(DrawPrecisionRecall(SomeCurves(), {.width = 10}), Error);
   const auto curves = SomeCurves();
   EXPECT_THROW(WritePrecisionRecallPng("/nonexistent-dir/x/pr.png", curves), Error);
+  PlotOptions range;
+  range.x_min = 5;
+  range.x_max = 1;
+  EXPECT_THROW(DrawPrecisionRecall(curves, range), Error);
+  std::vector<PlotCurve> bars = {
+      {.label = "n", .recall = {1, 2}, .precision = {0.5, 0.6}, .error = {0.1}}};
+  EXPECT_THROW(DrawPrecisionRecall(bars), Error);  // one bar for two points
+  bars[0].error = {0.1, -0.1};
+  EXPECT_THROW(DrawPrecisionRecall(bars), Error);
+}
+
+TEST(Plot, DrawsAnotherXRangeWithErrorBars) {
+  // Figure 3's axes: n = 1..5; a flat curve at 0.5 with bars of +-0.2 spans y 0.3 to 0.7.
+  PlotOptions o;
+  o.x_min = 1;
+  o.x_max = 5;
+  o.x_ticks = 4;
+  o.x_decimals = 0;
+  std::vector<PlotCurve> curves = {{.label = "static",
+                                    .recall = {1, 2, 3, 4, 5},
+                                    .precision = {0.5, 0.5, 0.5, 0.5, 0.5},
+                                    .error = {0.2, 0.2, 0.2, 0.2, 0.2}}};
+  const cv::Mat with = DrawPrecisionRecall(curves, o);
+  curves[0].error.clear();
+  const cv::Mat without = DrawPrecisionRecall(curves, o);
+  ASSERT_EQ(with.size(), without.size());
+  cv::Mat diff;
+  cv::absdiff(with, without, diff);
+  cv::cvtColor(diff, diff, cv::COLOR_BGR2GRAY);
+  // The bars differ from the plain curve only above and below it, around x = 1..5.
+  std::vector<cv::Point> changed;
+  cv::findNonZero(diff > 40, changed);
+  ASSERT_GT(changed.size(), 100u);
+  const cv::Rect box = cv::boundingRect(changed);
+  const double plot_h = with.rows - (70 + 80) * (std::min(with.cols, with.rows) / 720.0);
+  EXPECT_GT(box.height, 0.3 * plot_h);  // 0.4 of the axis, less antialiasing
+  EXPECT_LT(box.height, 0.5 * plot_h);
 }
 
 }  // namespace

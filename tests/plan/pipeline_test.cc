@@ -46,6 +46,20 @@ TEST(PlanOptions, RejectsBadFields) {
   o = {};
   o.scan_penetration_m = std::nan("");
   EXPECT_THROW(o.Validate(), Error);
+  o = {};
+  o.neighbour_ids = {4, 7, 4};
+  try {
+    o.Validate();
+    FAIL() << "a repeated neighbour was accepted";
+  } catch (const Error& e) {
+    EXPECT_NE(std::string(e.what()).find("repeats model 4"), std::string::npos) << e.what();
+  }
+  o.neighbour_ids.assign(65, 0);
+  for (int i = 0; i < 65; ++i) o.neighbour_ids[i] = i;
+  EXPECT_THROW(o.Validate(), Error);
+  o = {};
+  o.transfer.backoff_m = -1;
+  EXPECT_THROW(o.Validate(), Error);
 }
 
 TEST(QueryOptionsForRelease, ReadsTheRecordedParameters) {
