@@ -44,8 +44,9 @@ namespace capgrasp::eval_cli {
 const char* const kGraspingUsage = R"(
   capgrasp-eval grasping --db RELEASE --json OUT.json --plot OUT.png [--models N]
                          [--view-sets N] [--scale S] [--candidates N] [--ablations LIST]
-                         [--dynamic main|all|none] [--keep-own-model] [--memory-mib M]
-                         [--jobs N] [--quiet]
+                         [--ablation-view-sets N] [--dynamic main|all|none]
+                         [--dynamic-time-step S] [--keep-own-model] [--retest-dynamic RUN.json]
+                         [--memory-mib M] [--jobs N] [--quiet]
 
 The seed paper's grasp experiment (section IV, Figure 3). Every model of the release (the first
 N with --models), at its instance of scale S (default 1.0) as the true object, in a seeded
@@ -69,7 +70,11 @@ query), exact (neighbours from the model's own stored database cap at Omega = pi
 lattice view nearest the scan's centre, searched by eq. 1: what retrieval from the scan
 costs), omega0 and omega-pi3 (scans of one camera, and of pi/3); none for none. Static and
 static-direct analysis for every variant; dynamic for the main one (--dynamic main), every one
-(all) or none. --keep-own-model (a diagnostic): the model stays searchable.
+(all) or none; --dynamic-time-step: its ODE step (default the paper's 2.5 ms). The costly
+ablations (k5, live, exact, omega0, omega-pi3: pipeline runs of their own) run on the first
+--ablation-view-sets view sets (default 2). --keep-own-model (a diagnostic): the model stays
+searchable. --retest-dynamic RUN.json: no queries; the dynamic tests of RUN's candidates run
+again from the same approach poses, everything else kept (give RUN's --models).
 
 Output: a table on stdout (variant, analysis, share of models grasped within the first
 n = 1..5 candidates, mean over view sets, and the standard deviation between view sets), the
@@ -207,7 +212,7 @@ void RunDynamic(const Truth& truth,
                 bool start_collides,
                 const Eigen::Isometry3d& closing_pose,
                 const Eigen::VectorXd& pregrasp_dofs,
-                double mu,
+                const DynamicGraspOptions& options,
                 Tested& t) {
   t.dynamic_run = true;
   if (start_collides) {  // the approach found the hand in collision: nothing to close
@@ -217,10 +222,9 @@ void RunDynamic(const Truth& truth,
     t.dynamic_ok = false;
     return;
   }
-  DynamicGraspOptions o;
-  o.quality.mu = mu;
   const auto t0 = Clock::now();
-  t.dynamic = RunDynamicGrasp(hand, *truth.object, *truth.mass, closing_pose, pregrasp_dofs, o);
+  t.dynamic =
+      RunDynamicGrasp(hand, *truth.object, *truth.mass, closing_pose, pregrasp_dofs, options);
   t.dynamic_seconds = Since(t0);
   t.dynamic_ok = t.dynamic.outcome == DynamicOutcome::kForceClosure ||
                  t.dynamic.outcome == DynamicOutcome::kWeak;
@@ -231,7 +235,7 @@ Tested TestOnTruth(const Truth& truth,
                    const plan::RankedGrasp& g,
                    const Eigen::Isometry3d& pose,
                    bool dynamic,
-                   double mu) {
+                   const DynamicGraspOptions& dynamic_options) {
   Tested t;
   const Eigen::Isometry3d palm = pose.inverse() * g.palm_world;  // object frame
   t.palm_object = palm;
@@ -242,8 +246,13 @@ Tested TestOnTruth(const Truth& truth,
   t.direct_ok = !direct.start_collides && direct.result.quality.state == ClosureState::kClosed;
   t.direct_epsilon = t.direct_ok ? direct.result.quality.epsilon : 0;
   if (dynamic && truth.mass)
-    RunDynamic(
-        truth, hand, t.approach.start_collides, t.approach.closing_pose, g.pregrasp_dofs, mu, t);
+    RunDynamic(truth,
+               hand,
+               t.approach.start_collides,
+               t.approach.closing_pose,
+               g.pregrasp_dofs,
+               dynamic_options,
+               t);
   return t;
 }
 
@@ -458,6 +467,7 @@ void RetestDynamic(const fs::path& from,
                    const plan::GraspRelease& release,
                    const std::vector<Truth>& truths,
                    const HandModel& hand,
+                   const DynamicGraspOptions& dynamic_options,
                    int jobs,
                    bool quiet,
                    const fs::path& json_path,
@@ -476,7 +486,6 @@ void RetestDynamic(const fs::path& from,
   std::map<std::int64_t, const Truth*> by_id;
   for (const Truth& t : truths) by_id[t.model_id] = &t;
   Json& queries = out.at("queries");
-  const double mu = release.summary().mu;
   const auto t0 = Clock::now();
   std::vector<double> seconds;
   std::mutex mutex;
@@ -501,7 +510,7 @@ void RetestDynamic(const fs::path& from,
             c.at("static").at("start_collides").get<bool>(),
             PoseFromJson(c.at("closing_pose")),
             Eigen::Map<const Eigen::VectorXd>(dofs.data(), static_cast<Eigen::Index>(dofs.size())),
-            mu,
+            dynamic_options,
             t);
         c["dynamic"] = DynamicJson(t);
         if (t.dynamic.steps > 0) {
@@ -515,6 +524,7 @@ void RetestDynamic(const fs::path& from,
   progress.Finish();
   out["times"]["dynamic_test_seconds_median"] = Median(seconds);
   out["dynamic_retest"] = {{"from", from.string()}, {"wall_seconds", Since(t0)}};
+  out["dynamic_time_step_s"] = dynamic_options.time_step_s;
   WriteOutputs(out, json_path, plot_path);
 }
 
@@ -534,6 +544,7 @@ int RunGrasping(const std::vector<std::string>& argv) {
                                      "--memory-mib",
                                      "--ablation-view-sets",
                                      "--retest-dynamic",
+                                     "--dynamic-time-step",
                                      "--jobs"},
                                     {"--quiet", "--keep-own-model"});
   const fs::path db_path = args.Required("--db");
@@ -561,6 +572,13 @@ int RunGrasping(const std::vector<std::string>& argv) {
     scale = std::strtod(s->c_str(), &end);
     if (s->empty() || *end != '\0' || !(scale > 0))
       throw UsageError{"--scale: expected a positive number, got '" + *s + "'"};
+  }
+  double time_step = DynamicGraspOptions{}.time_step_s;
+  if (auto s = args.Get("--dynamic-time-step")) {
+    char* end = nullptr;
+    time_step = std::strtod(s->c_str(), &end);
+    if (s->empty() || *end != '\0' || !(time_step > 0) || time_step > 0.05)
+      throw UsageError{"--dynamic-time-step: expected seconds in (0, 0.05], got '" + *s + "'"};
   }
   std::string dynamic_mode = args.Get("--dynamic").value_or("main");
   if (dynamic_mode != "main" && dynamic_mode != "all" && dynamic_mode != "none")
@@ -594,9 +612,13 @@ int RunGrasping(const std::vector<std::string>& argv) {
   const double mu = release.summary().mu;
   const HandModel& hand = release.hand();
 
+  DynamicGraspOptions dynamic_options;
+  dynamic_options.quality.mu = mu;
+  dynamic_options.time_step_s = time_step;
+  dynamic_options.Validate();
   std::vector<Truth> truths = PrepareTruths(release, cache, max_models, scale, jobs, quiet);
   if (auto from = args.Get("--retest-dynamic")) {
-    RetestDynamic(*from, release, truths, hand, jobs, quiet, json_path, plot_path);
+    RetestDynamic(*from, release, truths, hand, dynamic_options, jobs, quiet, json_path, plot_path);
     return 0;
   }
 
@@ -684,7 +706,8 @@ int RunGrasping(const std::vector<std::string>& argv) {
         for (int i : q.chosen.back()) {
           auto it = rr.tests.find(i);
           if (it != rr.tests.end() && (it->second.dynamic_run || !dynamic || !truth.mass)) continue;
-          rr.tests[i] = TestOnTruth(truth, hand, rr.plan.grasps[i], q.pose, dynamic, mu);
+          rr.tests[i] =
+              TestOnTruth(truth, hand, rr.plan.grasps[i], q.pose, dynamic, dynamic_options);
         }
       }
       q.test_seconds = Since(t1);
@@ -704,6 +727,7 @@ int RunGrasping(const std::vector<std::string>& argv) {
   out["candidates"] = count;
   out["own_model"] = keep_own ? "kept" : "left out";
   out["dynamic"] = dynamic_mode;
+  out["dynamic_time_step_s"] = dynamic_options.time_step_s;
   out["ablations"] = ablations;
   out["failed_queries"] = failed_queries.load();
   int no_mass = 0;
