@@ -413,7 +413,7 @@ void WriteOutputs(Json& out, const fs::path& json_path, const fs::path& plot_pat
   if (!file) ThrowIo("cannot write " + json_path.string());
   WriteFigure3Png(plot_path,
                   records,
-                  out["release_id"].get<std::string>(),
+                  fs::path(out["release"].get<std::string>()).stem().string(),
                   out["models"].get<std::size_t>(),
                   out["view_sets"].get<int>());
 }

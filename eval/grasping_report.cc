@@ -24,9 +24,9 @@ Writes a Markdown page from capgrasp-eval grasping runs: the main variant (cross
 3 neighbours, stored cross-tests, scans at pi) beside the paper's Figure 3 (static 77% and
 dynamic 83% of models grasped within the first 2 candidates, 90% within 4), the ablation table
 (every variant's static and, where run, dynamic share within the first 1, 2 and 4 candidates)
-and each run's facts. --labels names the runs (one per input); --plots adds each run's PNG
-(paths as the page should link them, relative to it); --command (repeatable) quotes the
-commands that produced the inputs.
+and each run's facts. --labels names the runs (one per input); --plots writes each run's plot
+like the paper's Figure 3 (paths relative to the page, which links them); --command
+(repeatable) quotes the commands that produced the inputs.
 )";
 
 namespace {
@@ -117,6 +117,14 @@ int RunGraspingReport(const std::vector<std::string>& argv) {
         md << " |\n";
       }
   md << "\n";
+  for (std::size_t i = 0; i < plots.size(); ++i) {
+    const fs::path png = markdown.parent_path() / plots[i];
+    WriteFigure3Png(png,
+                    runs[i].records,
+                    runs[i].label,
+                    runs[i].json.value("models", std::size_t{0}),
+                    runs[i].json.value("view_sets", 0));
+  }
   for (std::size_t i = 0; i < plots.size(); ++i)
     md << "![" << runs[i].label << ": grasped within the first n candidates](" << plots[i]
        << ")\n\n";

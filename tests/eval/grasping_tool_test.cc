@@ -114,7 +114,7 @@ TEST_F(GraspingTool, OwnModelKeptIsFoundAndGraspedLeftOutNeverAppears) {
   // The report: the paper's figures beside the run's.
   ASSERT_EQ(
       RunCommand(Tool().string() + " grasping-report --inputs " + (dir / "out.json").string() +
-                     " --labels small --markdown " + (dir / "report.md").string(),
+                     " --labels small --plots small.png --markdown " + (dir / "report.md").string(),
                  &log),
       0)
       << log;
@@ -123,6 +123,8 @@ TEST_F(GraspingTool, OwnModelKeptIsFoundAndGraspedLeftOutNeverAppears) {
   EXPECT_NE(text.find("| paper (CGDB, 1,814 models) | static |  | 0.770 |"), std::string::npos)
       << text;
   EXPECT_NE(text.find("| small | static |"), std::string::npos) << text;
+  EXPECT_NE(text.find("(small.png)"), std::string::npos) << text;
+  EXPECT_FALSE(cv::imread((dir / "small.png").string()).empty());
 }
 
 TEST_F(GraspingTool, RefusesBadFlagsNamingThem) {
