@@ -154,8 +154,8 @@ int RunGraspingReport(const std::vector<std::string>& argv) {
 
   md << "## Runs\n\n";
   md << "| run | models | view sets | failed queries | no dynamics | nearest of the same class | "
-        "median s / query | median plan ms | median dynamic s | wall s | jobs |\n";
-  md << "|---|---|---|---|---|---|---|---|---|---|---|\n";
+        "median s / query | median plan ms | dynamic step ms | median dynamic s | wall s | jobs |\n";
+  md << "|---|---|---|---|---|---|---|---|---|---|---|---|\n";
   for (const RunDoc& d : runs) {
     const Json& j = d.json;
     auto num = [&](const Json& v, int digits) {
@@ -170,6 +170,9 @@ int RunGraspingReport(const std::vector<std::string>& argv) {
        << " | " << (same >= 0 ? Share(same) : std::string("-")) << " | "
        << num(j["times"]["query_seconds_median"], 2) << " | "
        << num(j["times"]["main_plan_ms_median"], 0) << " | "
+       << (j.contains("dynamic_time_step_s") ? num(j["dynamic_time_step_s"].get<double>() * 1000, 1)
+                                             : std::string("2.5"))
+       << " | "
        << num(j["times"]["dynamic_test_seconds_median"], 3) << " | " << num(j["wall_seconds"], 0)
        << " | " << j.value("jobs", 0) << " |\n";
   }
