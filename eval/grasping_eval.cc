@@ -66,7 +66,7 @@ approach).
 Ablations on the same scans (--ablations, comma-separated; default all): own-epsilon (the
 candidates ordered by their stored grasp's own epsilon), random (a seeded random order), k1 and
 k5 (1 or 5 nearest models), live (cross-tests simulated among the chosen neighbours for this
-query), exact (neighbours from the model's own stored database cap at Omega = pi around the
+query, by approach-to-contact), exact (neighbours from the model's own stored database cap at Omega = pi around the
 lattice view nearest the scan's centre, searched by eq. 1: what retrieval from the scan
 costs), omega0 and omega-pi3 (scans of one camera, and of pi/3); none for none. Static and
 static-direct analysis for every variant; dynamic for the main one (--dynamic main), every one
@@ -667,7 +667,10 @@ int RunGrasping(const std::vector<std::string>& argv) {
         plan::PlanOptions o = base;
         SolidAngle omega = SolidAngle::kPi;
         o.k = r == kMain && run_k5 && q.view_set < ablation_sets ? 5 : 3;
-        if (r == kLive) o.crosstest = plan::CrossTestSource::kLive;
+        if (r == kLive) {
+          o.crosstest = plan::CrossTestSource::kLive;
+          o.live_approach = true;  // as the stored cross-tests and the tests on the truth
+        }
         if (r == kOmega0) omega = SolidAngle::k0;
         if (r == kOmegaPi3) omega = SolidAngle::kPiOver3;
         if (r == kExact) {

@@ -149,12 +149,14 @@ int RunGraspingReport(const std::vector<std::string>& argv) {
   md << "\nVariants: cross-test (the default: stored cross-test ranking, k = 3), own-epsilon "
         "(ordered by the source grasp's own epsilon), random (a seeded random order), k=1 / "
         "k=5 (nearest models), live cross-test (simulated among the chosen neighbours for the "
-        "query), exact database cap (neighbours from the model's own stored cap at pi: what "
+        "query, by approach-to-contact), exact database cap (neighbours from the model's own "
+        "stored cap at pi: what "
         "retrieval from the scan costs), Omega 0 / pi/3 (scans of one camera / of pi/3).\n\n";
 
   md << "## Runs\n\n";
   md << "| run | models | view sets | failed queries | no dynamics | nearest of the same class | "
-        "median s / query | median plan ms | dynamic step ms | median dynamic s | wall s | jobs |\n";
+        "median s / query | median plan ms | dynamic step ms | median dynamic s | wall s | jobs "
+        "|\n";
   md << "|---|---|---|---|---|---|---|---|---|---|---|---|\n";
   for (const RunDoc& d : runs) {
     const Json& j = d.json;
@@ -172,9 +174,8 @@ int RunGraspingReport(const std::vector<std::string>& argv) {
        << num(j["times"]["main_plan_ms_median"], 0) << " | "
        << (j.contains("dynamic_time_step_s") ? num(j["dynamic_time_step_s"].get<double>() * 1000, 1)
                                              : std::string("2.5"))
-       << " | "
-       << num(j["times"]["dynamic_test_seconds_median"], 3) << " | " << num(j["wall_seconds"], 0)
-       << " | " << j.value("jobs", 0) << " |\n";
+       << " | " << num(j["times"]["dynamic_test_seconds_median"], 3) << " | "
+       << num(j["wall_seconds"], 0) << " | " << j.value("jobs", 0) << " |\n";
   }
   const std::vector<std::string> commands = args.All("--command");
   if (!commands.empty()) {

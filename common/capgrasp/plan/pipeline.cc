@@ -322,8 +322,11 @@ PlanResult QueryGrasps(const GraspRelease& release,
       for (std::size_t c = 0; c < chosen.size(); ++c) {
         if (chosen[c].model == own_model) continue;
         const Eigen::Isometry3d palm = result.neighbours[c].instance_from_world * cand.palm_world;
-        const TransferResult r = ApproachToContact(
-            *simulators[c], palm, cand.stored->grasp.pregrasp_dofs, options.transfer);
+        const TransferResult r =
+            options.live_approach
+                ? ApproachToContact(
+                      *simulators[c], palm, cand.stored->grasp.pregrasp_dofs, options.transfer)
+                : DirectTest(*simulators[c], palm, cand.stored->grasp.pregrasp_dofs);
         ++cand.tested;
         if (!r.start_collides && r.result.quality.state == ClosureState::kClosed) {
           ++cand.closed;

@@ -13,8 +13,9 @@
 //     aligned to the model at scale 1, so the instance's pose is rigid: x_inst = R x + s t).
 //  6. Every stored grasp of every chosen instance carried into the scan's (world) frame.
 //  7. Cross-testing among the chosen neighbours (grasp-quality.md): each grasp from a neighbour
-//     run by approach-to-contact and the static analysis (grasp/transfer.h, as the release's
-//     cross-tests) on every chosen instance of the other neighbours (live), or
+//     run by the static analysis (at the carried pose, or after approach-to-contact as the
+//     release's cross-tests: live_approach) on every chosen instance of the other neighbours
+//     (live), or
 //     read from the release's stored cross-tests; ranked by closed count, ties by the mean
 //     epsilon of its closed results including its own.
 //  8. The top N, best first, each checked against the scan points: a grasp whose open or
@@ -82,7 +83,9 @@ struct PlanOptions {
   // caller knows the neighbours (an evaluation's exact database cap, a user who knows the
   // object's kind); each is reported at its eq. 1 distance to the scan's cap, in the given order.
   std::vector<std::int64_t> neighbour_ids;
-  // Live cross-tests: the approach-to-contact of the release's cross-tests (grasp/transfer.h).
+  // Live cross-tests: the static analysis at the carried pose (the direct test, false), or
+  // approach-to-contact first as the release's stored cross-tests were (true, `transfer`).
+  bool live_approach = false;
   TransferOptions transfer;
   // When set, the pipeline stops between stages once it is past (DeadlineError).
   std::optional<std::chrono::steady_clock::time_point> deadline;
