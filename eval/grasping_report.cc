@@ -175,7 +175,10 @@ int RunGraspingReport(const std::vector<std::string>& argv) {
        << (j.contains("dynamic_time_step_s") ? num(j["dynamic_time_step_s"].get<double>() * 1000, 1)
                                              : std::string("2.5"))
        << " | " << num(j["times"]["dynamic_test_seconds_median"], 3) << " | "
-       << num(j["wall_seconds"], 0) << " | " << j.value("jobs", 0) << " |\n";
+       << (j.contains("dynamic_retest")
+               ? "dynamic re-test " + num(j["dynamic_retest"]["wall_seconds"], 0)
+               : num(j["wall_seconds"], 0))
+       << " | " << j.value("jobs", 0) << " |\n";
   }
   const std::vector<std::string> commands = args.All("--command");
   if (!commands.empty()) {
