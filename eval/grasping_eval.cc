@@ -284,7 +284,7 @@ Eigen::Isometry3d PoseFromJson(const Json& m) {
   return p;
 }
 
-Json RunJson(const RunResult& r, const plan::GraspRelease& release) {
+Json RunJson(const RunResult& r) {
   Json j;
   if (!r.error.empty()) {
     j["error"] = r.error;
@@ -339,7 +339,6 @@ Json RunJson(const RunResult& r, const plan::GraspRelease& release) {
     if (t.dynamic_run) c["dynamic"] = DynamicJson(t);
     j["tested"].push_back(c);
   }
-  (void)release;
   return j;
 }
 
@@ -774,7 +773,7 @@ int RunGrasping(const std::vector<std::string>& argv) {
               {"test_seconds", q.test_seconds},
               {"dynamics", truths[q.model].mass.has_value()}};
     for (int r = 0; r < kNumRuns; ++r)
-      if (q.runs[r].ran) j["runs"][kRunNames[r]] = RunJson(q.runs[r], release);
+      if (q.runs[r].ran) j["runs"][kRunNames[r]] = RunJson(q.runs[r]);
     for (std::size_t v = 0; v < Variants().size(); ++v)
       if (enabled(Variants()[v])) j["chosen"][Variants()[v].name] = q.chosen[v];
     out["queries"].push_back(j);
