@@ -106,6 +106,7 @@ struct HttpServer::Impl {
   ServerOptions options;
   httplib::Server http;
   Metrics metrics;
+  ThreadPool plan_pool;
   std::atomic<bool> ready{false};
   struct Compiled {
     const Route* route;
@@ -114,7 +115,7 @@ struct HttpServer::Impl {
   std::vector<Compiled> routes;
 
   Impl(const plan::GraspRelease& r, plan::ModelCache& c, ServerOptions o)
-      : release(r), cache(c), options(std::move(o)) {}
+      : release(r), cache(c), options(std::move(o)), plan_pool(options.plan_threads) {}
 
   const Route* Match(const std::string& path,
                      const std::string& method,
@@ -206,8 +207,11 @@ struct HttpServer::Impl {
     request.options.deadline =
         t_request_start + std::chrono::duration_cast<Clock::duration>(
                               std::chrono::duration<double>(options.limits.request_timeout_s));
-    const plan::PlanResult result =
-        plan::QueryGrasps(release, cache, request.images, request.options);
+    const plan::PlanResult result = plan::QueryGrasps(release,
+                                                      cache,
+                                                      request.images,
+                                                      request.options,
+                                                      plan_pool.size() > 1 ? &plan_pool : nullptr);
     metrics.ObserveStages(result.times);
     Json answer = serve::PlanResultJson(result, release, request.frame_id);
     if (request.include.any())

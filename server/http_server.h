@@ -19,8 +19,11 @@ namespace capgrasp::server {
 
 struct ServerOptions {
   std::string host = "127.0.0.1";
-  int port = 8080;    // 0: any free port (Bind returns it)
-  int threads = 0;    // request threads; 0: the hardware's
+  int port = 8080;  // 0: any free port (Bind returns it)
+  int threads = 0;  // request threads; 0: the hardware's
+  // Participants in one request's parallel work (alignments, live cross-tests, scan checks),
+  // a pool shared by all requests; 0: the hardware's, 1: each request on its own thread.
+  int plan_threads = 0;
   std::string token;  // bearer token; empty: none asked
   serve::Limits limits;
 };

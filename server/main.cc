@@ -28,6 +28,9 @@ read-only). API: GET /v1/openapi.json, docs/api.md.
   --host ADDR           address to bind (default 127.0.0.1: loopback only)
   --port N              port (default 8080; 0: any free port, printed at start)
   --threads N           request threads (default: the hardware's)
+  --plan-threads N      threads one request's alignments, live cross-tests and scan
+                        checks share (a pool of all requests; default: the hardware's;
+                        1: each request on its own thread)
   --token-file FILE     require 'Authorization: Bearer <first line of FILE>' on every
                         route but /v1/health
   --memory-mib N        budget of prepared models in memory (default 1024)
@@ -65,6 +68,7 @@ int main(int argc, char** argv) {
                                                             "--host",
                                                             "--port",
                                                             "--threads",
+                                                            "--plan-threads",
                                                             "--token-file",
                                                             "--memory-mib",
                                                             "--max-body-mib",
@@ -78,6 +82,8 @@ int main(int argc, char** argv) {
     if (auto v = flags.Get("--port")) options.port = capgrasp::IntArg(*v, "--port", 0, 65535);
     if (auto v = flags.Get("--threads"))
       options.threads = capgrasp::IntArg(*v, "--threads", 1, 1024);
+    if (auto v = flags.Get("--plan-threads"))
+      options.plan_threads = capgrasp::IntArg(*v, "--plan-threads", 1, 1024);
     if (auto v = flags.Get("--token-file")) options.token = ReadToken(*v);
     const int memory_mib =
         flags.Get("--memory-mib")

@@ -152,6 +152,29 @@ TEST_F(EndToEnd, DefaultRankingUsesTheStoredCrossTests) {
   }
 }
 
+// One request's alignments, live cross-tests and scan checks on the shared plan pool: the
+// same answer as on the request's own thread (everything but the times).
+TEST_F(EndToEnd, PlanPoolGivesTheSameAnswerAsOneThread) {
+  Scan scan = RenderScan(Posed(LeftOutCan(), ObjectPose()), Eigen::Vector3d(1, 0.2, 0.3));
+  std::vector<Json> answers;
+  for (const char* threads : {"1", "2", "3"})
+    for (const char* crosstest : {"stored", "live"}) {
+      ServerProcess server(*db_, {"--plan-threads", threads});
+      scan.request["crosstest"] = crosstest;
+      scan.request["top_n"] = 7;
+      auto res = server.Client().Post("/v1/grasp-plans", ServerProcess::Auth(), Items(scan));
+      ASSERT_TRUE(res) << "no answer";
+      ASSERT_EQ(res->status, 200) << res->body;
+      Json a = Json::parse(res->body);
+      a.erase("times_ms");
+      ASSERT_FALSE(a["grasps"].empty()) << crosstest;
+      answers.push_back(std::move(a));
+    }
+  for (std::size_t i = 2; i < answers.size(); ++i)
+    EXPECT_EQ(answers[i], answers[i % 2])
+        << "plan threads " << 1 + i / 2 << ", " << answers[i]["crosstest"];
+}
+
 TEST_F(EndToEnd, OpenApiDocumentMatchesTheServedRoutes) {
   ServerProcess server(*db_);
   auto client = server.Client();

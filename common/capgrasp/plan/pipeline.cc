@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <functional>
 #include <map>
 
 #include "capgrasp/align/measures.h"
@@ -20,6 +21,14 @@ double MsSince(Clock::time_point t0) {
 void CheckDeadline(const PlanOptions& o, const char* stage) {
   if (o.deadline && Clock::now() > *o.deadline)
     throw DeadlineError(std::string("the request's time limit passed before ") + stage);
+}
+
+// body(i) for i in [0, n), on the pool when there is one; each i writes only its own slot.
+void ForEach(ThreadPool* pool, std::size_t n, const std::function<void(std::size_t)>& body) {
+  if (pool && n > 1)
+    pool->ParallelFor(n, body);
+  else
+    for (std::size_t i = 0; i < n; ++i) body(i);
 }
 
 // Step 1 on one image: a copy of its depth with every pixel that is not the object set to 0.
@@ -174,7 +183,8 @@ void CheckAgainstScan(const HandModel& hand,
 PlanResult QueryGrasps(const GraspRelease& release,
                        ModelCache& cache,
                        std::span<const ScanImage> images,
-                       const PlanOptions& options) {
+                       const PlanOptions& options,
+                       ThreadPool* pool) {
   options.Validate();
   const auto start = Clock::now();
   PlanResult result;
@@ -245,28 +255,29 @@ PlanResult QueryGrasps(const GraspRelease& release,
     std::size_t instance;  // into its instances
   };
   std::vector<Chosen> chosen;
-  for (std::size_t m = 0; m < models.size(); ++m) {
-    const PreparedModel& pm = *models[m];
-    for (std::size_t i : BracketingInstances(pm.instances, result.size_m)) {
-      CheckDeadline(options, "an alignment");
-      const double s = pm.instances[i].info.scale;
-      const align::AlignResult a =
-          align::Align(ScaledSource(source, 1.0 / s), pm.align, options.align);
-      Neighbour n;
-      n.model_id = pm.info->model_id;
-      n.name = pm.info->name;
-      n.class_name = pm.info->class_name;
-      n.instance_id = pm.instances[i].info.instance_id;
-      n.scale = s;
-      n.distance = matches[m].distance;
-      n.instance_from_world.linear() = a.transform.linear();
-      n.instance_from_world.translation() = s * a.transform.translation();
-      n.residual_m = s * a.icp.robust_cost_m;
-      n.inlier_fraction = a.icp.inlier_fraction;
-      result.neighbours.push_back(n);
+  for (std::size_t m = 0; m < models.size(); ++m)
+    for (std::size_t i : BracketingInstances(models[m]->instances, result.size_m))
       chosen.push_back({m, i});
-    }
-  }
+  result.neighbours.resize(chosen.size());
+  ForEach(pool, chosen.size(), [&](std::size_t c) {
+    CheckDeadline(options, "an alignment");
+    const PreparedModel& pm = *models[chosen[c].model];
+    const PreparedInstance& inst = pm.instances[chosen[c].instance];
+    const double s = inst.info.scale;
+    const align::AlignResult a =
+        align::Align(ScaledSource(source, 1.0 / s), pm.align, options.align);
+    Neighbour& n = result.neighbours[c];
+    n.model_id = pm.info->model_id;
+    n.name = pm.info->name;
+    n.class_name = pm.info->class_name;
+    n.instance_id = inst.info.instance_id;
+    n.scale = s;
+    n.distance = matches[chosen[c].model].distance;
+    n.instance_from_world.linear() = a.transform.linear();
+    n.instance_from_world.translation() = s * a.transform.translation();
+    n.residual_m = s * a.icp.robust_cost_m;
+    n.inlier_fraction = a.icp.inlier_fraction;
+  });
   result.times.align_ms = MsSince(t);
 
   // 6. Grasps into the world frame.
@@ -316,8 +327,9 @@ PlanResult QueryGrasps(const GraspRelease& release,
     for (const Chosen& ch : chosen)
       simulators.push_back(std::make_unique<GraspSimulator>(
           release.hand(), models[ch.model]->Object(ch.instance), ag));
-    for (Candidate& cand : candidates) {
+    ForEach(pool, candidates.size(), [&](std::size_t k) {
       CheckDeadline(options, "a cross-test");
+      Candidate& cand = candidates[k];
       const std::size_t own_model = chosen[cand.neighbour].model;
       for (std::size_t c = 0; c < chosen.size(); ++c) {
         if (chosen[c].model == own_model) continue;
@@ -334,7 +346,7 @@ PlanResult QueryGrasps(const GraspRelease& release,
           ++cand.epsilon_count;
         }
       }
-    }
+    });
   }
   std::stable_sort(
       candidates.begin(), candidates.end(), [](const Candidate& a, const Candidate& b) {
@@ -347,8 +359,7 @@ PlanResult QueryGrasps(const GraspRelease& release,
   t = Clock::now();
   const HandModel& hand = release.hand();
   const Eigen::Vector3d approach_palm = hand.approach().direction.normalized();
-  for (const Candidate& cand : candidates) {
-    if (static_cast<int>(result.grasps.size()) >= options.top_n) break;
+  auto ranked = [&](const Candidate& cand) {
     const PlannedGrasp& g = cand.stored->grasp;
     RankedGrasp r;
     r.neighbour = cand.neighbour;
@@ -367,12 +378,27 @@ PlanResult QueryGrasps(const GraspRelease& release,
     r.mean_epsilon = cand.MeanEpsilon();
     if (options.scan_check != ScanCheck::kSkip)
       CheckAgainstScan(hand, result.scan_points, options, r);
-    if (r.collides_with_scan && options.scan_check == ScanCheck::kDrop) {
-      ++result.dropped_by_scan_check;
-      continue;
+    return r;
+  };
+  // In batches of at least top_n, checked in parallel, taken in rank order: the same grasps
+  // as one at a time, with few checks past the last one kept.
+  const std::size_t batch =
+      std::max<std::size_t>(static_cast<std::size_t>(options.top_n), pool ? 2 * pool->size() : 1);
+  for (std::size_t first = 0;
+       first < candidates.size() && static_cast<int>(result.grasps.size()) < options.top_n;
+       first += batch) {
+    const std::size_t n = std::min(batch, candidates.size() - first);
+    std::vector<RankedGrasp> checked(n);
+    ForEach(pool, n, [&](std::size_t k) { checked[k] = ranked(candidates[first + k]); });
+    for (RankedGrasp& r : checked) {
+      if (static_cast<int>(result.grasps.size()) >= options.top_n) break;
+      if (r.collides_with_scan && options.scan_check == ScanCheck::kDrop) {
+        ++result.dropped_by_scan_check;
+        continue;
+      }
+      r.rank = static_cast<int>(result.grasps.size());
+      result.grasps.push_back(std::move(r));
     }
-    r.rank = static_cast<int>(result.grasps.size());
-    result.grasps.push_back(std::move(r));
   }
   result.times.scan_check_ms = MsSince(t);
   if (result.neighbours.empty())

@@ -38,6 +38,7 @@
 #include "capgrasp/plan/grasp_release.h"
 #include "capgrasp/query/scan_cap.h"
 #include "capgrasp/util/error.h"
+#include "capgrasp/util/thread_pool.h"
 
 namespace capgrasp::plan {
 
@@ -146,11 +147,14 @@ struct PlanResult {
 };
 
 // Throws Error(kInvalidInput) for bad options or images (naming them) and when segmentation
-// leaves nothing; DeadlineError past the deadline.
+// leaves nothing; DeadlineError past the deadline. With a pool, the alignments (step 5), live
+// cross-tests (7) and scan checks (8) of this one request run on it (one client's latency on
+// a multi-core server); the result is the same with any pool or none.
 PlanResult QueryGrasps(const GraspRelease& release,
                        ModelCache& cache,
                        std::span<const ScanImage> images,
-                       const PlanOptions& options);
+                       const PlanOptions& options,
+                       ThreadPool* pool = nullptr);
 
 // The scan points more than `depth_m` inside the hand's links at the given joint values with
 // the palm at `palm_world` (the check of step 8).
