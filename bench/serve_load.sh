@@ -4,11 +4,12 @@
 # [DURATION_S]. Writes OUT_DIR/serve_load.json: one client (p50/p99), a single view, live
 # cross-tests, 8 clients for DURATION_S (default 60) s, the server's resident memory before
 # and after preparing its models, and its cache's per-model bytes and cold preparation time.
+# PLAN_THREADS (default 2): the server's --plan-threads, the threads of one request's work.
 set -euo pipefail
-bin=$1; db=$2; out=$3; duration=${4:-60}
+bin=$1; db=$2; out=$3; duration=${4:-60}; plan_threads=${PLAN_THREADS:-2}
 mkdir -p "$out"
 log="$out/serve.log"
-"$bin/server/capgrasp-serve" --db "$db" --port 0 --threads 2 > "$log" 2>&1 &
+"$bin/server/capgrasp-serve" --db "$db" --port 0 --threads 2 --plan-threads "$plan_threads" > "$log" 2>&1 &
 pid=$!
 trap 'kill -TERM $pid 2>/dev/null || true' EXIT
 url=""
@@ -31,7 +32,7 @@ kill -TERM $pid && wait $pid
 trap - EXIT
 models=$(sqlite3 "$db" "SELECT COUNT(*) FROM models")
 cat > "$out/serve_load.json" <<JSON
-{"release": "$db", "models": $models, "cores": $(nproc),
+{"release": "$db", "models": $models, "cores": $(nproc), "plan_threads": $plan_threads,
  "server_rss_kib": {"listening": ${rss_start:-0}, "ready": $rss_ready, "end": $rss_end},
  "one_client": $one,
  "single_view": $single,

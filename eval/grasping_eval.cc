@@ -60,8 +60,9 @@ those whose hand would hold seen scan points dropped. The first --candidates (de
 tested on the model's true geometry, in the object's frame: static (approach-to-contact from
 3 cm back, as the release's cross-tests, then the static analysis: success is force closure),
 dynamic (the same approach, then the ODE test from there: success is force closure or weak
-closure, the object held) and static-direct (the paper's static test at the carried pose, no
-approach).
+closure, the object held), static-direct (the static test at the returned grasp pose, no
+approach: what a robot gets that moves there and closes; the pose is seated on the scan) and
+static-carried (the same at the carried pose, not seated: the paper's static test).
 
 Ablations on the same scans (--ablations, comma-separated; default all): own-epsilon (the
 candidates ordered by their stored grasp's own epsilon), random (a seeded random order), k1 and
@@ -126,8 +127,10 @@ struct Tested {
   Eigen::Isometry3d palm_object = Eigen::Isometry3d::Identity();  // the carried palm pose
   TransferResult approach;  // static, after approach-to-contact
   bool static_ok = false;
-  bool direct_ok = false;
+  bool direct_ok = false;  // the static test at the returned (seated) pose, no approach
   double direct_epsilon = 0;
+  bool carried_ok = false;  // the same at the carried pose (the paper's static test)
+  double carried_epsilon = 0;
   bool dynamic_run = false;
   DynamicGraspResult dynamic;
   bool dynamic_ok = false;
@@ -237,14 +240,21 @@ Tested TestOnTruth(const Truth& truth,
                    bool dynamic,
                    const DynamicGraspOptions& dynamic_options) {
   Tested t;
-  const Eigen::Isometry3d palm = pose.inverse() * g.palm_world;  // object frame
+  const Eigen::Isometry3d palm = pose.inverse() * g.carried_palm_world;  // object frame
   t.palm_object = palm;
   t.approach = ApproachToContact(*truth.simulator, palm, g.pregrasp_dofs);
   t.static_ok =
       !t.approach.start_collides && t.approach.result.quality.state == ClosureState::kClosed;
-  const TransferResult direct = DirectTest(*truth.simulator, palm, g.pregrasp_dofs);
-  t.direct_ok = !direct.start_collides && direct.result.quality.state == ClosureState::kClosed;
-  t.direct_epsilon = t.direct_ok ? direct.result.quality.epsilon : 0;
+  auto direct_test = [&](const Eigen::Isometry3d& palm_object, bool& ok, double& epsilon) {
+    const TransferResult r = DirectTest(*truth.simulator, palm_object, g.pregrasp_dofs);
+    ok = !r.start_collides && r.result.quality.state == ClosureState::kClosed;
+    epsilon = ok ? r.result.quality.epsilon : 0;
+  };
+  direct_test(pose.inverse() * g.palm_world, t.direct_ok, t.direct_epsilon);
+  if (g.seated)
+    direct_test(palm, t.carried_ok, t.carried_epsilon);
+  else
+    std::tie(t.carried_ok, t.carried_epsilon) = std::pair(t.direct_ok, t.direct_epsilon);
   if (dynamic && truth.mass)
     RunDynamic(truth,
                hand,
@@ -325,12 +335,15 @@ Json RunJson(const RunResult& r) {
               {"crosstest_closed", g.crosstest_closed},
               {"crosstest_tested", g.crosstest_tested},
               {"mean_epsilon", g.mean_epsilon},
+              {"seated", g.seated},
+              {"seat_travel_m", g.seat_travel_m},
               {"static",
                {{"ok", t.static_ok},
                 {"start_collides", t.approach.start_collides},
                 {"epsilon", t.static_ok ? t.approach.result.quality.epsilon : 0.0},
                 {"travel_m", t.approach.travel_m}}},
               {"static_direct", {{"ok", t.direct_ok}, {"epsilon", t.direct_epsilon}}},
+              {"static_carried", {{"ok", t.carried_ok}, {"epsilon", t.carried_epsilon}}},
               {"palm_object", PoseJson(t.palm_object)},
               {"closing_pose", PoseJson(t.approach.closing_pose)},
               {"pregrasp_dofs",
@@ -354,10 +367,14 @@ std::vector<GraspingRecord> SummariseQueries(const Json& out) {
   std::vector<GraspingRecord> records;
   auto summarise = [&](std::size_t v, const std::string& name, int sets) {
     const VariantSpec& spec = Variants()[v];
-    for (const std::string analysis : {"static", "dynamic", "static-direct"}) {
+    for (const std::string analysis : {"static", "dynamic", "static-direct", "static-carried"}) {
       const bool dyn = analysis == "dynamic";
+      // Runs from before grasps were seated on the scan hold no carried-pose test.
+      if (analysis == "static-carried" && !out.value("seat_on_scan", false)) continue;
       if (dyn && !(dynamic_mode == "all" || (dynamic_mode == "main" && v == 0))) continue;
-      const std::string key = analysis == "static-direct" ? "static_direct" : analysis;
+      const std::string key = analysis == "static-direct"    ? "static_direct"
+                              : analysis == "static-carried" ? "static_carried"
+                                                             : analysis;
       std::vector<std::vector<int>> first(sets);  // [view set][model]: first success, 0 none
       for (const Json& q : out.at("queries")) {
         const int set = q.at("view_set").get<int>();
@@ -762,6 +779,7 @@ int RunGrasping(const std::vector<std::string>& argv) {
   out["nearest_same_class"] = classified ? static_cast<double>(same_class) / classified : -1.0;
   out["classified_queries"] = classified;
   out["ablation_view_sets"] = ablation_sets;
+  out["seat_on_scan"] = plan::PlanOptions{}.seat_on_scan;
   for (const Query& q : queries) {
     Json j = {{"model_id", truths[q.model].model_id},
               {"name", truths[q.model].name},

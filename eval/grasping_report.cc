@@ -101,7 +101,8 @@ int RunGraspingReport(const std::vector<std::string>& argv) {
         "the model left out of the search, 3 nearest models at the 2 scales bracketing the "
         "scan, grasps ranked by the release's stored cross-tests, tested on the model's true "
         "geometry after approach-to-contact (static: the static analysis; dynamic: the ODE "
-        "test; static-direct: the paper's static test at the carried pose, no approach).\n\n";
+        "test; static-direct: the static test at the returned grasp pose, seated on the scan, no "
+        "approach; static-carried: the same at the carried pose, the paper's static test).\n\n";
   md << "| run | analysis | n = 1 | n = 2 | n = 3 | n = 4 | n = 5 |\n";
   md << "|---|---|---|---|---|---|---|\n";
   for (const char* analysis : {"static", "dynamic"}) {
@@ -110,7 +111,7 @@ int RunGraspingReport(const std::vector<std::string>& argv) {
        << " |  |\n";
   }
   for (const RunDoc& d : runs)
-    for (const char* analysis : {"static", "dynamic", "static-direct"})
+    for (const char* analysis : {"static", "dynamic", "static-direct", "static-carried"})
       if (const GraspingRecord* r = Find(d.records, "cross-test", analysis)) {
         md << "| " << d.label << " | " << analysis;
         for (int n = 1; n <= 5; ++n) md << " | " << Cell(*r, n);

@@ -56,7 +56,10 @@ TEST(Request, ValidJsonRequest) {
                                        {"orientation", {0.0, 0.0, 0.0, 1.0}}};
   j["crosstest"] = "live";
   j["workspace"] = {{"min_m", {-1, -1, -1}}, {"max_m", {1, 1, 1}}};
+  EXPECT_TRUE(ParseJsonRequest(j.dump(), {}).options.seat_on_scan);  // the default
+  j["seat"] = false;
   const PlanRequest r = ParseJsonRequest(j.dump(), {});
+  EXPECT_FALSE(r.options.seat_on_scan);
   ASSERT_EQ(r.images.size(), 1u);
   EXPECT_EQ(r.options.k, 2);
   EXPECT_EQ(r.options.top_n, 4);
@@ -122,6 +125,9 @@ TEST(Request, EachKindOfBadInputNamesItsField) {
   Json j = Valid();
   j.erase("images");
   expect(j, P::kMalformed, "images");
+  j = Valid();
+  j["seat"] = 1;
+  expect(j, P::kMalformed, "seat");
   j = Valid();
   j["images"][0].erase("camera_info");
   expect(j, P::kMalformed, "images[0].camera_info");

@@ -136,6 +136,7 @@ void PlanOptions::Validate() const {
       if (neighbour_ids[i] == neighbour_ids[j])
         bad("neighbour_ids", "repeats model " + std::to_string(neighbour_ids[i]));
   transfer.Validate();
+  seat.Validate();
   if (workspace) {
     if (!workspace->min_m.allFinite() || !workspace->max_m.allFinite())
       bad("workspace", "must be finite");
@@ -364,13 +365,26 @@ PlanResult QueryGrasps(const GraspRelease& release,
     RankedGrasp r;
     r.neighbour = cand.neighbour;
     r.grasp_rank = cand.stored->rank;
+    r.carried_palm_world = cand.palm_world;
     r.palm_world = cand.palm_world;
     r.approach_world = cand.palm_world.linear() * approach_palm;
-    r.pregrasp_world = cand.palm_world;
-    r.pregrasp_world.translation() -= options.pregrasp_backoff_m * r.approach_world;
     r.pregrasp_dofs = g.pregrasp_dofs;
     r.final_dofs = g.result.final_dofs;
     r.pregrasp_joints = hand.JointValues(g.pregrasp_dofs);
+    if (options.seat_on_scan) {
+      const SeatResult seat = SeatOnScan(hand,
+                                         cand.palm_world,
+                                         r.approach_world,
+                                         r.pregrasp_joints,
+                                         result.scan_points,
+                                         result.center_direction,
+                                         options.seat);
+      r.seated = seat.seated;
+      r.seat_travel_m = seat.travel_m;
+      r.palm_world.translation() += seat.travel_m * r.approach_world;
+    }
+    r.pregrasp_world = r.palm_world;
+    r.pregrasp_world.translation() -= options.pregrasp_backoff_m * r.approach_world;
     r.final_joints = g.result.final_joints;
     r.own_epsilon = g.result.quality.epsilon;
     r.crosstest_closed = cand.closed;

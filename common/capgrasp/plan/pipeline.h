@@ -18,9 +18,11 @@
 //     (live), or
 //     read from the release's stored cross-tests; ranked by closed count, ties by the mean
 //     epsilon of its closed results including its own.
-//  8. The top N, best first, each checked against the scan points: a grasp whose open or
-//     closed hand holds scan points more than `scan_penetration_m` inside a link would hit
-//     seen surface; it is dropped (or kept and flagged).
+//  8. The top N, best first, each seated on the scan (scan_seat.h: the palm slid along its
+//     approach to where the open hand touches the seen surface; seat_on_scan) and checked
+//     against the scan points: a grasp whose open or closed hand holds scan points more than
+//     `scan_penetration_m` inside a link would hit seen surface; it is dropped (or kept and
+//     flagged).
 // Thread-safe: everything is per call; the release is only read and the cache is thread-safe.
 #pragma once
 
@@ -36,6 +38,7 @@
 #include "capgrasp/align/aligner.h"
 #include "capgrasp/grasp/transfer.h"
 #include "capgrasp/plan/grasp_release.h"
+#include "capgrasp/plan/scan_seat.h"
 #include "capgrasp/query/scan_cap.h"
 #include "capgrasp/util/error.h"
 #include "capgrasp/util/thread_pool.h"
@@ -78,6 +81,10 @@ struct PlanOptions {
   double scan_penetration_m = 0.004;  // deeper than this inside a link: a collision (noise)
   int scan_penetration_points = 3;    // at least this many such points
   double pregrasp_backoff_m = 0.10;   // the pre-grasp pose: the palm this far back on the approach
+  // Each returned grasp's palm slid along its approach to where the open hand touches the scan
+  // (scan_seat.h), so the grasp pose is on the seen surface; false: the carried pose as is.
+  bool seat_on_scan = true;
+  SeatOptions seat;
   // A model left out of the search (an evaluation's query object, a model known to be wrong).
   std::optional<std::int64_t> exclude_model_id;
   // When not empty, these models (release ids, at most 64, no repeats) replace the search: the
@@ -116,7 +123,12 @@ struct RankedGrasp {
   int rank = 0;
   int neighbour = -1;  // index into PlanResult::neighbours (its source instance)
   int grasp_rank = 0;  // the stored grasp's rank within its instance (its id with the instance)
-  Eigen::Isometry3d palm_world = Eigen::Isometry3d::Identity();      // palm frame -> world
+  Eigen::Isometry3d palm_world = Eigen::Isometry3d::Identity();  // palm frame -> world
+  // The neighbour's grasp carried by the alignment; palm_world is it moved by seat_travel_m
+  // along the approach when seated on the scan.
+  Eigen::Isometry3d carried_palm_world = Eigen::Isometry3d::Identity();
+  bool seated = false;
+  double seat_travel_m = 0;
   Eigen::Isometry3d pregrasp_world = Eigen::Isometry3d::Identity();  // backed off on the approach
   Eigen::Vector3d approach_world = Eigen::Vector3d::UnitZ();         // unit
   Eigen::VectorXd pregrasp_dofs, final_dofs;                         // hand DOF order, SI

@@ -424,6 +424,10 @@ PlanRequest ParseRequestObject(const Json& j, const Bytes& bytes, const Limits& 
     else
       Unprocessable("scan_check", "'" + s + "': expected drop or flag");
   }
+  if (const Json* v = Optional(j, "seat")) {
+    if (!v->is_boolean()) Malformed("seat", "expected true or false");
+    r.options.seat_on_scan = v->get<bool>();
+  }
   if (const Json* w = Optional(j, "workspace")) {
     if (!w->is_object()) Malformed("workspace", "expected {min_m, max_m}");
     const auto lo = Numbers(Required(*w, "min_m", "workspace"), "workspace.min_m", 3);
