@@ -101,8 +101,9 @@ int RunGraspingReport(const std::vector<std::string>& argv) {
         "the model left out of the search, 3 nearest models at the 2 scales bracketing the "
         "scan, grasps ranked by the release's stored cross-tests, tested on the model's true "
         "geometry after approach-to-contact (static: the static analysis; dynamic: the ODE "
-        "test; static-direct: the static test at the returned grasp pose, seated on the scan, no "
-        "approach; static-carried: the same at the carried pose, the paper's static test).\n\n";
+        "test; static-direct: the static test at the returned grasp pose, no approach, the pose "
+        "seated on the scan in runs that report static-carried, the same test at the carried "
+        "pose: the paper's static test; runs without it returned the carried pose).\n\n";
   md << "| run | analysis | n = 1 | n = 2 | n = 3 | n = 4 | n = 5 |\n";
   md << "|---|---|---|---|---|---|---|\n";
   for (const char* analysis : {"static", "dynamic"}) {
