@@ -117,7 +117,14 @@ bool BoxTriangle(const Vec3& h,
   std::array<Vec3, 8> corners;
   for (int i = 0; i < 8; ++i)
     corners[i] = Vec3(i & 1 ? h(0) : -h(0), i & 2 ? h(1) : -h(1), i & 4 ? h(2) : -h(2));
-  for (const Vec3& v : corners) consider(ClosestPointOnTriangle(v, a, b, c), v);
+  // A corner farther from the triangle's bounds than the best pair cannot improve it (a margin
+  // of 1e-9 keeps the rounding of the closest point out of the decision).
+  const Vec3 tri_min = a.cwiseMin(b).cwiseMin(c), tri_max = a.cwiseMax(b).cwiseMax(c);
+  for (const Vec3& v : corners) {
+    const double lower = (tri_min - v).cwiseMax(v - tri_max).cwiseMax(0.0).squaredNorm();
+    if (lower > best * (1 + 1e-9)) continue;
+    consider(ClosestPointOnTriangle(v, a, b, c), v);
+  }
   // The 12 box edges join corners differing in one bit. A pair is skipped when the bounds of
   // the triangle edge are already farther from the box edge than the best pair so far.
   std::array<Vec3, 3> edge_min, edge_max;
@@ -219,11 +226,16 @@ class NodeBound {
         abs_rotation_t_(rotation_t_.cwiseAbs()),
         half_(primitive.half_size) {}
 
-  double operator()(const Eigen::AlignedBox3d& box) const {
+  // Stops at the first bound above `prune2` (the caller's squared cutoff, which only shrinks):
+  // such a node is pruned whatever its exact bound, and pruned nodes are never ordered
+  // against kept ones differently, so the traversal visits what it would with every bound.
+  double operator()(const Eigen::AlignedBox3d& box, double prune2) const {
     double best = BoxBoxSquaredDistance(box, query_);
+    if (best > prune2) return best;
     const double to_centre = std::sqrt(box.squaredExteriorDistance(centre_));
     const double s = std::max(0.0, to_centre - sphere_);
     best = std::max(best, s * s);
+    if (best > prune2) return best;
     if (is_box_) {
       const Vec3 c = rotation_t_ * (box.center() - centre_);
       const Vec3 e = abs_rotation_t_ * (0.5 * box.sizes());
@@ -449,7 +461,7 @@ void MeshCollider::Traverse(const Primitive& primitive, const double& bound, Vis
   };
   std::array<Entry, 128> stack;
   int top = 0;
-  stack[top++] = {0, lower2(nodes_[0].box)};
+  stack[top++] = {0, lower2(nodes_[0].box, bound * bound)};
   while (top > 0) {
     const Entry entry = stack[--top];
     if (entry.lower2 > bound * bound) continue;
@@ -469,8 +481,8 @@ void MeshCollider::Traverse(const Primitive& primitive, const double& bound, Vis
       continue;
     }
     const int left = entry.node + 1, right = node.first;
-    const double dl = lower2(nodes_[left].box);
-    const double dr = lower2(nodes_[right].box);
+    const double dl = lower2(nodes_[left].box, bound * bound);
+    const double dr = lower2(nodes_[right].box, bound * bound);
     CAPGRASP_CHECK(top + 2 <= static_cast<int>(stack.size()), "BVH deeper than the stack");
     // Nearer child on top.
     if (dl <= dr) {
@@ -507,12 +519,19 @@ double MeshCollider::LowerBound(std::span<const Primitive> primitives, double ma
   double best = max_distance;
   for (const Primitive& primitive : primitives) {
     const NodeBound lower2(primitive, primitive.Bounds());
-    std::array<int, 128> stack;
+    // Each node's bound is computed once, when pushed (nodes at or beyond the best so far
+    // are skipped at pop whatever their exact bound, see NodeBound).
+    struct Entry {
+      int node;
+      double lower2;
+    };
+    std::array<Entry, 128> stack;
     int top = 0;
-    stack[top++] = 0;
+    stack[top++] = {0, lower2(nodes_[0].box, best * best)};
     while (top > 0) {
-      const Node& node = nodes_[stack[--top]];
-      const double d2 = lower2(node.box);
+      const Entry entry = stack[--top];
+      const Node& node = nodes_[entry.node];
+      const double d2 = entry.lower2;
       if (d2 >= best * best) continue;
       if (node.count > 0) {
         best = std::sqrt(d2);
@@ -520,14 +539,15 @@ double MeshCollider::LowerBound(std::span<const Primitive> primitives, double ma
         continue;
       }
       CAPGRASP_CHECK(top + 2 <= static_cast<int>(stack.size()), "BVH deeper than the stack");
-      const int left = static_cast<int>(&node - nodes_.data()) + 1;
-      const double dl = lower2(nodes_[left].box), dr = lower2(nodes_[node.first].box);
+      const int left = entry.node + 1;
+      const double dl = lower2(nodes_[left].box, best * best);
+      const double dr = lower2(nodes_[node.first].box, best * best);
       if (dl <= dr) {
-        stack[top++] = node.first;
-        stack[top++] = left;
+        stack[top++] = {node.first, dr};
+        stack[top++] = {left, dl};
       } else {
-        stack[top++] = left;
-        stack[top++] = node.first;
+        stack[top++] = {left, dl};
+        stack[top++] = {node.first, dr};
       }
     }
   }
