@@ -4,10 +4,14 @@
 // stage's Run and Verify; called on the writer thread only.
 #pragma once
 
+#include <algorithm>
 #include <chrono>
+#include <condition_variable>
 #include <cstdint>
 #include <exception>
 #include <functional>
+#include <mutex>
+#include <optional>
 #include <string>
 #include <vector>
 
@@ -45,9 +49,13 @@ void OrderedBatches(std::size_t n,
   }
 }
 
-// A per-model stage over `ids` (ascending), a batch at a time: load(id) reads a model's inputs on
-// this thread, work(inputs) runs on the pool, and store(id, output, seconds) writes on
-// this thread in id order. An exception from work() rejects that model for the stage with its
+// A per-model stage over `ids` (ascending): load(id) reads a model's inputs on this thread,
+// work(inputs) runs on the pool, and store(id, output, seconds) writes on this thread in id
+// order. Streaming, not batch by batch: a participant that finishes a model takes the next one
+// while a longer one still runs (batches of 4 waited for their slowest model: 6-10% of the
+// grasps and neighbours stages' wall on YCB). This thread (participant 0) loads and commits
+// between its own models, loading up to `window` models past the first one not yet stored, so
+// memory stays bounded. An exception from work() rejects that model for the stage with its
 // message; the other models go on. Returns how many were stored.
 template <typename Input, typename Output>
 std::size_t RunPerModel(StageContext& context,
@@ -63,40 +71,93 @@ std::size_t RunPerModel(StageContext& context,
   };
   const std::string name(stage.name());
   Progress progress(name, ids.size(), context.options.quiet);
+  const std::size_t n = ids.size();
+  const std::size_t window = static_cast<std::size_t>(std::max(8, 4 * context.jobs));
+  std::vector<std::optional<Input>> inputs(n);
+  std::vector<std::optional<Result>> results(n);
+  std::mutex mutex;
+  std::condition_variable changed;
+  std::size_t loaded = 0;     // inputs[0, loaded) were loaded (under mutex)
+  std::size_t committed = 0;  // results[0, committed) were stored (this thread only)
+  bool stopped = false;       // this thread failed: the others give up (under mutex)
   std::size_t done = 0;
-  const int jobs = context.jobs;
-  const std::size_t batch = static_cast<std::size_t>(std::max(4, 2 * jobs));
-  for (std::size_t begin = 0; begin < ids.size(); begin += batch) {
-    const std::size_t end = std::min(ids.size(), begin + batch);
-    std::vector<Input> inputs;
-    for (std::size_t i = begin; i < end; ++i) inputs.push_back(load(ids[i]));
-    OrderedBatches<Result>(
-        end - begin,
-        context.pool,
-        [&](std::size_t k) {
-          const auto t0 = std::chrono::steady_clock::now();
-          Result r;
-          try {
-            r.output = work(inputs[k]);
-          } catch (const std::exception& e) {
-            r.error = e.what();
-          }
-          r.seconds = SecondsSince(t0);
-          return r;
-        },
-        [&](std::size_t k, Result& r) {
-          const auto id = ids[begin + k];
-          if (r.error.empty()) {
-            store(id, r.output, r.seconds);
-            ++done;
-          } else {
-            const auto m = context.release.Model(id);
-            context.release.InsertReject({m.source_path, m.name, name, r.error});
-          }
-          r = Result{};  // free the output
-          progress.Advance();
-        });
-  }
+  // This thread's duties: store the finished results in id order, then load ahead.
+  auto commit_ready = [&] {
+    for (;;) {
+      std::optional<Result> r;
+      {
+        std::lock_guard lock(mutex);
+        if (committed >= n || !results[committed]) return;
+        r = std::move(results[committed]);
+        results[committed].reset();
+      }
+      const auto id = ids[committed];
+      if (r->error.empty()) {
+        store(id, r->output, r->seconds);
+        ++done;
+      } else {
+        const auto m = context.release.Model(id);
+        context.release.InsertReject({m.source_path, m.name, name, r->error});
+      }
+      ++committed;
+      progress.Advance();
+    }
+  };
+  auto load_until = [&](std::size_t k) {  // loads through index k and up to the window
+    for (;;) {
+      std::size_t next = 0;
+      {
+        std::lock_guard lock(mutex);
+        next = loaded;
+      }
+      if (next >= n || (next > k && next >= committed + window)) return;
+      inputs[next].emplace(load(ids[next]));
+      {
+        std::lock_guard lock(mutex);
+        loaded = next + 1;
+      }
+      changed.notify_all();
+    }
+  };
+  auto writer = [&](auto&& duty) {
+    try {
+      duty();
+    } catch (...) {
+      {
+        std::lock_guard lock(mutex);
+        stopped = true;
+      }
+      changed.notify_all();
+      throw;
+    }
+  };
+  context.pool.ParallelForWorker(n, [&](std::size_t k, int participant) {
+    if (participant == 0) {
+      writer([&] {
+        commit_ready();
+        load_until(k);
+      });
+    } else {
+      std::unique_lock lock(mutex);
+      changed.wait(lock, [&] { return stopped || loaded > k; });
+      if (stopped) return;
+    }
+    const auto t0 = std::chrono::steady_clock::now();
+    Result r;
+    try {
+      r.output = work(*inputs[k]);
+    } catch (const std::exception& e) {
+      r.error = e.what();
+    }
+    r.seconds = SecondsSince(t0);
+    inputs[k].reset();  // free the input
+    {
+      std::lock_guard lock(mutex);
+      results[k] = std::move(r);
+    }
+    if (participant == 0) writer(commit_ready);
+  });
+  commit_ready();  // every model is done: the rest in order
   progress.Finish();
   return done;
 }
