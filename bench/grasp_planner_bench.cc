@@ -4,7 +4,8 @@
 // shared). Prints a table and writes JSON.
 //
 //   capgrasp_grasp_planner_bench [--manifest FILE] [--out FILE.json] [--limit N]
-//                                [--grasps N] [--trials N] [--hand NAME] [--seed N]
+//                                [--grasps N] [--trials N] [--enough-candidates N]
+//                                [--hand NAME] [--seed N]
 //
 // Summary: share of objects with >= 5 force-closure grasps (target >= 95%), median epsilon of
 // the stored grasps, planning time per object (median, max; target <= 10 s for a 16k-triangle
@@ -90,6 +91,8 @@ int main(int argc, char** argv) {
       options.max_grasps = std::stoi(value());
     else if (a == "--trials")
       options.max_trials = std::stoi(value());
+    else if (a == "--enough-candidates")
+      options.enough_candidates = std::stoi(value());
     else if (a == "--hand")
       hand_name = value();
     else if (a == "--seed")
@@ -200,7 +203,8 @@ int main(int argc, char** argv) {
       {"mu", options.autograsp.quality.mu},
       {"seed", options.seed},
       {"max_grasps", options.max_grasps},
-      {"max_trials", options.max_trials}};
+      {"max_trials", options.max_trials},
+      {"enough_candidates", options.enough_candidates}};
   std::printf(
       "\nobjects %zu, >= 5 force-closure grasps: %d (%.1f%%), stored grasps %zu, median "
       "epsilon %.4f\nplanning time per object, one thread: CPU median %.2f s, max %.2f s;"

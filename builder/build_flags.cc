@@ -37,6 +37,7 @@ constexpr std::pair<const char*, const char*> kFlagOfField[] = {
     {"BuildOptions.grasps_per_instance", "--grasps-per-instance"},
     {"BuildOptions.mu", "--mu"},
     {"BuildOptions.grasp_trials", "--grasp-trials"},
+    {"BuildOptions.grasp_enough_candidates", "--grasp-candidates"},
     {"BuildOptions.crosstest_neighbours", "--crosstest-neighbours"},
     {"BuildOptions.transfer.backoff_m", "--transfer-backoff-m"},
     {"BuildOptions.hand", "--hand"},
@@ -81,6 +82,7 @@ const std::vector<std::string>& BuildValuedFlags() {
                                                   "--mu",
                                                   "--grasp-seed",
                                                   "--grasp-trials",
+                                                  "--grasp-candidates",
                                                   "--neighbours",
                                                   "--neighbour-distance",
                                                   "--crosstest-neighbours",
@@ -130,6 +132,9 @@ void MapBuildFlags(const CliArgs& args, release::BuildOptions& options) {
   });
   MapFlag(args, "--grasp-trials", [&](const std::string& v) {
     options.grasp_trials = static_cast<int>(ParseInt(v, "--grasp-trials"));
+  });
+  MapFlag(args, "--grasp-candidates", [&](const std::string& v) {
+    options.grasp_enough_candidates = static_cast<int>(ParseInt(v, "--grasp-candidates"));
   });
   MapFlag(args, "--neighbours", [&](const std::string& v) {
     options.neighbours.count = static_cast<int>(ParseInt(v, "--neighbours"));

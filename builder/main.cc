@@ -60,6 +60,8 @@ same --out skips every model already done and continues where the last run stopp
   --mu X            friction coefficient of the grasps (default 0.5)
   --grasp-seed N    grasp planner seed (default 1)
   --grasp-trials N  approach trials per instance (default 800)
+  --grasp-candidates N  stop an instance's trials once N candidates passed the screening
+                    (default 0: every trial, the paper's fixed budget)
   --neighbours N    neighbours stage: nearest models stored per model (default 20)
   --neighbour-distance D   paper (eq. 3 Jaccard, default) or idf: the CapSet distance
                     (eq. 2 at Omega = 4 pi) the neighbours are ranked by

@@ -220,6 +220,36 @@ TEST(Planner, FindsDistinctForceClosureGraspsOfTheMugDeterministically) {
   EXPECT_FALSE(c.grasps[0].palm_pose.isApprox(a.grasps[0].palm_pose, 1e-6));
 }
 
+TEST(Planner, EnoughCandidatesStopsTheTrialsOnAPrefixOfTheFullRun) {
+  CAPGRASP_REQUIRE_SHARED_DATA("ycb/025_mug/model.obj");
+  const HandModel hand = LoadHand("barrett");
+  const GraspObject mug(LoadMesh(testing::SharedData() / "ycb/025_mug/model.obj"));
+  PlannerOptions options;
+  options.max_grasps = 4;
+  options.max_trials = 120;
+  options.max_evaluations = 16;
+  options.seed = 7;
+  const PlanResult full = PlanGrasps(hand, mug, options);
+  ASSERT_GT(full.candidates, 10) << full.trials << " trials";
+  options.enough_candidates = 10;
+  const PlanResult early = PlanGrasps(hand, mug, options);
+  // Each trial adds at most one candidate: the run stops on the 10th, after fewer trials.
+  EXPECT_EQ(early.candidates, 10);
+  EXPECT_LT(early.trials, full.trials);
+  EXPECT_LE(early.misses, full.misses);
+  ASSERT_FALSE(early.grasps.empty());
+  for (const auto& g : early.grasps) EXPECT_EQ(g.result.quality.state, ClosureState::kClosed);
+  // Its candidates are the full run's first ones: stopping at the full run's own count changes
+  // nothing.
+  options.enough_candidates = full.candidates;
+  const PlanResult same = PlanGrasps(hand, mug, options);
+  ASSERT_EQ(same.grasps.size(), full.grasps.size());
+  for (std::size_t i = 0; i < same.grasps.size(); ++i)
+    EXPECT_EQ(same.grasps[i].result.quality.epsilon, full.grasps[i].result.quality.epsilon);
+  options.enough_candidates = 3;  // fewer than max_grasps
+  EXPECT_THROW(PlanGrasps(hand, mug, options), Error);
+}
+
 TEST(Planner, EpsilonUpperBoundIsAnUpperBound) {
   // Sphere with 4 tetrahedral contacts, mu 0.5: epsilon 0.3430275 (grasp-quality.md).
   std::vector<GraspContact> contacts;

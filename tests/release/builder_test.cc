@@ -95,6 +95,7 @@ TEST(Builder, FlagErrorsNameTheFlagAndValidateNamesTheField) {
       {"--view-size 8", "--view-size", "BuildOptions.view_resolution = 8"},
       {"--mu -1", "--mu", "BuildOptions.mu = -1"},
       {"--grasp-trials 0", "--grasp-trials", "BuildOptions.grasp_trials = 0"},
+      {"--grasp-candidates 3", "--grasp-candidates", "BuildOptions.grasp_enough_candidates = 3"},
       {"--transfer-backoff-m 2", "--transfer-backoff-m", "BuildOptions.transfer.backoff_m = 2"},
       {"--codebook-knn 0", "--codebook-knn", "CodebookOptions.knn = 0"},
       {"--neighbours 0", "--neighbours", "NeighbourOptions.count = 0"},

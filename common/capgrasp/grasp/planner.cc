@@ -69,6 +69,8 @@ void PlannerOptions::Validate() const {
   };
   if (max_grasps < 1) fail("max_grasps", max_grasps, "must be >= 1");
   if (max_trials < 1) fail("max_trials", max_trials, "must be >= 1");
+  if (enough_candidates < 0 || (enough_candidates > 0 && enough_candidates < max_grasps))
+    fail("enough_candidates", enough_candidates, "must be 0 or >= max_grasps");
   if (max_evaluations < max_grasps)
     fail("max_evaluations", max_evaluations, "must be >= max_grasps");
   if (!(min_translation >= 0)) fail("min_translation", min_translation, "must be >= 0");
@@ -138,6 +140,9 @@ PlanResult PlanGrasps(const HandModel& hand,
   std::vector<Candidate> candidates;
   std::vector<Primitive> prims;
   for (int trial = 0; trial < options.max_trials; ++trial) {
+    if (options.enough_candidates > 0 &&
+        static_cast<int>(candidates.size()) >= options.enough_candidates)
+      break;
     ++plan.trials;
     // 1. Approach line (target point, direction of travel), roll, DOFs.
     Eigen::Vector3d target, approach;

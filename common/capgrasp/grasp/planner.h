@@ -14,6 +14,7 @@
 //  3. Static analysis (autograsp.h) closes the hand; the contacts are screened by a cheap
 //     upper bound on epsilon (the smallest support value min_u max_ij u . w_ij found by
 //     projected subgradient descent from 13 starts: <= 0 proves the origin is not inside).
+//     With enough_candidates > 0 the trials stop once that many candidates are found.
 //  4. Candidates are visited in order of that bound; each one distinct from those already
 //     kept gets the exact qhull epsilon (wrench_space.h) and is kept when in closure, until
 //     max_grasps are kept or max_evaluations exact evaluations are spent.
@@ -42,6 +43,10 @@ struct PlannerOptions {
   int max_grasps = 15;
   // Approach trials per object; >= 1.
   int max_trials = 800;
+  // Stop drawing trials once this many candidates passed the screening (0: every trial is
+  // drawn, the seed paper's fixed budget). The first trials are the same either way, so the
+  // kept grasps come from a prefix of the full run's candidates; >= 0, >= max_grasps if > 0.
+  int enough_candidates = 0;
   // Exact (qhull) epsilon evaluations at most; >= max_grasps.
   int max_evaluations = 60;
   std::uint64_t seed = 1;

@@ -101,7 +101,8 @@ store::ReleaseParameters ReleaseParametersFor(const BuildOptions& options) {
               .mu = options.mu,
               .grasps_per_instance = options.grasps_per_instance,
               .seed = options.grasp_seed,
-              .trials = options.grasp_trials};
+              .trials = options.grasp_trials,
+              .enough_candidates = options.grasp_enough_candidates};
   p.neighbours.count = options.neighbours.count;
   p.neighbours.omega_sr = options.neighbours.omega_sr;
   p.neighbours.distance = NeighbourDistanceName(options.neighbours.distance);
@@ -163,6 +164,11 @@ void BuildOptions::Validate() const {
     bad("grasps_per_instance", std::to_string(grasps_per_instance), ">= 1");
   if (!(mu >= 0) || !std::isfinite(mu)) bad("mu", num(mu), ">= 0");
   if (grasp_trials < 1) bad("grasp_trials", std::to_string(grasp_trials), ">= 1");
+  if (grasp_enough_candidates < 0 ||
+      (grasp_enough_candidates > 0 && grasp_enough_candidates < grasps_per_instance))
+    bad("grasp_enough_candidates",
+        std::to_string(grasp_enough_candidates),
+        "0 or >= grasps_per_instance");
   if (crosstest_neighbours < 1)
     bad("crosstest_neighbours", std::to_string(crosstest_neighbours), ">= 1");
   if (!(transfer.backoff_m <= 1)) bad("transfer.backoff_m", num(transfer.backoff_m), "in [0, 1]");

@@ -74,6 +74,9 @@ struct BuildOptions {
   double mu = 0.5;
   std::uint64_t grasp_seed = 1;
   int grasp_trials = 800;
+  // Stop an instance's trials once this many candidates passed the planner's screening
+  // (PlannerOptions::enough_candidates); 0, the default: every trial (the paper's fixed budget).
+  int grasp_enough_candidates = 0;
   // The "neighbours" stage (needs bags for every model): how many, at which solid angle, by
   // which distance option (neighbours.h).
   NeighbourOptions neighbours;

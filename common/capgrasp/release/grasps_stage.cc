@@ -28,6 +28,7 @@ class GraspsStage final : public PerModelStage {
     planner.max_grasps = options.grasps_per_instance;
     planner.max_evaluations = std::max(planner.max_evaluations, 4 * options.grasps_per_instance);
     planner.max_trials = options.grasp_trials;
+    planner.enough_candidates = options.grasp_enough_candidates;
     planner.seed = options.grasp_seed;
     planner.autograsp.quality.mu = options.mu;
     planner.Validate();

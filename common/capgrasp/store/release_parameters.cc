@@ -30,6 +30,7 @@ std::string ReleaseParameters::ToJson() const {
                  {"grasps_per_instance", grasps.grasps_per_instance},
                  {"seed", grasps.seed},
                  {"trials", grasps.trials}};
+  if (grasps.enough_candidates > 0) j["grasps"]["enough_candidates"] = grasps.enough_candidates;
   j["neighbours"] = {{"count", neighbours.count},
                      {"omega_sr", neighbours.omega_sr},
                      {"distance", neighbours.distance},
@@ -80,6 +81,7 @@ ReleaseParameters ReleaseParameters::FromJson(const std::string& text) {
   p.grasps.grasps_per_instance = g.Get<int>("grasps_per_instance");
   p.grasps.seed = g.Get<std::uint64_t>("seed");
   p.grasps.trials = g.Get<int>("trials");
+  if (g.Has("enough_candidates")) p.grasps.enough_candidates = g.Get<int>("enough_candidates");
   g.Done();
   JsonFields n(f.Raw("neighbours"), f.Path("neighbours"));
   p.neighbours.count = n.Get<int>("count");

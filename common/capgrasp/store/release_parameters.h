@@ -30,6 +30,9 @@ struct GraspParameters {
   int grasps_per_instance = 15;  // force-closure grasps wanted per model instance
   std::uint64_t seed = 1;        // planner seed
   int trials = 800;              // approach trials per instance
+  // Trials stop once this many candidates are found (0: every trial). Written to the JSON only
+  // when set, so releases built without it keep their parameters text and release id.
+  int enough_candidates = 0;
 
   bool operator==(const GraspParameters&) const = default;
 };
