@@ -19,6 +19,7 @@
 #include "capgrasp/grasp/expanding_polytope.h"
 #include "capgrasp/grasp/planner.h"
 #include "capgrasp/hand/hand_model.h"
+#include "capgrasp/util/error.h"
 #include "test_support.h"
 
 namespace capgrasp {
