@@ -5,6 +5,7 @@
 #pragma once
 
 #include <algorithm>
+#include <atomic>
 #include <chrono>
 #include <condition_variable>
 #include <cstdint>
@@ -55,7 +56,8 @@ void OrderedBatches(std::size_t n,
 // while a longer one still runs (batches of 4 waited for their slowest model: 6-10% of the
 // grasps and neighbours stages' wall on YCB). This thread (participant 0) loads and commits
 // between its own models, loading up to `window` models past the first one not yet stored, so
-// memory stays bounded. An exception from work() rejects that model for the stage with its
+// memory stays bounded; once every model is taken it loads the rest and stores the results as
+// they come. An exception from work() rejects that model for the stage with its
 // message; the other models go on. Returns how many were stored.
 template <typename Input, typename Output>
 std::size_t RunPerModel(StageContext& context,
@@ -131,33 +133,53 @@ std::size_t RunPerModel(StageContext& context,
       throw;
     }
   };
-  context.pool.ParallelForWorker(n, [&](std::size_t k, int participant) {
-    if (participant == 0) {
-      writer([&] {
+  // Each participant takes models from `next` until none is left. Only this thread loads, so it
+  // cannot simply leave when the models run out: the others' last models may still wait for
+  // their inputs (at most one each), and their results for storing.
+  std::atomic<std::size_t> next{0};
+  auto run = [&](int participant) {
+    for (;;) {
+      const std::size_t k = next.fetch_add(1);
+      if (k >= n) break;
+      if (participant == 0) {
+        writer([&] {
+          commit_ready();
+          load_until(k);
+        });
+      } else {
+        std::unique_lock lock(mutex);
+        changed.wait(lock, [&] { return stopped || loaded > k; });
+        if (stopped) return;
+      }
+      const auto t0 = std::chrono::steady_clock::now();
+      Result r;
+      try {
+        r.output = work(*inputs[k]);
+      } catch (const std::exception& e) {
+        r.error = e.what();
+      }
+      r.seconds = SecondsSince(t0);
+      inputs[k].reset();  // free the input
+      {
+        std::lock_guard lock(mutex);
+        results[k] = std::move(r);
+      }
+      changed.notify_all();
+      if (participant == 0) writer(commit_ready);
+    }
+    if (participant != 0) return;
+    writer([&] {
+      load_until(n - 1);  // every model is taken: the inputs the others still wait for
+      for (;;) {
         commit_ready();
-        load_until(k);
-      });
-    } else {
-      std::unique_lock lock(mutex);
-      changed.wait(lock, [&] { return stopped || loaded > k; });
-      if (stopped) return;
-    }
-    const auto t0 = std::chrono::steady_clock::now();
-    Result r;
-    try {
-      r.output = work(*inputs[k]);
-    } catch (const std::exception& e) {
-      r.error = e.what();
-    }
-    r.seconds = SecondsSince(t0);
-    inputs[k].reset();  // free the input
-    {
-      std::lock_guard lock(mutex);
-      results[k] = std::move(r);
-    }
-    if (participant == 0) writer(commit_ready);
-  });
-  commit_ready();  // every model is done: the rest in order
+        if (committed >= n) return;
+        std::unique_lock lock(mutex);
+        changed.wait(lock, [&] { return results[committed].has_value(); });
+      }
+    });
+  };
+  context.pool.ParallelForWorker(static_cast<std::size_t>(context.pool.size()),
+                                 [&](std::size_t, int participant) { run(participant); });
   progress.Finish();
   return done;
 }
