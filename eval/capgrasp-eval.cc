@@ -14,6 +14,7 @@
 #include <cmath>
 #include <cstdint>
 #include <cstdio>
+#include <ctime>
 #include <filesystem>
 #include <fstream>
 #include <iomanip>
@@ -32,9 +33,12 @@
 #include <vector>
 
 #include "alignment_eval.h"
+#include "capgrasp/align/aligner.h"
+#include "capgrasp/align/verify.h"
 #include "capgrasp/eval/consensus.h"
 #include "capgrasp/eval/d2.h"
 #include "capgrasp/eval/plot.h"
+#include "capgrasp/eval/psb_matrix.h"
 #include "capgrasp/eval/retrieval_measures.h"
 #include "capgrasp/eval/zernike.h"
 #include "capgrasp/features/bag.h"
@@ -75,6 +79,7 @@ constexpr const char* kUsage = R"(usage:
                           [--scan-camera sensor|database|builder-views] [--scan-radius-m R]
                           [--query capset|single-cap] [--scan-pictures DIR]
                           [--framing sphere|silhouette] [--variants LIST] [--jobs N] [--quiet]
+                          [--distances PREFIX]
   capgrasp-eval --help
 
 Shape-retrieval benchmark of the seed paper's Figure 2 on a classified collection: nearest
@@ -161,9 +166,21 @@ the queries (macro in the JSON too). Classes of 2 or fewer members give no queri
                 ratio, forgiving database words a partial query did not see), maK (each
                 SIFT feature adds the words of its K nearest codewords, both sides: multiple
                 assignment against quantisation noise; database views re-extracted).
+                verifyK (scan mode: the bag's top K, the own model left out, re-ranked by
+                the scan's fit to each after a quick alignment, align/verify.h; with vbagW
+                the score adds W x the bag distance, vturnsN the principal-frame turns of
+                each start (0, 1, 4, 24), vfitN the fit points, vviewsN the rough stage's
+                views, vrefineN the short ICP's iterations; the note gives the re-rank's CPU
+                time per query).
                 Example: stop0.05,sift24,sift24+stop0.05,median5,rerender,tsdf+rerender
   --framing     scan mode: canonical framing of the release's views, when its parameters do
                 not record it (default: from the release, else silhouette)
+  --distances   also write each record's distance matrix in the Princeton Shape Benchmark's
+                binary format (N x N float32, row-major, rows and columns in the .cla order,
+                no header; its psbTable tool scores it) to PREFIX.KIND.OMEGA.VARIANT.matrix,
+                KIND capset, single-cap, scan, zernike or d2, OMEGA with '/' as '_'; with
+                several scan centres one file per centre (.cK before .matrix). Verified
+                queries' top K stand below every bag distance, in their verified order
   --jobs        threads (default: all)
   --quiet       no progress on stderr
 
@@ -247,6 +264,9 @@ struct Record {
   // What the query was (the scan ladder): "capset" (eq. 2), "single-cap" (one stored cap, eq.
   // 1), "scan <camera> <layout> noise on|off"; empty for the full-model baselines.
   std::string query;
+  // Row-major queries x models, each query's distance to every model as ranked (--distances);
+  // verified scan queries: the verified top K below every bag distance, in their order.
+  std::vector<double> distances;
 };
 
 // ---------------------------------------------------------------------------------------------
@@ -277,6 +297,10 @@ struct Variant {
   bool idf = false;  // idf: words weighted log(N / n) over the database caps (weighted_distance.h)
   double tversky_beta = 1;  // tverskyB: database-only words weigh B (1: Jaccard)
   int consensus_k = 0;      // consK (scan mode): re-ranked by the K nearest models' consensus
+  // verifyK (scan mode): the top K re-ranked by the scan's fit (align/verify.h); vbagW, vturnsN,
+  // vfitN, vviewsN, vrefineN set its other options.
+  capgrasp::align::VerifyOptions verify;
+  bool verify_on = false;
   bool PaperDistance() const { return !idf && tversky_beta == 1; }
   // For record notes: the distance when it is not the paper's Jaccard.
   std::string DistanceNote() const {
@@ -314,6 +338,7 @@ Variant ParseVariant(const std::string& text) {
     if (rest.empty() || *end != '\0') throw UsageError{"--variants: bad number in '" + tok + "'"};
     return x;
   };
+  bool tuned = false;  // a verify option given
   for (const std::string& tok : capgrasp::SplitString(text, '+')) {
     if (tok == "paper") continue;
     if (tok.rfind("stop", 0) == 0) {
@@ -352,6 +377,29 @@ Variant ParseVariant(const std::string& text) {
       v.consensus_k = static_cast<int>(k);
       if (k != v.consensus_k || v.consensus_k < 1 || v.consensus_k > 20)
         throw UsageError{"--variants: " + tok + ": K in [1, 20], whole"};
+    } else if (tok.rfind("verify", 0) == 0) {
+      const double k = number(tok, 6);
+      v.verify.top_k = static_cast<int>(k);
+      v.verify_on = true;
+      if (k != v.verify.top_k || v.verify.top_k < 1 || v.verify.top_k > 200)
+        throw UsageError{"--variants: " + tok + ": K in [1, 200], whole"};
+    } else if (tok.rfind("vbag", 0) == 0) {
+      tuned = true;
+      v.verify.bag_weight = number(tok, 4);
+      if (!(v.verify.bag_weight >= 0 && v.verify.bag_weight <= 10))
+        throw UsageError{"--variants: " + tok + ": W in [0, 10]"};
+    } else if (tok.rfind("vturns", 0) == 0) {
+      tuned = true;
+      v.verify.symmetry_turns = static_cast<int>(number(tok, 6));
+    } else if (tok.rfind("vfit", 0) == 0) {
+      tuned = true;
+      v.verify.fit_points = static_cast<std::size_t>(std::max(0.0, number(tok, 4)));
+    } else if (tok.rfind("vviews", 0) == 0) {
+      tuned = true;
+      v.verify.candidate_views = static_cast<int>(number(tok, 6));
+    } else if (tok.rfind("vrefine", 0) == 0) {
+      tuned = true;
+      v.verify.refine_iterations = static_cast<int>(number(tok, 7));
     } else if (tok == "idf") {
       v.idf = true;
     } else if (tok.rfind("tversky", 0) == 0) {
@@ -370,8 +418,16 @@ Variant ParseVariant(const std::string& text) {
     } else {
       throw UsageError{"--variants: unknown token '" + tok +
                        "' (paper, stopF, minvM, minfF, siftN, medianK, smoothS, rerender, tsdf, "
-                       "tsdfN, dbomegaF, idf, tverskyB, maK, consK)"};
+                       "tsdfN, dbomegaF, idf, tverskyB, maK, consK, verifyK, vbagW, vturnsN, "
+                       "vfitN, vviewsN, vrefineN)"};
     }
+  }
+  if (tuned && !v.verify_on)
+    throw UsageError{"--variants: " + text + ": vbagW, vturnsN, ... need verifyK"};
+  try {
+    v.verify.Validate();
+  } catch (const capgrasp::Error& e) {
+    throw UsageError{"--variants: " + text + ": " + e.what()};
   }
   return v;
 }
@@ -601,7 +657,8 @@ RetrievalResult CapSetRetrieval(const capgrasp::eval::Labels& labels,
                                 bool quiet,
                                 int min_views = 1,
                                 double* words_per_cap = nullptr,
-                                const Variant& variant = {}) {
+                                const Variant& variant = {},
+                                std::vector<double>* distances = nullptr) {
   const std::vector<capgrasp::CapSet> sets = MakeCapSets(bags, omega, jobs, min_views);
   const capgrasp::CapIndex index = MakeIndex(sets);
   const std::optional<capgrasp::WeightedCapIndex> weighted = WeightedFor(variant, sets);
@@ -620,7 +677,18 @@ RetrievalResult CapSetRetrieval(const capgrasp::eval::Labels& labels,
     progress.Advance();
   });
   progress.Finish();
+  if (distances) *distances = matrix;
   return capgrasp::eval::EvaluateMatrix(labels, matrix, options);
+}
+
+// Rankings as a row-major queries x items matrix (every ranking holds every item).
+std::vector<double> RankingMatrix(const std::vector<capgrasp::eval::QueryRanking>& rankings,
+                                  std::size_t n) {
+  std::vector<double> d(rankings.size() * n, 1.0);
+  for (std::size_t q = 0; q < rankings.size(); ++q)
+    for (const auto& r : rankings[q].results)
+      d[q * n + static_cast<std::size_t>(r.item)] = r.distance;
+  return d;
 }
 
 // ---------------------------------------------------------------------------------------------
@@ -756,11 +824,14 @@ std::vector<std::vector<capgrasp::QueryCap>> ScanQueries(
     SolidAngle omega,
     const ScanSetup& setup,
     const std::vector<capgrasp::QueryCapOptions>& configs,
-    std::atomic<int>* omega_mismatches) {
+    std::atomic<int>* omega_mismatches,
+    const capgrasp::align::VerifyOptions* verify = nullptr,
+    std::vector<std::optional<capgrasp::align::VerifySource>>* sources = nullptr) {
   const std::size_t n = meshes.size();
   const int c = setup.centres;
   std::vector<std::vector<capgrasp::QueryCap>> caps(configs.size(),
                                                     std::vector<capgrasp::QueryCap>(n * c));
+  if (sources) sources->assign(n * c, std::nullopt);
   capgrasp::EmbreeDevice device("threads=1");
   capgrasp::Progress progress(
       "scan " + std::string(capgrasp::SolidAngleName(omega)), n, setup.quiet);
@@ -856,6 +927,14 @@ std::vector<std::vector<capgrasp::QueryCap>> ScanQueries(
           capgrasp::QueryCapOptions options = configs[cfg];
           options.keep_debug = pictures;  // the views only where they are written
           q = capgrasp::BuildQueryCap(*scan, quantiser, options, &device);
+          // The verifying variants' scan (the paper's query cap picks the rough stage's views).
+          // Too few points to fit: the query keeps its bag order.
+          if (cfg == 0 && sources) try {
+              (*sources)[i * c + k] =
+                  capgrasp::align::MakeVerifySource(capgrasp::align::ScanSource(*scan, q), *verify);
+            } catch (const capgrasp::Error& e) {
+              if (e.kind() != capgrasp::ErrorKind::kInvalidInput) throw;
+            }
         } catch (const capgrasp::Error& e) {
           // A view that sees nothing (a flat model edge-on) is a failed query, not a failed
           // run: its empty cap ranks every model at distance 1.
@@ -888,6 +967,59 @@ std::vector<std::vector<capgrasp::QueryCap>> ScanQueries(
   return caps;
 }
 
+// verifyK: each scan query's top K by the bag (its own model left out when it is), re-ranked
+// by the scan's fit (align/verify.h) ahead of the rest; a query without a source (too few
+// points) keeps its order. Returns each verified query's re-rank CPU time (ms, one thread).
+std::vector<double> VerifyRankings(
+    const std::vector<capgrasp::align::AlignModel>& models,
+    const std::vector<std::optional<capgrasp::align::VerifySource>>& sources,
+    const capgrasp::align::VerifyOptions& options,
+    bool leave_own_out,
+    int jobs,
+    std::vector<capgrasp::eval::QueryRanking>* rankings) {
+  std::vector<double> ms(rankings->size(), -1);
+  capgrasp::ParallelFor(rankings->size(), jobs, [&](std::size_t q) {
+    if (!sources[q]) return;
+    capgrasp::eval::QueryRanking& r = (*rankings)[q];
+    std::vector<capgrasp::CapMatch> order;
+    for (const auto& res : r.results)
+      if (!(leave_own_out && res.item == r.query_item))
+        order.push_back({.model = res.item, .distance = res.distance});
+    std::stable_sort(order.begin(), order.end(), [](const auto& a, const auto& b) {
+      return a.distance != b.distance ? a.distance < b.distance : a.model < b.model;
+    });
+    order.resize(std::min(order.size(), static_cast<std::size_t>(options.top_k)));
+    std::vector<const capgrasp::align::AlignModel*> prepared;
+    for (const auto& m : order) prepared.push_back(&models[static_cast<std::size_t>(m.model)]);
+    timespec t0{}, t1{};
+    clock_gettime(CLOCK_THREAD_CPUTIME_ID, &t0);
+    const auto verified = capgrasp::align::Rerank(*sources[q], order, prepared, options);
+    clock_gettime(CLOCK_THREAD_CPUTIME_ID, &t1);
+    ms[q] = (t1.tv_sec - t0.tv_sec) * 1e3 + (t1.tv_nsec - t0.tv_nsec) * 1e-6;
+    // The verified K ahead of every other model (distances below the bag's [0, 1]), by score.
+    std::map<int, double> placed;
+    for (std::size_t i = 0; i < verified.size(); ++i)
+      placed[verified[i].match.model] = -2.0 + 1e-3 * static_cast<double>(i);
+    for (auto& res : r.results)
+      if (auto it = placed.find(res.item); it != placed.end()) res.distance = it->second;
+  });
+  std::vector<double> out;
+  for (double t : ms)
+    if (t >= 0) out.push_back(t);
+  return out;
+}
+
+std::string VerifyNote(std::vector<double> ms, const capgrasp::align::VerifyOptions& o) {
+  if (ms.empty()) return "; no query verified (none had enough scan points)";
+  std::sort(ms.begin(), ms.end());
+  return "; verified " + std::to_string(ms.size()) + " queries: top " + std::to_string(o.top_k) +
+         ", bag weight " + Fixed(o.bag_weight, 2) + ", " + std::to_string(o.fit_points) +
+         " fit points, " + std::to_string(o.symmetry_turns) + " turns, " +
+         std::to_string(o.candidate_views) + " views, " + std::to_string(o.refine_iterations) +
+         " refine iterations; re-rank CPU per query median " + Fixed(ms[ms.size() / 2], 1) +
+         " ms, 90th percentile " + Fixed(ms[ms.size() * 9 / 10], 1) + " ms";
+}
+
 // ---------------------------------------------------------------------------------------------
 // Baselines.
 
@@ -899,7 +1031,8 @@ RetrievalResult DescriptorRetrieval(const capgrasp::eval::Labels& labels,
                                     Distance distance,
                                     const capgrasp::eval::RetrievalOptions& options,
                                     int jobs,
-                                    bool quiet) {
+                                    bool quiet,
+                                    std::vector<double>* distances) {
   const std::size_t n = meshes.size();
   std::vector<std::vector<double>> d(n);
   {
@@ -913,6 +1046,7 @@ RetrievalResult DescriptorRetrieval(const capgrasp::eval::Labels& labels,
   capgrasp::ParallelFor(n, jobs, [&](std::size_t i) {
     for (std::size_t j = 0; j < n; ++j) matrix[i * n + j] = distance(d[i], d[j]);
   });
+  *distances = matrix;
   return capgrasp::eval::EvaluateMatrix(labels, matrix, options);
 }
 
@@ -950,7 +1084,8 @@ int RunRetrieval(const std::vector<std::string>& argv) {
                                             "--query",
                                             "--scan-camera",
                                             "--scan-radius-m",
-                                            "--scan-pictures"},
+                                            "--scan-pictures",
+                                            "--distances"},
                                            {"--keep-own-model", "--quiet"});
   const fs::path db_path = args.Required("--db");
   const fs::path cla_path = args.Required("--classes");
@@ -1059,8 +1194,10 @@ int RunRetrieval(const std::vector<std::string>& argv) {
       if (item != "paper") variants.push_back(v);
     }
   }
+  std::optional<fs::path> distances_prefix;
+  if (auto d = args.Get("--distances")) distances_prefix = *d;
   // Output paths are checked before hours of work.
-  for (const fs::path& p : {json_path, plot_path}) {
+  for (const fs::path& p : {json_path, plot_path, distances_prefix.value_or(json_path)}) {
     const fs::path dir = p.has_parent_path() ? p.parent_path() : fs::path(".");
     if (!fs::is_directory(dir))
       throw capgrasp::Error(capgrasp::ErrorKind::kIo,
@@ -1171,18 +1308,21 @@ int RunRetrieval(const std::vector<std::string>& argv) {
                                  std::to_string(c) + " scan centre directions, eq. 1; " +
                                  Fixed(words, 1) + note_words + v.DistanceNote(),
                              v.name,
-                             "single-cap"});
+                             "single-cap",
+                             RankingMatrix(rankings, items.size())});
           continue;
         }
-        RetrievalResult result =
-            CapSetRetrieval(labels, vbags, omega, options, jobs, quiet, min_views, &words, v);
+        std::vector<double> matrix;
+        RetrievalResult result = CapSetRetrieval(
+            labels, vbags, omega, options, jobs, quiet, min_views, &words, v, &matrix);
         records.push_back({"capset",
                            "capset",
                            std::string(capgrasp::SolidAngleName(omega)),
                            std::move(result),
                            Fixed(words, 1) + note_words + v.DistanceNote(),
                            v.name,
-                           "capset"});
+                           "capset",
+                           std::move(matrix)});
       }
     }
   } else if (mode == "scan") {
@@ -1227,10 +1367,45 @@ int RunRetrieval(const std::vector<std::string>& argv) {
       vbags.push_back(bags->ViewBags(v, quantiser, release_query.sift));
       masks.push_back(bags->Mask(v));
     }
+    // Geometric verification (verifyK): every item prepared for alignment once, as the server's
+    // cache holds them; the scans thinned for the largest point counts asked.
+    const bool verifying =
+        std::any_of(variants.begin(), variants.end(), [](const Variant& v) { return v.verify_on; });
+    std::vector<capgrasp::align::AlignModel> align_models;
+    capgrasp::align::VerifyOptions thin;
+    if (verifying) {
+      for (const Variant& v : variants)
+        if (v.verify_on) {
+          thin.fit_points = std::max(thin.fit_points, v.verify.fit_points);
+          thin.silhouette_points = std::max(thin.silhouette_points, v.verify.silhouette_points);
+        }
+      const auto dirs = lattices.empty() ? LatticeDirections(db, items) : lattices;
+      const capgrasp::EmbreeDevice device("threads=1");
+      align_models.resize(items.size());
+      capgrasp::Progress progress("prepare models", items.size(), quiet);
+      capgrasp::ParallelFor(items.size(), jobs, [&](std::size_t i) {
+        align_models[i] = capgrasp::align::PrepareModel(
+            device,
+            meshes[i],
+            capgrasp::ComputeMeshStats(meshes[i]),
+            std::vector<Eigen::Vector3d>(dirs[i].begin(), dirs[i].end()),
+            vbags[0][i]);
+        progress.Advance();
+      });
+      progress.Finish();
+    }
     for (SolidAngle omega : omegas) {
       std::atomic<int> mismatches{0};
-      const auto caps =
-          ScanQueries(meshes, lattices, *quantiser, omega, scan, configs, &mismatches);
+      std::vector<std::optional<capgrasp::align::VerifySource>> sources;
+      const auto caps = ScanQueries(meshes,
+                                    lattices,
+                                    *quantiser,
+                                    omega,
+                                    scan,
+                                    configs,
+                                    &mismatches,
+                                    verifying ? &thin : nullptr,
+                                    verifying ? &sources : nullptr);
       const std::string name(capgrasp::SolidAngleName(omega));
       for (std::size_t vi = 0; vi < variants.size(); ++vi) {
         const Variant& v = variants[vi];
@@ -1265,6 +1440,9 @@ int RunRetrieval(const std::vector<std::string>& argv) {
         });
         if (v.consensus_k > 0)
           ReRankByConsensus(db_sets, index, weighted, v.consensus_k, jobs, &rankings);
+        std::vector<double> verify_ms;
+        if (v.verify_on)
+          verify_ms = VerifyRankings(align_models, sources, v.verify, !keep, jobs, &rankings);
         double mean_own = 0;
         for (double d : own_distance) mean_own += d / static_cast<double>(own_distance.size());
         std::string rec_note =
@@ -1278,51 +1456,88 @@ int RunRetrieval(const std::vector<std::string>& argv) {
             (lattices.empty()
                  ? ""
                  : ", " + std::to_string(same_as_stored.load()) +
-                       " equal to the own model's stored cap at the nearest lattice view");
+                       " equal to the own model's stored cap at the nearest lattice view") +
+            (verify_ms.empty() ? "" : VerifyNote(verify_ms, v.verify));
         records.push_back({"capset",
                            "scan",
                            name,
                            capgrasp::eval::EvaluateRankings(labels, rankings, options),
                            rec_note,
                            v.name,
-                           scan_query});
+                           scan_query,
+                           RankingMatrix(rankings, items.size())});
       }
     }
   }
   if (zernike) {
-    records.push_back(
-        {"zernike",
-         "full_model",
-         "4pi",
-         DescriptorRetrieval(
-             labels,
-             meshes,
-             "zernike",
-             [](const capgrasp::Mesh& m) { return capgrasp::eval::ZernikeDescriptor(m); },
-             capgrasp::eval::L2Distance,
-             options,
-             jobs,
-             quiet),
-         "order 20, 64^3 area-weighted surface shell, L2",
-         "paper",
-         ""});
+    std::vector<double> matrix;
+    RetrievalResult result = DescriptorRetrieval(
+        labels,
+        meshes,
+        "zernike",
+        [](const capgrasp::Mesh& m) { return capgrasp::eval::ZernikeDescriptor(m); },
+        capgrasp::eval::L2Distance,
+        options,
+        jobs,
+        quiet,
+        &matrix);
+    records.push_back({"zernike",
+                       "full_model",
+                       "4pi",
+                       std::move(result),
+                       "order 20, 64^3 area-weighted surface shell, L2",
+                       "paper",
+                       "",
+                       std::move(matrix)});
   }
   if (d2) {
+    std::vector<double> matrix;
+    RetrievalResult result = DescriptorRetrieval(
+        labels,
+        meshes,
+        "d2",
+        [](const capgrasp::Mesh& m) { return capgrasp::eval::D2Descriptor(m); },
+        capgrasp::eval::L1Distance,
+        options,
+        jobs,
+        quiet,
+        &matrix);
     records.push_back({"d2",
                        "full_model",
                        "4pi",
-                       DescriptorRetrieval(
-                           labels,
-                           meshes,
-                           "d2",
-                           [](const capgrasp::Mesh& m) { return capgrasp::eval::D2Descriptor(m); },
-                           capgrasp::eval::L1Distance,
-                           options,
-                           jobs,
-                           quiet),
+                       std::move(result),
                        "2^18 pairs, 64 bins over 3 x mean distance, L1",
                        "paper",
-                       ""});
+                       "",
+                       std::move(matrix)});
+  }
+
+  // PSB distance matrices (--distances): one N x N file per record, and per scan centre.
+  std::map<const Record*, std::vector<std::string>> matrix_files;
+  if (distances_prefix) {
+    const std::size_t n = items.size();
+    for (const Record& r : records) {
+      if (r.distances.empty()) continue;
+      const std::size_t rows = r.distances.size() / n;
+      const std::size_t parts = rows / n;  // scan centres (1 for a full matrix)
+      std::string omega = r.omega;
+      std::replace(omega.begin(), omega.end(), '/', '_');
+      const std::string kind = r.method != "capset" ? r.method
+                               : r.mode == "scan"   ? "scan"
+                                                    : r.query;
+      for (std::size_t k = 0; k < parts; ++k) {
+        std::vector<double> m(n * n);
+        for (std::size_t i = 0; i < n; ++i)
+          std::copy_n(r.distances.begin() + static_cast<std::ptrdiff_t>((i * parts + k) * n),
+                      n,
+                      m.begin() + static_cast<std::ptrdiff_t>(i * n));
+        const std::string file = distances_prefix->string() + "." + kind + "." + omega + "." +
+                                 r.variant + (parts > 1 ? ".c" + std::to_string(k) : "") +
+                                 ".matrix";
+        capgrasp::eval::WritePsbMatrix(file, m, n);
+        matrix_files[&r].push_back(file);
+      }
+    }
   }
 
   // Table.
@@ -1367,6 +1582,7 @@ int RunRetrieval(const std::vector<std::string>& argv) {
     j["queries"] = r.result.queries.size();
     j["macro"] = ScoresJson(r.result.macro);
     if (!r.note.empty()) j["note"] = r.note;
+    if (auto it = matrix_files.find(&r); it != matrix_files.end()) j["distances"] = it->second;
     out["records"].push_back(j);
   }
   out["dataset"] = {{"db", db_path.string()},

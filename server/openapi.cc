@@ -84,6 +84,13 @@ Json Schemas() {
         {"k", {{"type", "integer"}, {"default", 3}, {"minimum", 1}, {"maximum", 64}}},
         {"top_n", {{"type", "integer"}, {"default", 10}, {"minimum", 1}, {"maximum", 1000}}},
         {"hand", str},
+        {"verify",
+         {{"type", "boolean"},
+          {"default", true},
+          {"description",
+           "re-rank the search's top candidates by the scan's fit to each after a quick "
+           "alignment (geometric verification); false: the bag distance's order"}}},
+        {"verify_top_k", {{"type", "integer"}, {"default", 20}, {"minimum", 1}, {"maximum", 200}}},
         {"crosstest",
          {{"type", "string"}, {"enum", Json::array({"stored", "live"})}, {"default", "stored"}}},
         {"scan_check",

@@ -571,23 +571,6 @@ IcpResult Icp(const OrientedPoints& source,
 
 namespace {
 
-// The principal-axes baseline's starts: the source's axes onto the model's, 4 proper sign flips.
-std::vector<Eigen::Isometry3d> PrincipalAxesStarts(const AlignSource& source,
-                                                   const AlignModel& model) {
-  const Eigen::Matrix3d as = PrincipalAxes(source.points.points);
-  std::vector<Eigen::Isometry3d> out;
-  for (const Eigen::Vector3d& f : {Eigen::Vector3d(1, 1, 1),
-                                   Eigen::Vector3d(1, -1, -1),
-                                   Eigen::Vector3d(-1, 1, -1),
-                                   Eigen::Vector3d(-1, -1, 1)}) {
-    Eigen::Isometry3d t = Eigen::Isometry3d::Identity();
-    t.linear() = model.principal_axes * f.asDiagonal() * as.transpose();
-    t.translation() = model.center_of_mass - t.linear() * source.centroid;
-    out.push_back(t);
-  }
-  return out;
-}
-
 // Turns of the model's principal frame about its centre of mass: x -> c + P A P^T (x - c).
 std::vector<Eigen::Isometry3d> SymmetryTurns(const AlignModel& model, int count) {
   std::vector<Eigen::Matrix3d> rotations;
@@ -768,6 +751,31 @@ AlignResult AlignCentroid(const AlignSource& source,
   out.icp = Icp(source.icp_points, model, out.rough, icp);
   out.transform = out.icp.transform;
   out.icp_seconds = Seconds(t0, Clock::now());
+  return out;
+}
+
+AlignSource ScaledSource(const AlignSource& s, double factor) {
+  AlignSource out = s;
+  for (auto& p : out.points.points) p *= factor;
+  for (auto& p : out.icp_points.points) p *= factor;
+  out.centroid *= factor;
+  for (auto& c : out.cameras) c.camera_to_world.translation() *= factor;
+  return out;
+}
+
+std::vector<Eigen::Isometry3d> PrincipalAxesStarts(const AlignSource& source,
+                                                   const AlignModel& model) {
+  const Eigen::Matrix3d as = PrincipalAxes(source.points.points);
+  std::vector<Eigen::Isometry3d> out;
+  for (const Eigen::Vector3d& f : {Eigen::Vector3d(1, 1, 1),
+                                   Eigen::Vector3d(1, -1, -1),
+                                   Eigen::Vector3d(-1, 1, -1),
+                                   Eigen::Vector3d(-1, -1, 1)}) {
+    Eigen::Isometry3d t = Eigen::Isometry3d::Identity();
+    t.linear() = model.principal_axes * f.asDiagonal() * as.transpose();
+    t.translation() = model.center_of_mass - t.linear() * source.centroid;
+    out.push_back(t);
+  }
   return out;
 }
 

@@ -304,6 +304,15 @@ AlignResult AlignCentroid(const AlignSource& source,
                           const AlignModel& model,
                           const IcpOptions& icp = {});
 
+// The scan scaled by `factor` about the world origin (points, centroid, camera centres): a scan
+// brought to a model's scale.
+AlignSource ScaledSource(const AlignSource& source, double factor);
+
+// The principal-axes baseline's starts (the source's principal axes onto the model's, the 4
+// proper sign flips), also screened by Align.
+std::vector<Eigen::Isometry3d> PrincipalAxesStarts(const AlignSource& source,
+                                                   const AlignModel& model);
+
 // The 24 proper rotations that permute and flip the coordinate axes.
 std::vector<Eigen::Matrix3d> AxisRotations();
 

@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <limits>
 #include <map>
 
 #include "capgrasp/align/measures.h"
@@ -49,16 +50,6 @@ DepthFrame Segment(const ScanImage& image, const std::optional<WorkspaceBox>& wo
     }
   }
   return f;
-}
-
-// The scan scaled by `factor` about the world origin (positions and camera centres).
-align::AlignSource ScaledSource(const align::AlignSource& s, double factor) {
-  align::AlignSource out = s;
-  for (auto& p : out.points.points) p *= factor;
-  for (auto& p : out.icp_points.points) p *= factor;
-  out.centroid *= factor;
-  for (auto& c : out.cameras) c.camera_to_world.translation() *= factor;
-  return out;
 }
 
 // Indices of the (at most) two instances whose radii bracket `size_m`.
@@ -127,6 +118,7 @@ void PlanOptions::Validate() const {
       if (neighbour_ids[i] == neighbour_ids[j])
         bad("neighbour_ids", "repeats model " + std::to_string(neighbour_ids[i]));
   transfer.Validate();
+  if (verify) verify->Validate();
   if (workspace) {
     if (!workspace->min_m.allFinite() || !workspace->max_m.allFinite())
       bad("workspace", "must be finite");
@@ -216,7 +208,8 @@ PlanResult QueryGrasps(const GraspRelease& release,
     if (options.exclude_model_id)
       if (const ModelInfo* info = release.FindModel(*options.exclude_model_id))
         exclude = static_cast<int>(info - release.models().data());
-    matches = release.Index(q.omega).Search(q.cap, options.k, exclude);
+    const int wanted = options.verify ? std::max(options.k, options.verify->top_k) : options.k;
+    matches = release.Index(q.omega).Search(q.cap, wanted, exclude);
   } else {
     const std::vector<CapMatch> all = release.Index(q.omega).MatchAll(q.cap);
     for (std::int64_t id : options.neighbour_ids) {
@@ -229,17 +222,41 @@ PlanResult QueryGrasps(const GraspRelease& release,
   }
   result.times.search_ms = MsSince(t);
 
-  // 4. Prepared models, the scan as an alignment source, its size.
+  // 4. Prepared models (of every match verified), the scan as an alignment source, its size.
   t = Clock::now();
   std::vector<std::shared_ptr<const PreparedModel>> models;
   for (const CapMatch& m : matches) models.push_back(cache.Get(release.models()[m.model].model_id));
+  const align::AlignSource source = align::ScanSource(scan, q);
+  result.size_m = align::EstimateScanSize(source.points.points, source.center_direction).estimate_m;
   result.times.prepare_ms = MsSince(t);
+  std::vector<double> fits(matches.size(), std::numeric_limits<double>::quiet_NaN());
+  if (options.verify && options.neighbour_ids.empty()) {
+    CheckDeadline(options, "the verification");
+    t = Clock::now();
+    std::vector<const align::AlignModel*> aligners;
+    for (const auto& m : models) aligners.push_back(&m->align);
+    const std::vector<align::VerifiedMatch> verified = align::Rerank(
+        align::MakeVerifySource(source, *options.verify), matches, aligners, *options.verify);
+    std::vector<std::shared_ptr<const PreparedModel>> reordered;
+    for (std::size_t i = 0; i < verified.size(); ++i) {
+      const auto at = std::find_if(matches.begin(), matches.end(), [&](const CapMatch& m) {
+        return m.model == verified[i].match.model;
+      });
+      reordered.push_back(models[static_cast<std::size_t>(at - matches.begin())]);
+      fits[i] = verified[i].fit;
+    }
+    for (std::size_t i = 0; i < verified.size(); ++i) matches[i] = verified[i].match;
+    models = std::move(reordered);
+    result.times.verify_ms = MsSince(t);
+  }
+  if (matches.size() > static_cast<std::size_t>(options.k)) {
+    matches.resize(static_cast<std::size_t>(options.k));
+    models.resize(static_cast<std::size_t>(options.k));
+  }
   CheckDeadline(options, "the alignment");
 
   // 5. Alignment to the bracketing instances.
   t = Clock::now();
-  const align::AlignSource source = align::ScanSource(scan, q);
-  result.size_m = align::EstimateScanSize(source.points.points, source.center_direction).estimate_m;
   struct Chosen {
     std::size_t model;     // index into models
     std::size_t instance;  // into its instances
@@ -251,7 +268,7 @@ PlanResult QueryGrasps(const GraspRelease& release,
       CheckDeadline(options, "an alignment");
       const double s = pm.instances[i].info.scale;
       const align::AlignResult a =
-          align::Align(ScaledSource(source, 1.0 / s), pm.align, options.align);
+          align::Align(align::ScaledSource(source, 1.0 / s), pm.align, options.align);
       Neighbour n;
       n.model_id = pm.info->model_id;
       n.name = pm.info->name;
@@ -259,6 +276,7 @@ PlanResult QueryGrasps(const GraspRelease& release,
       n.instance_id = pm.instances[i].info.instance_id;
       n.scale = s;
       n.distance = matches[m].distance;
+      n.fit = fits[m];
       n.instance_from_world.linear() = a.transform.linear();
       n.instance_from_world.translation() = s * a.transform.translation();
       n.residual_m = s * a.icp.robust_cost_m;

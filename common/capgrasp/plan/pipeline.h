@@ -6,7 +6,8 @@
 //     none left is Error(kInvalidInput).
 //  2. Query cap (query/scan_cap.h) with the release's options; its Omega, centre direction.
 //  3. The k nearest models by eq. 1 on the CapIndex of the scan's standard Omega (or the
-//     caller's own neighbours).
+//     caller's own neighbours); with `verify`, the top verify->top_k of the search re-ranked by
+//     the scan's fit to each (align/verify.h: geometric verification) and the first k kept.
 //  4. The scan's size (align/measures.h) picks, per neighbour, the two instances whose
 //     bounding radii bracket it (the two smallest or largest when outside the range).
 //  5. The scan aligned to each instance (align/aligner.h; the scan is scaled by 1 / scale and
@@ -28,12 +29,14 @@
 #include <Eigen/Geometry>
 #include <chrono>
 #include <cstdint>
+#include <limits>
 #include <optional>
 #include <span>
 #include <string>
 #include <vector>
 
 #include "capgrasp/align/aligner.h"
+#include "capgrasp/align/verify.h"
 #include "capgrasp/grasp/transfer.h"
 #include "capgrasp/plan/grasp_release.h"
 #include "capgrasp/query/scan_cap.h"
@@ -90,13 +93,16 @@ struct PlanOptions {
   // When set, the pipeline stops between stages once it is past (DeadlineError).
   std::optional<std::chrono::steady_clock::time_point> deadline;
   align::AlignOptions align;
+  // Geometric verification of the search's top verify->top_k (step 3); none: the bag's order
+  // (the paper's). Not applied to the caller's neighbour_ids.
+  std::optional<align::VerifyOptions> verify = align::VerifyOptions{};
   // Throws Error(kInvalidInput) naming the bad field.
   void Validate() const;
 };
 
 struct StageTimes {
-  double segmentation_ms = 0, query_cap_ms = 0, search_ms = 0, prepare_ms = 0, align_ms = 0,
-         transfer_ms = 0, crosstest_ms = 0, scan_check_ms = 0, total_ms = 0;
+  double segmentation_ms = 0, query_cap_ms = 0, search_ms = 0, verify_ms = 0, prepare_ms = 0,
+         align_ms = 0, transfer_ms = 0, crosstest_ms = 0, scan_check_ms = 0, total_ms = 0;
 };
 
 struct Neighbour {
@@ -105,6 +111,9 @@ struct Neighbour {
   std::int64_t instance_id = 0;
   double scale = 1.0;
   double distance = 1.0;  // eq. 1
+  // The scan's fit (align/verify.h FitCheck::fit, 0 = on the surface) when it was verified;
+  // NaN otherwise.
+  double fit = std::numeric_limits<double>::quiet_NaN();
   // instance frame <- world (the alignment), the residual (robust cost, m) and inlier share
   Eigen::Isometry3d instance_from_world = Eigen::Isometry3d::Identity();
   double residual_m = 0;
@@ -128,7 +137,7 @@ struct RankedGrasp {
 };
 
 struct PlanResult {
-  std::vector<Neighbour> neighbours;  // by distance, then scale
+  std::vector<Neighbour> neighbours;  // in the search's order (verified: by fit), then scale
   std::vector<RankedGrasp> grasps;    // best first
   std::string outcome;                // "ok", or why nothing graspable was found
   Eigen::Vector3d centroid_world = Eigen::Vector3d::Zero();

@@ -406,6 +406,18 @@ PlanRequest ParseRequestObject(const Json& j, const Bytes& bytes, const Limits& 
         Unprocessable(field, "'" + s + "': expected scan_points, hand or contacts");
     }
   }
+  // Geometric verification of the search's top candidates (plan::PlanOptions::verify): on by
+  // default; false is the paper's bag order.
+  if (const Json* v = Optional(j, "verify")) {
+    if (!v->is_boolean())
+      Malformed("verify", "expected true or false, got " + std::string(v->type_name()));
+    if (!v->get<bool>()) r.options.verify.reset();
+  }
+  if (const Json* v = Optional(j, "verify_top_k")) {
+    const int k = Integer(*v, "verify_top_k", 1, 200);
+    if (!r.options.verify) Unprocessable("verify_top_k", "given with verify false");
+    r.options.verify->top_k = k;
+  }
   if (const Json* v = Optional(j, "crosstest")) {
     const std::string s = String(*v, "crosstest");
     if (s == "stored")

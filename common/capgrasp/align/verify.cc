@@ -1,0 +1,146 @@
+#include "capgrasp/align/verify.h"
+
+#include <algorithm>
+#include <cmath>
+#include <numeric>
+#include <string>
+
+#include "capgrasp/align/measures.h"
+#include "capgrasp/util/error.h"
+
+namespace capgrasp::align {
+
+void VerifyOptions::Validate() const {
+  auto bad = [](const std::string& field, const std::string& what) {
+    ThrowInvalid("verify options: " + field + " " + what);
+  };
+  if (top_k < 1 || top_k > 1000) bad("top_k", "= " + std::to_string(top_k) + ", expected 1..1000");
+  if (!(bag_weight >= 0) || !std::isfinite(bag_weight))
+    bad("bag_weight", "must be finite and >= 0");
+  if (fit_points < 10) bad("fit_points", "= " + std::to_string(fit_points) + ", expected >= 10");
+  if (silhouette_points < 10)
+    bad("silhouette_points", "= " + std::to_string(silhouette_points) + ", expected >= 10");
+  if (candidate_views < 1 || candidate_views > kNumViews)
+    bad("candidate_views", "= " + std::to_string(candidate_views) + ", expected 1..60");
+  if (symmetry_turns != 0 && symmetry_turns != 1 && symmetry_turns != 4 && symmetry_turns != 24)
+    bad("symmetry_turns", "= " + std::to_string(symmetry_turns) + ", expected 0, 1, 4 or 24");
+  if (silhouette_cells_per_radius < 4 || silhouette_cells_per_radius > 128)
+    bad("silhouette_cells_per_radius",
+        "= " + std::to_string(silhouette_cells_per_radius) + ", expected 4..128");
+  if (screen_points < 10)
+    bad("screen_points", "= " + std::to_string(screen_points) + ", expected >= 10");
+  if (screen_iterations < 0 || screen_iterations > 100)
+    bad("screen_iterations", "= " + std::to_string(screen_iterations) + ", expected 0..100");
+  if (refine_count < 1 || refine_count > 100)
+    bad("refine_count", "= " + std::to_string(refine_count) + ", expected 1..100");
+  if (refine_iterations < 0 || refine_iterations > 100)
+    bad("refine_iterations", "= " + std::to_string(refine_iterations) + ", expected 0..100");
+}
+
+VerifySource MakeVerifySource(const AlignSource& scan, const VerifyOptions& options) {
+  options.Validate();
+  if (scan.points.size() < 10 || scan.icp_points.size() < 10)
+    ThrowInvalid("verify source: the scan has " + std::to_string(scan.points.size()) +
+                 " points and " + std::to_string(scan.icp_points.size()) +
+                 " fit points, at least 10 of each needed");
+  VerifySource v;
+  v.size_m = EstimateScanSize(scan.points.points, scan.center_direction).estimate_m;
+  if (!(v.size_m > 0) || !std::isfinite(v.size_m))
+    ThrowInvalid("verify source: the scan's estimated size is not positive (all points equal?)");
+  v.source.points = Subsample(scan.points, options.silhouette_points);
+  v.source.icp_points = Subsample(scan.icp_points, options.fit_points);
+  v.source.centroid = scan.centroid;
+  v.source.center_direction = scan.center_direction;
+  v.source.cap = scan.cap;
+  v.source.omega_sr = scan.omega_sr;
+  v.source.cameras = scan.cameras;
+  return v;
+}
+
+FitCheck CheckFit(const VerifySource& scan, const AlignModel& model, const VerifyOptions& options) {
+  options.Validate();
+  if (!(model.radius_m > 0)) ThrowInvalid("verify: the model's radius is not positive");
+  FitCheck out;
+  out.scale = model.radius_m / scan.size_m;
+  const AlignSource source = ScaledSource(scan.source, out.scale);
+  AlignOptions o;
+  o.rough.candidate_views = options.candidate_views;
+  o.rough.grid_cells_per_radius = options.silhouette_cells_per_radius;
+  o.rough.visible_centroid = false;  // its renders cost more than the fit gains here
+  o.symmetry_turns = options.symmetry_turns;
+  o.principal_axes_starts = options.principal_axes_starts;
+  o.screen_points = options.screen_points;
+  o.screen_iterations = options.screen_iterations;
+  o.refine_count = options.refine_count;
+  o.select_points = options.fit_points;
+  o.select_iterations = options.refine_iterations;
+  o.select_score = AlignOptions::SelectScore::kRobustCost;
+  std::vector<Eigen::Isometry3d> starts;
+  for (const RoughCandidate& c : RoughCandidates(source, model, o.rough))
+    starts.push_back(c.transform);
+  if (options.principal_axes_starts)
+    for (const Eigen::Isometry3d& t : PrincipalAxesStarts(source, model)) starts.push_back(t);
+  std::vector<std::pair<int, Eigen::Isometry3d>> hypotheses =
+      StartHypotheses(source, model, starts, o);
+  // The screen and the short ICP on the seed grid (O(1) correspondences: the k-d tree's
+  // searches were 80% of the time), the exact robust cost (k-d tree) only at the end.
+  IcpOptions grid = o.icp;
+  if (model.index.has_seed_grid()) grid.correspondence = Correspondence::kSeedGrid;
+  const OrientedPoints few = Subsample(source.icp_points, options.screen_points);
+  const OrientedPoints& fit = source.icp_points;  // already at most fit_points
+  if (static_cast<int>(hypotheses.size()) > options.refine_count) {
+    grid.max_iterations = options.screen_iterations;
+    std::vector<std::pair<double, std::size_t>> scored;
+    for (std::size_t h = 0; h < hypotheses.size(); ++h) {
+      const IcpResult r = Icp(few, model, hypotheses[h].second, grid);
+      hypotheses[h].second = r.transform;
+      scored.push_back({r.robust_cost_m, h});
+    }
+    std::stable_sort(
+        scored.begin(), scored.end(), [](auto& a, auto& b) { return a.first < b.first; });
+    std::vector<std::pair<int, Eigen::Isometry3d>> kept;
+    for (int i = 0; i < options.refine_count; ++i) kept.push_back(hypotheses[scored[i].second]);
+    hypotheses = std::move(kept);
+  }
+  grid.max_iterations = options.refine_iterations;
+  IcpOptions exact = o.icp;
+  exact.max_iterations = 0;  // the score only
+  double best = std::numeric_limits<double>::infinity();
+  for (const auto& [start, pose] : hypotheses) {
+    const Eigen::Isometry3d refined = Icp(fit, model, pose, grid).transform;
+    const double cost = Icp(fit, model, refined, exact).robust_cost_m;
+    if (cost < best) best = cost, out.pose = refined;
+  }
+  if (!std::isfinite(best)) ThrowInvalid("verify: no hypothesis could be scored (no fit points)");
+  const double cap_m = o.icp.inlier_radius_fraction * model.radius_m;
+  out.fit = std::clamp(best / cap_m, 0.0, 1.0);
+  return out;
+}
+
+std::vector<VerifiedMatch> Rerank(const VerifySource& scan,
+                                  std::span<const CapMatch> matches,
+                                  std::span<const AlignModel* const> models,
+                                  const VerifyOptions& options) {
+  options.Validate();
+  const std::size_t k = std::min(matches.size(), static_cast<std::size_t>(options.top_k));
+  if (models.size() < k)
+    ThrowInvalid("verify: " + std::to_string(models.size()) + " models for the top " +
+                 std::to_string(k) + " matches");
+  std::vector<VerifiedMatch> out(matches.size());
+  for (std::size_t i = 0; i < matches.size(); ++i) {
+    out[i].match = matches[i];
+    if (i >= k) continue;
+    if (!models[i])
+      ThrowInvalid("verify: no prepared model for match " + std::to_string(i) + " (model " +
+                   std::to_string(matches[i].model) + ")");
+    out[i].fit = CheckFit(scan, *models[i], options).fit;
+    out[i].score = out[i].fit + options.bag_weight * matches[i].distance;
+  }
+  std::stable_sort(
+      out.begin(),
+      out.begin() + static_cast<std::ptrdiff_t>(k),
+      [](const VerifiedMatch& a, const VerifiedMatch& b) { return a.score < b.score; });
+  return out;
+}
+
+}  // namespace capgrasp::align

@@ -1,0 +1,81 @@
+// Geometric verification of a scan's nearest models: the top K of the bag search (eq. 1)
+// re-ranked by how well the scan's own points fit each model after a quick alignment. The bag
+// keeps which words the scan shows and throws its 3D points away; two shapes with alike local
+// features (a chair and a table) share words but not a surface, and the fit tells them apart.
+//
+// For each candidate model: the scan is scaled so its estimated bounding radius
+// (EstimateScanSize) is the model's (the scale comes from the scan: a scan and a model of the
+// same shape fit at any size), thinned (silhouette points, fit points), then the aligner's
+// rough stage on the views sharing most words (RoughCandidates) and the principal-axes starts,
+// each turned by the model's principal-frame turns, screened by a cheap seed-grid ICP, the
+// best few refined by a short ICP (SelectStart). The fit is the smallest robust cost
+// (IcpResult::robust_cost_m: every fit point's distance to the surface capped at the inlier
+// radius, the cap for a point with no normal-compatible surface near it) over that cap: 0 when
+// every point lies on the surface, 1 when none is near it. No ground truth is used.
+// The score that orders the K: fit + bag_weight * eq. 1 distance; the models after the K keep
+// the bag's order.
+// Thread-safe: everything is per call; the scan source and the models are only read.
+#pragma once
+
+#include <Eigen/Geometry>
+#include <cstddef>
+#include <limits>
+#include <span>
+#include <vector>
+
+#include "capgrasp/align/aligner.h"
+#include "capgrasp/features/bag.h"
+
+namespace capgrasp::align {
+
+struct VerifyOptions {
+  int top_k = 20;                // bag-search candidates re-ranked (the rest keep their order)
+  double bag_weight = 0;         // score = fit + bag_weight * eq. 1 distance
+  std::size_t fit_points = 300;  // scan points of the short ICP and the robust cost
+  std::size_t silhouette_points = 3000;  // scan points of the rough stage's silhouettes
+  int candidate_views = 1;               // rough stage: model views by shared words
+  int silhouette_cells_per_radius = 16;  // rough stage grid (Align: 32)
+  int symmetry_turns = 4;                // turns of each start (AlignOptions::symmetry_turns)
+  bool principal_axes_starts = true;     // the 4 principal-axes starts as well
+  std::size_t screen_points = 100;       // the cheap screen (seed-grid correspondences)
+  int screen_iterations = 4;
+  int refine_count = 2;       // hypotheses refined after the screen
+  int refine_iterations = 8;  // short ICP on fit_points
+  // Throws Error(kInvalidInput) naming the bad field and value.
+  void Validate() const;
+};
+
+// A scan thinned once for verification against many models (its points and fit points
+// subsampled, its size estimated). Throws Error(kInvalidInput) for a source with fewer than 10
+// points or a degenerate size.
+struct VerifySource {
+  AlignSource source;  // thinned: points <= silhouette_points, icp_points <= fit_points
+  double size_m = 0;   // EstimateScanSize of the full scan
+};
+VerifySource MakeVerifySource(const AlignSource& scan, const VerifyOptions& options = {});
+
+struct FitCheck {
+  double fit = 1;  // robust cost over the inlier radius, in [0, 1]: 0 = every point on the surface
+  double scale = 1;  // the scan was scaled by this to the model's radius
+  Eigen::Isometry3d pose = Eigen::Isometry3d::Identity();  // scaled scan -> model
+};
+
+// The fit of the scan to one model (the steps above).
+FitCheck CheckFit(const VerifySource& scan, const AlignModel& model, const VerifyOptions& options);
+
+struct VerifiedMatch {
+  CapMatch match;                                         // as the bag search gave it
+  double fit = std::numeric_limits<double>::quiet_NaN();  // NaN beyond the top K (not checked)
+  double score = std::numeric_limits<double>::infinity();
+};
+
+// `matches`: the bag search's order (best first), `models[i]` the prepared model of
+// matches[i] (at least min(top_k, matches.size()) of them; entries beyond may be null). The
+// first top_k by score (ties: bag order), then the rest in bag order. Throws
+// Error(kInvalidInput) for a null model within the top K or too few models.
+std::vector<VerifiedMatch> Rerank(const VerifySource& scan,
+                                  std::span<const CapMatch> matches,
+                                  std::span<const AlignModel* const> models,
+                                  const VerifyOptions& options);
+
+}  // namespace capgrasp::align

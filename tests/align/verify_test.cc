@@ -1,0 +1,155 @@
+// Geometric verification (align/verify.h): a noisy scan of a model re-ranks that model, stored
+// at another size, above a wrong model the bag search put first; the models beyond the top K
+// keep the bag's order; the fit of the right model is near 0 and of the wrong one far from it;
+// bad options and inputs are refused naming the field.
+#include "capgrasp/align/verify.h"
+
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <string>
+
+#include "capgrasp/align/aligner.h"
+#include "capgrasp/geometry/stats.h"
+#include "capgrasp/util/error.h"
+#include "capgrasp/views/sensor.h"
+
+namespace capgrasp::align {
+namespace {
+
+// An asymmetric solid: a box with an arm and a knob off-centre.
+Mesh LShape() {
+  Mesh m = MakeBox({0.12, 0.08, 0.05});
+  Mesh arm = MakeBox({0.04, 0.04, 0.09});
+  arm.Transform(Eigen::Affine3d(Eigen::Translation3d(0.04, 0.02, 0.06)));
+  Mesh knob = MakeBox({0.03, 0.05, 0.02});
+  knob.Transform(Eigen::Affine3d(Eigen::Translation3d(-0.07, -0.01, 0.0)));
+  m.Append(arm);
+  m.Append(knob);
+  return m;
+}
+
+// Two noisy sensor frames of `mesh` turned and moved, 0.7 m away.
+std::vector<DepthFrame> Scan(const Mesh& mesh) {
+  Mesh posed = mesh;
+  Eigen::Isometry3d pose = Eigen::Isometry3d::Identity();
+  pose.linear() = Eigen::AngleAxisd(0.7, Eigen::Vector3d(1, 1, 0).normalized()).toRotationMatrix();
+  pose.translation() = Eigen::Vector3d(0.3, 0.1, 0);
+  posed.Transform(Eigen::Affine3d(pose.matrix()));
+  const EmbreeScene scene(posed);
+  const MeshStats stats = ComputeMeshStats(posed);
+  const PinholeIntrinsics k;
+  std::vector<DepthFrame> frames;
+  int seed = 1;
+  for (const Eigen::Vector3d& d : {Eigen::Vector3d(0.2, -1, 0.4), Eigen::Vector3d(0.6, -1, 0.1)}) {
+    const Eigen::Isometry3d cam =
+        LookAt(stats.sphere_center + 0.7 * d.normalized(), stats.sphere_center);
+    SensorNoise noise;
+    noise.enabled = true;
+    noise.seed = static_cast<std::uint64_t>(seed++);
+    frames.push_back({RenderSensorView(scene, k, cam, noise, 1), k, cam});
+  }
+  return frames;
+}
+
+AlignSource SourceOf(const std::vector<DepthFrame>& frames) {
+  QueryCap q;  // no codebook: centroid and centre direction only
+  std::vector<Eigen::Vector3d> points;
+  for (const DepthFrame& f : frames)
+    for (const auto& p : BackProject(f, 2)) points.push_back(p);
+  for (const auto& p : points) q.centroid += p;
+  q.centroid /= static_cast<double>(points.size());
+  q.center_direction = (frames[0].camera_to_world.translation() - q.centroid).normalized();
+  return ScanSource(frames, q);
+}
+
+struct Fixture {
+  EmbreeDevice device;
+  AlignModel right, wrong;
+  VerifySource scan;
+  Fixture() {
+    Mesh big = LShape();
+    big.Scale(2.0);  // stored at twice the scanned size: the scale comes from the scan
+    right = PrepareModel(device, big, ComputeMeshStats(big), {}, {});
+    const Mesh ball = MakeSphere(0.08);
+    wrong = PrepareModel(device, ball, ComputeMeshStats(ball), {}, {});
+    scan = MakeVerifySource(SourceOf(Scan(LShape())));
+  }
+};
+
+TEST(Verify, AScanReRanksItsModelAboveAWrongFirstMatch) {
+  const Fixture f;
+  const std::vector<CapMatch> matches = {{.model = 7, .distance = 0.3},
+                                         {.model = 4, .distance = 0.5}};
+  const std::vector<const AlignModel*> models = {&f.wrong, &f.right};
+  const std::vector<VerifiedMatch> out = Rerank(f.scan, matches, models, {});
+  ASSERT_EQ(out.size(), 2u);
+  EXPECT_EQ(out[0].match.model, 4);  // the right shape first
+  EXPECT_EQ(out[1].match.model, 7);
+  // Fit: the mean capped distance over the inlier radius. The true shape's points lie on it up
+  // to the sensor's noise (measured 0.35 here: millimetres against a 1 cm cap); few of them
+  // lie on the sphere (0.92).
+  EXPECT_LT(out[0].fit, 0.45);
+  EXPECT_GT(out[1].fit, 0.8);
+  EXPECT_DOUBLE_EQ(out[0].score, out[0].fit);  // bag weight 0
+  const FitCheck c = CheckFit(f.scan, f.right, {});
+  EXPECT_NEAR(c.scale, 2.0, 0.3);  // scan radius to the stored model's
+  EXPECT_DOUBLE_EQ(c.fit, out[0].fit);
+}
+
+TEST(Verify, BagWeightAndTopKDecideWhatMoves) {
+  const Fixture f;
+  const std::vector<CapMatch> matches = {{.model = 7, .distance = 0.0},
+                                         {.model = 4, .distance = 1.0}};
+  const std::vector<const AlignModel*> models = {&f.wrong, &f.right};
+  // A heavy bag weight keeps the bag's first.
+  VerifyOptions heavy;
+  heavy.bag_weight = 10;
+  EXPECT_EQ(Rerank(f.scan, matches, models, heavy)[0].match.model, 7);
+  // Only the top 1 is checked: nothing moves, the second is not fitted.
+  VerifyOptions one;
+  one.top_k = 1;
+  const std::vector<const AlignModel*> first_only = {&f.wrong};
+  const auto out = Rerank(f.scan, matches, first_only, one);
+  EXPECT_EQ(out[0].match.model, 7);
+  EXPECT_EQ(out[1].match.model, 4);
+  EXPECT_TRUE(std::isnan(out[1].fit));
+}
+
+TEST(Verify, BadOptionsAndInputsAreRefusedNamingTheField) {
+  auto message = [](auto&& call) {
+    try {
+      call();
+    } catch (const Error& e) {
+      EXPECT_EQ(e.kind(), ErrorKind::kInvalidInput);
+      return std::string(e.what());
+    }
+    return std::string("no error");
+  };
+  VerifyOptions o;
+  o.top_k = 0;
+  EXPECT_NE(message([&] { o.Validate(); }).find("top_k"), std::string::npos);
+  o = {};
+  o.bag_weight = -1;
+  EXPECT_NE(message([&] { o.Validate(); }).find("bag_weight"), std::string::npos);
+  o = {};
+  o.symmetry_turns = 5;
+  EXPECT_NE(message([&] { o.Validate(); }).find("symmetry_turns"), std::string::npos);
+  o = {};
+  o.fit_points = 3;
+  EXPECT_NE(message([&] { o.Validate(); }).find("fit_points"), std::string::npos);
+  EXPECT_NE(message([&] { MakeVerifySource(AlignSource{}); }).find("at least 10"),
+            std::string::npos);
+  const Fixture f;
+  const std::vector<CapMatch> matches = {{.model = 7, .distance = 0.3},
+                                         {.model = 4, .distance = 0.5}};
+  const std::vector<const AlignModel*> with_null = {&f.wrong, nullptr};
+  EXPECT_NE(message([&] { Rerank(f.scan, matches, with_null, {}); }).find("model 4"),
+            std::string::npos);
+  const std::vector<const AlignModel*> too_few = {&f.wrong};
+  EXPECT_NE(message([&] { Rerank(f.scan, matches, too_few, {}); }).find("1 models for the top 2"),
+            std::string::npos);
+}
+
+}  // namespace
+}  // namespace capgrasp::align
