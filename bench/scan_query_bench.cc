@@ -3,16 +3,31 @@
 // and points: the query path before frames were prepared once) and prepared (PrepareScanFrames
 // once, shared by both, the caller's Embree device, no debug payloads). Four noisy 640 x 480
 // sensor frames of a box (the ring at pi), sphere framing, 64 random words.
+//
+// BM_SearchAndVerify: the search (eq. 1, own model left out) plus the geometric verification of
+// its top K (align/verify.h) against a real release, as the server runs them (GraspRelease,
+// ModelCache prewarmed), on one core: scans of 20 of its models (the ring of 5 at pi, noise on,
+// the eval's sensor), CPU time per query, median and 90th percentile as counters. The release
+// is $CAPGRASP_BENCH_RELEASE (e.g. a psb-subset release); without it the benchmark says so and
+// skips.
 #include <benchmark/benchmark.h>
 
+#include <algorithm>
+#include <cstdlib>
+#include <ctime>
+#include <memory>
 #include <random>
 #include <vector>
 
 #include "capgrasp/align/aligner.h"
+#include "capgrasp/align/verify.h"
 #include "capgrasp/features/codebook.h"
 #include "capgrasp/geometry/mesh.h"
+#include "capgrasp/geometry/stats.h"
+#include "capgrasp/plan/grasp_release.h"
 #include "capgrasp/query/scan_cameras.h"
 #include "capgrasp/query/scan_cap.h"
+#include "capgrasp/util/error.h"
 #include "capgrasp/views/camera.h"
 #include "capgrasp/views/embree_scene.h"
 #include "capgrasp/views/sensor.h"
@@ -68,6 +83,113 @@ void BM_ScanQueryAndSource(benchmark::State& state) {
   }
 }
 BENCHMARK(BM_ScanQueryAndSource)->Arg(0)->Arg(1)->Unit(benchmark::kMillisecond);
+
+double ThreadCpuMs() {
+  timespec t{};
+  clock_gettime(CLOCK_THREAD_CPUTIME_ID, &t);
+  return t.tv_sec * 1e3 + t.tv_nsec * 1e-6;
+}
+
+struct ReleaseQueries {
+  std::unique_ptr<capgrasp::plan::GraspRelease> release;
+  std::unique_ptr<capgrasp::plan::ModelCache> cache;
+  struct Query {
+    int own = -1;  // index into release->models()
+    capgrasp::QueryCap cap;
+    capgrasp::align::AlignSource source;
+  };
+  std::vector<Query> queries;
+};
+
+// The release's models, prepared, and 20 scans of models spread over it (every n/20-th).
+const ReleaseQueries* LoadReleaseQueries() {
+  static const std::unique_ptr<ReleaseQueries> loaded = []() -> std::unique_ptr<ReleaseQueries> {
+    const char* path = std::getenv("CAPGRASP_BENCH_RELEASE");
+    if (!path || !*path) return nullptr;
+    auto r = std::make_unique<ReleaseQueries>();
+    r->release =
+        std::make_unique<capgrasp::plan::GraspRelease>(capgrasp::plan::OpenReleaseFile(path));
+    r->cache = std::make_unique<capgrasp::plan::ModelCache>(*r->release, std::size_t{16} << 30);
+    r->cache->Prewarm();
+    const auto& models = r->release->models();
+    const std::size_t step = std::max<std::size_t>(1, models.size() / 20);
+    const capgrasp::PinholeIntrinsics k;
+    for (std::size_t m = 0; m < models.size() && r->queries.size() < 20; m += step) {
+      const capgrasp::Mesh mesh = r->release->reader().LoadMesh(models[m].model_id);
+      const capgrasp::MeshStats stats = capgrasp::ComputeMeshStats(mesh);
+      const capgrasp::EmbreeScene scene(r->cache->device(), mesh);
+      std::vector<capgrasp::DepthFrame> frames;
+      std::uint64_t seed = 1 + m;
+      for (const Eigen::Vector3d& dir :
+           capgrasp::RingCameraDirections(stats.obb.axes.col(0), capgrasp::SolidAngle::kPi)) {
+        const double distance = std::max(0.7, stats.sphere_radius_m + 0.2);
+        const Eigen::Isometry3d pose = capgrasp::LookAt(
+            stats.sphere_center + distance * dir.normalized(), stats.sphere_center);
+        capgrasp::SensorNoise noise;
+        noise.enabled = true;
+        noise.seed = seed++;
+        frames.push_back({capgrasp::RenderSensorView(scene, k, pose, noise, 1), k, pose});
+      }
+      try {
+        const capgrasp::ScanFrames scan = capgrasp::PrepareScanFrames(frames);
+        ReleaseQueries::Query q;
+        q.own = static_cast<int>(m);
+        q.cap = capgrasp::BuildQueryCap(
+            scan, r->release->quantiser(), r->release->query_options(), &r->cache->device());
+        q.source = capgrasp::align::ScanSource(scan, q.cap);
+        r->queries.push_back(std::move(q));
+      } catch (const capgrasp::Error&) {
+        // A model seen edge-on with no object pixels: not a query.
+      }
+    }
+    return r;
+  }();
+  return loaded.get();
+}
+
+// Arg: K (0: the search alone).
+void BM_SearchAndVerify(benchmark::State& state) {
+  const ReleaseQueries* r = LoadReleaseQueries();
+  if (!r) {
+    state.SkipWithError("set CAPGRASP_BENCH_RELEASE to a release file (e.g. psb-subset's)");
+    return;
+  }
+  capgrasp::align::VerifyOptions options;
+  const int k = static_cast<int>(state.range(0));
+  options.top_k = std::max(1, k);
+  std::vector<double> ms;
+  for (auto _ : state) {
+    for (const auto& q : r->queries) {
+      const double t0 = ThreadCpuMs();
+      const std::vector<capgrasp::CapMatch> matches =
+          r->release->Index(q.cap.omega).Search(q.cap.cap, options.top_k, q.own);
+      if (k > 0) {
+        std::vector<std::shared_ptr<const capgrasp::plan::PreparedModel>> held;
+        std::vector<const capgrasp::align::AlignModel*> aligners;
+        for (const auto& m : matches) {
+          held.push_back(r->cache->Get(r->release->models()[m.model].model_id));
+          aligners.push_back(&held.back()->align);
+        }
+        const auto verified = capgrasp::align::Rerank(
+            capgrasp::align::MakeVerifySource(q.source, options), matches, aligners, options);
+        benchmark::DoNotOptimize(verified.data());
+      }
+      benchmark::DoNotOptimize(matches.data());
+      ms.push_back(ThreadCpuMs() - t0);
+    }
+  }
+  std::sort(ms.begin(), ms.end());
+  state.counters["queries"] = static_cast<double>(r->queries.size());
+  state.counters["models"] = static_cast<double>(r->release->models().size());
+  state.counters["median_ms"] = ms[ms.size() / 2];
+  state.counters["p90_ms"] = ms[ms.size() * 9 / 10];
+}
+BENCHMARK(BM_SearchAndVerify)
+    ->Arg(0)
+    ->Arg(10)
+    ->Arg(20)
+    ->Iterations(1)
+    ->Unit(benchmark::kMillisecond);
 
 }  // namespace
 

@@ -60,6 +60,17 @@ TEST(PlanOptions, RejectsBadFields) {
   o = {};
   o.transfer.backoff_m = -1;
   EXPECT_THROW(o.Validate(), Error);
+  o = {};
+  ASSERT_TRUE(o.verify.has_value());  // verification on by default
+  o.verify->top_k = 0;
+  try {
+    o.Validate();
+    FAIL() << "verify top_k 0 was accepted";
+  } catch (const Error& e) {
+    EXPECT_NE(std::string(e.what()).find("top_k"), std::string::npos) << e.what();
+  }
+  o.verify.reset();
+  EXPECT_NO_THROW(o.Validate());
 }
 
 TEST(QueryOptionsForRelease, ReadsTheRecordedParameters) {

@@ -63,6 +63,14 @@ TEST(Request, ValidJsonRequest) {
   EXPECT_EQ(r.frame_id, "base_link");
   EXPECT_EQ(r.options.crosstest, plan::CrossTestSource::kLive);
   ASSERT_TRUE(r.options.workspace.has_value());
+  // Geometric verification is on unless the request turns it off.
+  ASSERT_TRUE(r.options.verify.has_value());
+  EXPECT_EQ(r.options.verify->top_k, 20);
+  j["verify_top_k"] = 30;
+  EXPECT_EQ(ParseJsonRequest(j.dump(), {}).options.verify->top_k, 30);
+  j.erase("verify_top_k");
+  j["verify"] = false;
+  EXPECT_FALSE(ParseJsonRequest(j.dump(), {}).options.verify.has_value());
   const DepthFrame& f = r.images[0].frame;
   EXPECT_EQ(f.depth_mm.type(), CV_16UC1);
   EXPECT_EQ(f.depth_mm.at<std::uint16_t>(24, 32), 600);
@@ -189,6 +197,16 @@ TEST(Request, EachKindOfBadInputNamesItsField) {
   j = Valid();
   j["crosstest"] = "maybe";
   expect(j, P::kUnprocessable, "crosstest");
+  j = Valid();
+  j["verify"] = "yes";
+  expect(j, P::kMalformed, "verify");
+  j = Valid();
+  j["verify_top_k"] = 0;
+  expect(j, P::kUnprocessable, "verify_top_k");
+  j = Valid();
+  j["verify"] = false;
+  j["verify_top_k"] = 10;
+  expect(j, P::kUnprocessable, "verify_top_k");
   j = Valid();
   j["workspace"] = {{"min_m", {0, 0, 0}}, {"max_m", {0, 1, 1}}};
   expect(j, P::kUnprocessable, "workspace");
