@@ -26,6 +26,7 @@
 #include <numbers>
 #include <opencv2/imgcodecs.hpp>
 #include <optional>
+#include <random>
 #include <set>
 #include <sstream>
 #include <string>
@@ -79,7 +80,7 @@ constexpr const char* kUsage = R"(usage:
                           [--scan-camera sensor|database|builder-views] [--scan-radius-m R]
                           [--query capset|single-cap] [--scan-pictures DIR]
                           [--framing sphere|silhouette] [--variants LIST] [--jobs N] [--quiet]
-                          [--distances PREFIX]
+                          [--distances PREFIX] [--scan-pose faces|random]
   capgrasp-eval --help
 
 Shape-retrieval benchmark of the seed paper's Figure 2 on a classified collection: nearest
@@ -113,6 +114,10 @@ the queries (macro in the JSON too). Classes of 2 or fewer members give no queri
                 view directions, the members of the cap around the lattice view nearest the
                 centre direction: the database cap's exact views)
   --scan-noise  scan mode: on (default) or off (a diagnostic: an ideal sensor)
+  --scan-pose   scan mode: faces (default: the object as stored, the scan centres its
+                bounding-box face directions) or random (the object turned by a random
+                rotation, seeded by model, and the centres random directions: off the
+                database's lattice)
   --scan-camera scan mode: sensor (default, the benchmark's camera above), or diagnostics of
                 the scan ladder: database (the builder's camera: its view resolution, 3
                 bounding radii from the model's true bounding sphere, that sphere's field of
@@ -397,6 +402,9 @@ Variant ParseVariant(const std::string& text) {
     } else if (tok.rfind("vviews", 0) == 0) {
       tuned = true;
       v.verify.candidate_views = static_cast<int>(number(tok, 6));
+    } else if (tok.rfind("vvis", 0) == 0) {
+      tuned = true;
+      v.verify.visibility_pixels = static_cast<int>(number(tok, 4));
     } else if (tok.rfind("vrefine", 0) == 0) {
       tuned = true;
       v.verify.refine_iterations = static_cast<int>(number(tok, 7));
@@ -419,7 +427,7 @@ Variant ParseVariant(const std::string& text) {
       throw UsageError{"--variants: unknown token '" + tok +
                        "' (paper, stopF, minvM, minfF, siftN, medianK, smoothS, rerender, tsdf, "
                        "tsdfN, dbomegaF, idf, tverskyB, maK, consK, verifyK, vbagW, vturnsN, "
-                       "vfitN, vviewsN, vrefineN)"};
+                       "vfitN, vviewsN, vrefineN, vvisP)"};
     }
   }
   if (tuned && !v.verify_on)
@@ -789,6 +797,10 @@ struct ScanSetup {
   CameraKind camera = CameraKind::kSensor;
   // Sensor noise on (the benchmark) or off (a diagnostic: what the noise costs).
   bool noise = true;
+  // --scan-pose random: each object turned by a random rotation (seeded by model) before it is
+  // scanned, its scan centres random directions (seeded by model and centre): poses off the
+  // database's lattice and its bounding-box faces.
+  bool random_pose = false;
   bool quiet = false;
   int jobs = 0;
   // The release's view resolution and framing (for kDatabase / kBuilderViews).
@@ -848,6 +860,14 @@ std::vector<std::vector<capgrasp::QueryCap>> ScanQueries(
       mesh.Scale(0.15 / stats.sphere_radius_m);
       stats = capgrasp::ComputeMeshStats(mesh);
     }
+    std::mt19937_64 pose_rng(capgrasp::MixSeed(0x5ca9 + i));
+    auto gaussian = [&] { return std::normal_distribution<double>(0, 1)(pose_rng); };
+    if (setup.random_pose) {
+      const Eigen::Quaterniond turn =
+          Eigen::Quaterniond(gaussian(), gaussian(), gaussian(), gaussian()).normalized();
+      mesh.Transform(Eigen::Affine3d(turn.toRotationMatrix()));
+      stats = capgrasp::ComputeMeshStats(mesh);
+    }
     const capgrasp::EmbreeScene scene(device, mesh);
     const Eigen::Vector3d target = stats.sphere_center;
     const capgrasp::PinholeIntrinsics intrinsics;  // 640 x 480, fx = fy = 525
@@ -856,7 +876,9 @@ std::vector<std::vector<capgrasp::QueryCap>> ScanQueries(
     view_options.distance_factor = setup.distance_factor;
     view_options.jobs = 1;
     for (int k = 0; k < c; ++k) {
-      const Eigen::Vector3d centre = ScanCentre(stats, k);
+      Eigen::Vector3d centre = ScanCentre(stats, k);
+      if (setup.random_pose)
+        centre = Eigen::Vector3d(gaussian(), gaussian(), gaussian()).normalized();
       std::vector<Eigen::Vector3d> dirs;
       switch (setup.layout) {
         case CameraLayout::kRing:
@@ -1016,7 +1038,8 @@ std::string VerifyNote(std::vector<double> ms, const capgrasp::align::VerifyOpti
          ", bag weight " + Fixed(o.bag_weight, 2) + ", " + std::to_string(o.fit_points) +
          " fit points, " + std::to_string(o.symmetry_turns) + " turns, " +
          std::to_string(o.candidate_views) + " views, " + std::to_string(o.refine_iterations) +
-         " refine iterations; re-rank CPU per query median " + Fixed(ms[ms.size() / 2], 1) +
+         " refine iterations, visibility " + std::to_string(o.visibility_pixels) +
+         " px; re-rank CPU per query median " + Fixed(ms[ms.size() / 2], 1) +
          " ms, 90th percentile " + Fixed(ms[ms.size() * 9 / 10], 1) + " ms";
 }
 
@@ -1085,7 +1108,8 @@ int RunRetrieval(const std::vector<std::string>& argv) {
                                             "--scan-camera",
                                             "--scan-radius-m",
                                             "--scan-pictures",
-                                            "--distances"},
+                                            "--distances",
+                                            "--scan-pose"},
                                            {"--keep-own-model", "--quiet"});
   const fs::path db_path = args.Required("--db");
   const fs::path cla_path = args.Required("--classes");
@@ -1164,6 +1188,13 @@ int RunRetrieval(const std::vector<std::string>& argv) {
     scan.pictures_dir = *d;
     if (!fs::is_directory(scan.pictures_dir))
       throw capgrasp::Error(capgrasp::ErrorKind::kIo, "--scan-pictures: no such directory " + *d);
+  }
+  if (auto p = args.Get("--scan-pose")) {
+    if (*p != "faces" && *p != "random")
+      throw UsageError{"--scan-pose: expected faces or random, got '" + *p + "'"};
+    scan.random_pose = *p == "random";
+    if (scan.random_pose && (scan.layout == CameraLayout::kLattice || mode != "scan"))
+      throw UsageError{"--scan-pose random is for --mode scan without --scan-cameras lattice"};
   }
   if (auto c = args.Get("--scan-noise")) {
     if (*c != "on" && *c != "off")
@@ -1331,7 +1362,8 @@ int RunRetrieval(const std::vector<std::string>& argv) {
         (scan.camera == CameraKind::kBuilderViews ? ""
          : scan.noise                             ? " noise on"
                                                   : " noise off") +
-        (scan.radius_m > 0 ? " radius " + Fixed(scan.radius_m, 2) + " m" : "");
+        (scan.radius_m > 0 ? " radius " + Fixed(scan.radius_m, 2) + " m" : "") +
+        (scan.random_pose ? " random pose" : "");
     notes.push_back(query_note + (scan.noise ? "" : "; sensor noise OFF (diagnostic)") +
                     "; query: " + scan_query);
     // Distinct query-side options (keypoint cap, median) of the variants: one cap build each.

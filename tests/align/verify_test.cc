@@ -92,6 +92,13 @@ TEST(Verify, AScanReRanksItsModelAboveAWrongFirstMatch) {
   EXPECT_LT(out[0].fit, 0.45);
   EXPECT_GT(out[1].fit, 0.8);
   EXPECT_DOUBLE_EQ(out[0].score, out[0].fit);  // bag weight 0
+  // With the reverse fit (the model surface the cameras would see must be near scan points).
+  VerifyOptions both;
+  both.visibility_pixels = 32;
+  const auto with_vis = Rerank(f.scan, matches, models, both);
+  EXPECT_EQ(with_vis[0].match.model, 4);
+  EXPECT_LT(with_vis[0].fit, 0.45);
+  EXPECT_GT(with_vis[1].fit, 0.6);
   const FitCheck c = CheckFit(f.scan, f.right, {});
   EXPECT_NEAR(c.scale, 2.0, 0.3);  // scan radius to the stored model's
   EXPECT_DOUBLE_EQ(c.fit, out[0].fit);
@@ -138,6 +145,9 @@ TEST(Verify, BadOptionsAndInputsAreRefusedNamingTheField) {
   o = {};
   o.fit_points = 3;
   EXPECT_NE(message([&] { o.Validate(); }).find("fit_points"), std::string::npos);
+  o = {};
+  o.visibility_pixels = -1;
+  EXPECT_NE(message([&] { o.Validate(); }).find("visibility_pixels"), std::string::npos);
   EXPECT_NE(message([&] { MakeVerifySource(AlignSource{}); }).find("at least 10"),
             std::string::npos);
   const Fixture f;

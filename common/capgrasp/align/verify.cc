@@ -3,10 +3,12 @@
 #include <algorithm>
 #include <cmath>
 #include <numeric>
+#include <optional>
 #include <string>
 
 #include "capgrasp/align/measures.h"
 #include "capgrasp/util/error.h"
+#include "capgrasp/views/depth_render.h"
 
 namespace capgrasp::align {
 
@@ -33,6 +35,8 @@ void VerifyOptions::Validate() const {
     bad("screen_iterations", "= " + std::to_string(screen_iterations) + ", expected 0..100");
   if (refine_count < 1 || refine_count > 100)
     bad("refine_count", "= " + std::to_string(refine_count) + ", expected 1..100");
+  if (visibility_pixels < 0 || visibility_pixels > 256)
+    bad("visibility_pixels", "= " + std::to_string(visibility_pixels) + ", expected 0..256");
   if (refine_iterations < 0 || refine_iterations > 100)
     bad("refine_iterations", "= " + std::to_string(refine_iterations) + ", expected 0..100");
 }
@@ -54,8 +58,63 @@ VerifySource MakeVerifySource(const AlignSource& scan, const VerifyOptions& opti
   v.source.cap = scan.cap;
   v.source.omega_sr = scan.omega_sr;
   v.source.cameras = scan.cameras;
+  v.index = std::make_shared<const PointIndex>(v.source.points.points);
   return v;
 }
+
+namespace {
+
+// Mean over the model surface that the scaled scan's cameras see under `pose` (scan -> model)
+// of its distance to the nearest scan point, capped at cap_m (scaled units); none when the
+// cameras see no model surface.
+std::optional<double> ReverseCost(const VerifySource& scan,
+                                  const AlignSource& scaled,
+                                  const AlignModel& model,
+                                  const Eigen::Isometry3d& pose,
+                                  double scale,
+                                  double cap_m,
+                                  int pixels) {
+  double sum = 0;
+  long count = 0;
+  const double r = model.radius_m * 1.1;
+  const Eigen::Isometry3d scan_from_model = pose.inverse();
+  for (const ScanCamera& cam : scaled.cameras) {
+    const Eigen::Isometry3d cam_to_model = pose * cam.camera_to_world;
+    const Eigen::Vector3d c = cam_to_model.inverse() * model.center_of_mass;
+    if (!(c.z() > r * 1.05)) continue;  // the model around the camera: no crop to render
+    const PinholeIntrinsics& k = cam.intrinsics;
+    const Eigen::Vector2d px = k.Project(c);
+    const double rad = std::max(k.fx, k.fy) * r / (c.z() - r);
+    const int stride = std::max(1, static_cast<int>(2 * rad / pixels));
+    const int u0 = std::max(0, static_cast<int>(std::floor(px.x() - rad)));
+    const int v0 = std::max(0, static_cast<int>(std::floor(px.y() - rad)));
+    const int u1 = std::min(k.width - 1, static_cast<int>(std::ceil(px.x() + rad)));
+    const int v1 = std::min(k.height - 1, static_cast<int>(std::ceil(px.y() + rad)));
+    if (u1 < u0 || v1 < v0) continue;
+    PinholeIntrinsics crop = k;
+    crop.width = (u1 - u0) / stride + 1;
+    crop.height = (v1 - v0) / stride + 1;
+    crop.fx = k.fx / stride;
+    crop.fy = k.fy / stride;
+    crop.cx = (k.cx - u0) / stride;
+    crop.cy = (k.cy - v0) / stride;
+    const DepthImage d =
+        RenderDepth(model.surface->scene(), crop, cam_to_model, RenderOptions{.jobs = 1});
+    for (int v = 0; v < d.height; ++v)
+      for (int u = 0; u < d.width; ++u)
+        if (const float z = d.at(u, v); z > 0) {
+          const Eigen::Vector3d p = scan_from_model * (cam_to_model * (crop.PixelRay(u, v) * z));
+          double d2 = 0;
+          scan.index->Nearest(p / scale, &d2);  // the index holds the unscaled scan
+          sum += std::min(std::sqrt(d2) * scale, cap_m);
+          ++count;
+        }
+  }
+  if (count == 0) return std::nullopt;
+  return sum / static_cast<double>(count);
+}
+
+}  // namespace
 
 FitCheck CheckFit(const VerifySource& scan, const AlignModel& model, const VerifyOptions& options) {
   options.Validate();
@@ -114,6 +173,11 @@ FitCheck CheckFit(const VerifySource& scan, const AlignModel& model, const Verif
   if (!std::isfinite(best)) ThrowInvalid("verify: no hypothesis could be scored (no fit points)");
   const double cap_m = o.icp.inlier_radius_fraction * model.radius_m;
   out.fit = std::clamp(best / cap_m, 0.0, 1.0);
+  if (options.visibility_pixels > 0 && !source.cameras.empty() && model.surface && scan.index) {
+    const std::optional<double> back =
+        ReverseCost(scan, source, model, out.pose, out.scale, cap_m, options.visibility_pixels);
+    if (back) out.fit = 0.5 * (out.fit + std::clamp(*back / cap_m, 0.0, 1.0));
+  }
   return out;
 }
 

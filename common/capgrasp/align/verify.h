@@ -20,6 +20,7 @@
 #include <Eigen/Geometry>
 #include <cstddef>
 #include <limits>
+#include <memory>
 #include <span>
 #include <vector>
 
@@ -41,6 +42,12 @@ struct VerifyOptions {
   int screen_iterations = 4;
   int refine_count = 2;       // hypotheses refined after the screen
   int refine_iterations = 8;  // short ICP on fit_points
+  // > 0: the fit also asks the reverse: the model surface the scan's cameras would see under
+  // the fitted pose (rendered this many pixels across the model in each camera) must lie near
+  // scan points; the fit is the mean of both directions' capped costs. A model larger than the
+  // object, or with parts where the scan saw free space, then costs what it shows. 0: scan ->
+  // model only.
+  int visibility_pixels = 0;
   // Throws Error(kInvalidInput) naming the bad field and value.
   void Validate() const;
 };
@@ -51,6 +58,7 @@ struct VerifyOptions {
 struct VerifySource {
   AlignSource source;  // thinned: points <= silhouette_points, icp_points <= fit_points
   double size_m = 0;   // EstimateScanSize of the full scan
+  std::shared_ptr<const PointIndex> index;  // over source.points (the reverse fit)
 };
 VerifySource MakeVerifySource(const AlignSource& scan, const VerifyOptions& options = {});
 
