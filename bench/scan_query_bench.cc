@@ -181,6 +181,10 @@ void BM_SearchAndVerify(benchmark::State& state) {
   std::sort(ms.begin(), ms.end());
   state.counters["queries"] = static_cast<double>(r->queries.size());
   state.counters["models"] = static_cast<double>(r->release->models().size());
+  // What a release of 10,000 models would need resident for verification without misses.
+  const capgrasp::plan::ModelCacheStats cache = r->cache->Stats();
+  state.counters["resident_mb_per_model"] =
+      cache.resident_bytes / 1e6 / std::max<double>(1, cache.resident_models);
   state.counters["median_ms"] = ms[ms.size() / 2];
   state.counters["p90_ms"] = ms[ms.size() * 9 / 10];
 }

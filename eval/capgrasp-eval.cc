@@ -1410,6 +1410,7 @@ int RunRetrieval(const std::vector<std::string>& argv) {
         if (v.verify_on) {
           thin.fit_points = std::max(thin.fit_points, v.verify.fit_points);
           thin.silhouette_points = std::max(thin.silhouette_points, v.verify.silhouette_points);
+          thin.visibility_pixels = std::max(thin.visibility_pixels, v.verify.visibility_pixels);
         }
       const auto dirs = lattices.empty() ? LatticeDirections(db, items) : lattices;
       const capgrasp::EmbreeDevice device("threads=1");

@@ -58,7 +58,8 @@ VerifySource MakeVerifySource(const AlignSource& scan, const VerifyOptions& opti
   v.source.cap = scan.cap;
   v.source.omega_sr = scan.omega_sr;
   v.source.cameras = scan.cameras;
-  v.index = std::make_shared<const PointIndex>(v.source.points.points);
+  if (options.visibility_pixels > 0)
+    v.index = std::make_shared<const PointIndex>(v.source.points.points);
   return v;
 }
 

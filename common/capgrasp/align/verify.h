@@ -58,7 +58,8 @@ struct VerifyOptions {
 struct VerifySource {
   AlignSource source;  // thinned: points <= silhouette_points, icp_points <= fit_points
   double size_m = 0;   // EstimateScanSize of the full scan
-  std::shared_ptr<const PointIndex> index;  // over source.points (the reverse fit)
+  // Over source.points, for the reverse fit (built when options.visibility_pixels > 0).
+  std::shared_ptr<const PointIndex> index;
 };
 VerifySource MakeVerifySource(const AlignSource& scan, const VerifyOptions& options = {});
 
