@@ -9,6 +9,8 @@
 #include <sstream>
 #include <string>
 
+#include "capgrasp/eval/psb_matrix.h"
+#include "capgrasp/eval/retrieval_measures.h"
 #include "capgrasp/features/bag.h"
 #include "capgrasp/features/codebook.h"
 #include "capgrasp/geometry/mesh.h"
@@ -139,6 +141,11 @@ TEST_F(EvalTool, HelpAndArgumentErrors) {
   EXPECT_EQ(RunTool(base + " --mode capset --variants stop2", dir, &err), 2);
   EXPECT_EQ(RunTool(base + " --mode capset --variants median5", dir, &err), 2);  // scan only
   EXPECT_NE(err.find("--mode scan"), std::string::npos);
+  EXPECT_EQ(RunTool(base + " --mode scan --variants vbag1", dir, &err), 2);
+  EXPECT_NE(err.find("need verifyK"), std::string::npos) << err;
+  EXPECT_EQ(RunTool(base + " --mode scan --variants verify0", dir, &err), 2);
+  EXPECT_EQ(RunTool(base + " --mode scan --scan-pose tilted", dir, &err), 2);
+  EXPECT_NE(err.find("--scan-pose"), std::string::npos) << err;
   EXPECT_EQ(RunTool(base + " --mode capset", dir, &err), 2);  // missing release
   EXPECT_NE(err.find("no such release file"), std::string::npos);
 }
@@ -281,6 +288,53 @@ TEST_F(EvalTool, ScanModeRunsEndToEnd) {
                   "distance: idf-weighted Tversky, database-only words x 0.50"),
               std::string::npos)
         << variant["note"];
+  }
+}
+
+TEST_F(EvalTool, VerificationRanksByTheScansFitAndMatricesAreWritten) {
+  // The codebook's words are arbitrary, so the bag distance knows little; the fit tells boxes,
+  // spheres and cylinders apart (every other model verified, the bag given no weight), with
+  // the objects in random poses. Each record's PSB matrix scores as the record does.
+  const auto dir = testing::ScratchDir("eval_verify");
+  MakeRelease(dir, true);
+  std::string err, out;
+  const std::string cmd = "retrieval --db " + (dir / "r.db").string() + " --classes " +
+                          (dir / "c.cla").string() +
+                          " --mode scan --omega pi --scan-centres 1 --scan-pose random"
+                          " --baselines none --quiet --variants verify8+vbag0 --jobs 2"
+                          " --distances " +
+                          (dir / "d").string() + " --json " + (dir / "o.json").string() +
+                          " --plot " + (dir / "o.png").string();
+  ASSERT_EQ(RunTool(cmd, dir, &err, &out), 0) << err;
+  std::ifstream f(dir / "o.json");
+  const nlohmann::json j = nlohmann::json::parse(f);
+  ASSERT_EQ(j["records"].size(), 2u);
+  const auto& paper = j["records"][0];
+  const auto& verified = j["records"][1];
+  EXPECT_EQ(verified["variant"], "verify8+vbag0");
+  EXPECT_NE(verified["query"].get<std::string>().find("random pose"), std::string::npos);
+  EXPECT_NE(verified["note"].get<std::string>().find("verified 9 queries: top 8"),
+            std::string::npos)
+      << verified["note"];
+  RecordProperty("paper_nn", std::to_string(paper["nn"].get<double>()));
+  RecordProperty("verified_nn", std::to_string(verified["nn"].get<double>()));
+  EXPECT_GE(verified["nn"].get<double>(), 7.0 / 9 - 1e-9) << out;
+  EXPECT_GE(verified["first_tier"].get<double>(), paper["first_tier"].get<double>()) << out;
+  for (const auto& r : j["records"]) {
+    ASSERT_EQ(r["distances"].size(), 1u);
+    const std::string file = r["distances"][0];
+    EXPECT_NE(file.find("d.scan.pi." + r["variant"].get<std::string>() + ".matrix"),
+              std::string::npos);
+    std::size_t n = 0;
+    const std::vector<double> m = eval::ReadPsbMatrix(file, &n);
+    ASSERT_EQ(n, 9u);
+    std::vector<std::string> names;
+    for (const char* c : {"box", "sphere", "cylinder"})
+      for (int k = 0; k < 3; ++k) names.push_back(c);
+    const eval::RetrievalResult scored = eval::EvaluateMatrix(eval::MakeLabels(names), m);
+    EXPECT_NEAR(scored.micro.nn, r["nn"].get<double>(), 1e-9);
+    EXPECT_NEAR(scored.micro.first_tier, r["first_tier"].get<double>(), 1e-9);
+    EXPECT_NEAR(scored.micro.second_tier, r["second_tier"].get<double>(), 1e-9);
   }
 }
 
