@@ -82,7 +82,10 @@ TEST(Verify, AScanReRanksItsModelAboveAWrongFirstMatch) {
   const std::vector<CapMatch> matches = {{.model = 7, .distance = 0.3},
                                          {.model = 4, .distance = 0.5}};
   const std::vector<const AlignModel*> models = {&f.wrong, &f.right};
-  const std::vector<VerifiedMatch> out = Rerank(f.scan, matches, models, {});
+  VerifyOptions fit_only;  // the fit alone (no bag distance, scan -> model only)
+  fit_only.bag_weight = 0;
+  fit_only.visibility_pixels = 0;
+  const std::vector<VerifiedMatch> out = Rerank(f.scan, matches, models, fit_only);
   ASSERT_EQ(out.size(), 2u);
   EXPECT_EQ(out[0].match.model, 4);  // the right shape first
   EXPECT_EQ(out[1].match.model, 7);
@@ -93,13 +96,13 @@ TEST(Verify, AScanReRanksItsModelAboveAWrongFirstMatch) {
   EXPECT_GT(out[1].fit, 0.8);
   EXPECT_DOUBLE_EQ(out[0].score, out[0].fit);  // bag weight 0
   // With the reverse fit (the model surface the cameras would see must be near scan points).
-  VerifyOptions both;
+  VerifyOptions both = fit_only;
   both.visibility_pixels = 32;
   const auto with_vis = Rerank(f.scan, matches, models, both);
   EXPECT_EQ(with_vis[0].match.model, 4);
   EXPECT_LT(with_vis[0].fit, 0.45);
   EXPECT_GT(with_vis[1].fit, 0.6);
-  const FitCheck c = CheckFit(f.scan, f.right, {});
+  const FitCheck c = CheckFit(f.scan, f.right, fit_only);
   EXPECT_NEAR(c.scale, 2.0, 0.3);  // scan radius to the stored model's
   EXPECT_DOUBLE_EQ(c.fit, out[0].fit);
 }
@@ -109,10 +112,12 @@ TEST(Verify, BagWeightAndTopKDecideWhatMoves) {
   const std::vector<CapMatch> matches = {{.model = 7, .distance = 0.0},
                                          {.model = 4, .distance = 1.0}};
   const std::vector<const AlignModel*> models = {&f.wrong, &f.right};
-  // A heavy bag weight keeps the bag's first.
-  VerifyOptions heavy;
-  heavy.bag_weight = 10;
-  EXPECT_EQ(Rerank(f.scan, matches, models, heavy)[0].match.model, 7);
+  // The fit alone moves the right shape up; the default bag weight (1) keeps a bag gap of 1.0
+  // over a fit gap under 1 (the bag's first stays).
+  VerifyOptions no_bag;
+  no_bag.bag_weight = 0;
+  EXPECT_EQ(Rerank(f.scan, matches, models, no_bag)[0].match.model, 4);
+  EXPECT_EQ(Rerank(f.scan, matches, models, {})[0].match.model, 7);
   // Only the top 1 is checked: nothing moves, the second is not fitted.
   VerifyOptions one;
   one.top_k = 1;

@@ -12,8 +12,10 @@
 // (IcpResult::robust_cost_m: every fit point's distance to the surface capped at the inlier
 // radius, the cap for a point with no normal-compatible surface near it) over that cap: 0 when
 // every point lies on the surface, 1 when none is near it. No ground truth is used.
+// With visibility_pixels, the reverse as well: the model surface the scan's cameras would see
+// under the fitted pose, scored against the scan's points; the fit is the mean of both.
 // The score that orders the K: fit + bag_weight * eq. 1 distance; the models after the K keep
-// the bag's order.
+// the bag's order. The defaults are the measured best (docs/results.md, "Scan queries").
 // Thread-safe: everything is per call; the scan source and the models are only read.
 #pragma once
 
@@ -31,7 +33,7 @@ namespace capgrasp::align {
 
 struct VerifyOptions {
   int top_k = 20;                // bag-search candidates re-ranked (the rest keep their order)
-  double bag_weight = 0;         // score = fit + bag_weight * eq. 1 distance
+  double bag_weight = 1;         // score = fit + bag_weight * eq. 1 distance
   std::size_t fit_points = 300;  // scan points of the short ICP and the robust cost
   std::size_t silhouette_points = 3000;  // scan points of the rough stage's silhouettes
   int candidate_views = 1;               // rough stage: model views by shared words
@@ -47,7 +49,7 @@ struct VerifyOptions {
   // scan points; the fit is the mean of both directions' capped costs. A model larger than the
   // object, or with parts where the scan saw free space, then costs what it shows. 0: scan ->
   // model only.
-  int visibility_pixels = 0;
+  int visibility_pixels = 32;
   // Throws Error(kInvalidInput) naming the bad field and value.
   void Validate() const;
 };
