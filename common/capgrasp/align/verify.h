@@ -49,7 +49,7 @@ struct VerifyOptions {
   // scan points; the fit is the mean of both directions' capped costs. A model larger than the
   // object, or with parts where the scan saw free space, then costs what it shows. 0: scan ->
   // model only.
-  int visibility_pixels = 32;
+  int visibility_pixels = 16;
   // Throws Error(kInvalidInput) naming the bad field and value.
   void Validate() const;
 };
