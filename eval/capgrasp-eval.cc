@@ -172,8 +172,10 @@ the queries (macro in the JSON too). Classes of 2 or fewer members give no queri
                 SIFT feature adds the words of its K nearest codewords, both sides: multiple
                 assignment against quantisation noise; database views re-extracted).
                 verifyK (scan mode: the bag's top K, the own model left out, re-ranked by
-                the scan's fit to each after a quick alignment, align/verify.h; with vbagW
-                the score adds W x the bag distance, vturnsN the principal-frame turns of
+                the scan's fit to each after a quick alignment, align/verify.h, its
+                defaults: the fit of both directions at 16 px plus the bag distance; vbagW
+                the bag distance's weight (default 1), vvisP the reverse fit's pixels (0:
+                scan to model only), vturnsN the principal-frame turns of
                 each start (0, 1, 4, 24), vfitN the fit points, vviewsN the rough stage's
                 views, vrefineN the short ICP's iterations; the note gives the re-rank's CPU
                 time per query).
