@@ -86,10 +86,10 @@ Json Schemas() {
         {"hand", str},
         {"verify",
          {{"type", "boolean"},
-          {"default", true},
+          {"default", false},
           {"description",
            "re-rank the search's top candidates by the scan's fit to each after a quick "
-           "alignment (geometric verification); false: the bag distance's order"}}},
+           "alignment (geometric verification); false (default): the bag distance's order"}}},
         {"verify_top_k", {{"type", "integer"}, {"default", 20}, {"minimum", 1}, {"maximum", 200}}},
         {"crosstest",
          {{"type", "string"}, {"enum", Json::array({"stored", "live"})}, {"default", "stored"}}},

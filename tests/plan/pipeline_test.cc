@@ -61,7 +61,8 @@ TEST(PlanOptions, RejectsBadFields) {
   o.transfer.backoff_m = -1;
   EXPECT_THROW(o.Validate(), Error);
   o = {};
-  ASSERT_TRUE(o.verify.has_value());  // verification on by default
+  EXPECT_FALSE(o.verify.has_value());  // verification is an option
+  o.verify = align::VerifyOptions{};
   o.verify->top_k = 0;
   try {
     o.Validate();

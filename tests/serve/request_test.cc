@@ -63,9 +63,11 @@ TEST(Request, ValidJsonRequest) {
   EXPECT_EQ(r.frame_id, "base_link");
   EXPECT_EQ(r.options.crosstest, plan::CrossTestSource::kLive);
   ASSERT_TRUE(r.options.workspace.has_value());
-  // Geometric verification is on unless the request turns it off.
-  ASSERT_TRUE(r.options.verify.has_value());
-  EXPECT_EQ(r.options.verify->top_k, 20);
+  // Geometric verification only when the request asks for it.
+  EXPECT_FALSE(r.options.verify.has_value());
+  j["verify"] = true;
+  ASSERT_TRUE(ParseJsonRequest(j.dump(), {}).options.verify.has_value());
+  EXPECT_EQ(ParseJsonRequest(j.dump(), {}).options.verify->top_k, 20);
   j["verify_top_k"] = 30;
   EXPECT_EQ(ParseJsonRequest(j.dump(), {}).options.verify->top_k, 30);
   j.erase("verify_top_k");
@@ -201,6 +203,7 @@ TEST(Request, EachKindOfBadInputNamesItsField) {
   j["verify"] = "yes";
   expect(j, P::kMalformed, "verify");
   j = Valid();
+  j["verify"] = true;
   j["verify_top_k"] = 0;
   expect(j, P::kUnprocessable, "verify_top_k");
   j = Valid();

@@ -406,16 +406,19 @@ PlanRequest ParseRequestObject(const Json& j, const Bytes& bytes, const Limits& 
         Unprocessable(field, "'" + s + "': expected scan_points, hand or contacts");
     }
   }
-  // Geometric verification of the search's top candidates (plan::PlanOptions::verify): on by
-  // default; false is the paper's bag order.
+  // Geometric verification of the search's top candidates (plan::PlanOptions::verify): off by
+  // default (the paper's bag order).
   if (const Json* v = Optional(j, "verify")) {
     if (!v->is_boolean())
       Malformed("verify", "expected true or false, got " + std::string(v->type_name()));
-    if (!v->get<bool>()) r.options.verify.reset();
+    if (v->get<bool>())
+      r.options.verify = align::VerifyOptions{};
+    else
+      r.options.verify.reset();
   }
   if (const Json* v = Optional(j, "verify_top_k")) {
     const int k = Integer(*v, "verify_top_k", 1, 200);
-    if (!r.options.verify) Unprocessable("verify_top_k", "given with verify false");
+    if (!r.options.verify) Unprocessable("verify_top_k", "given without verify true");
     r.options.verify->top_k = k;
   }
   if (const Json* v = Optional(j, "crosstest")) {
