@@ -95,7 +95,7 @@ struct PlanOptions {
   align::AlignOptions align;
   // Geometric verification of the search's top verify->top_k (step 3); none (the default): the
   // bag's order (the paper's). It wins retrieval (docs/results.md) but the server's end-to-end
-  // grasp test closed 13 of 39 grasps with it against 18 of 40 without, so it stays an option
+  // grasp test closed 13 of 39 grasps with it against 17 of 40 without, so it stays an option
   // until the grasp experiment measures it. Not applied to the caller's neighbour_ids.
   std::optional<align::VerifyOptions> verify;
   // Throws Error(kInvalidInput) naming the bad field.
