@@ -46,7 +46,7 @@ const char* const kGraspingUsage = R"(
                          [--view-sets N] [--scale S] [--candidates N] [--ablations LIST]
                          [--ablation-view-sets N] [--dynamic main|all|none]
                          [--dynamic-time-step S] [--keep-own-model] [--retest-dynamic RUN.json]
-                         [--memory-mib M] [--jobs N] [--quiet]
+                         [--verify K] [--memory-mib M] [--jobs N] [--quiet]
 
 The seed paper's grasp experiment (section IV, Figure 3). Every model of the release (the first
 N with --models), at its instance of scale S (default 1.0) as the true object, in a seeded
@@ -74,7 +74,9 @@ static-direct analysis for every variant; dynamic for the main one (--dynamic ma
 (all) or none; --dynamic-time-step: its ODE step (default the paper's 2.5 ms). The costly
 ablations (k5, live, exact, omega0, omega-pi3: pipeline runs of their own) run on the first
 --ablation-view-sets view sets (default 2). --keep-own-model (a diagnostic): the model stays
-searchable. --retest-dynamic RUN.json: no queries; the dynamic tests of RUN's candidates run
+searchable. --verify K: every query's neighbours from the bag search's top K re-ranked by
+geometric verification (align/verify.h; default 0, off, as the server). --retest-dynamic
+RUN.json: no queries; the dynamic tests of RUN's candidates run
 again from the same approach poses, everything else kept (give RUN's --models).
 
 Output: a table on stdout (variant, analysis, share of models grasped within the first
@@ -561,6 +563,7 @@ int RunGrasping(const std::vector<std::string>& argv) {
                                      "--ablation-view-sets",
                                      "--retest-dynamic",
                                      "--dynamic-time-step",
+                                     "--verify",
                                      "--jobs"},
                                     {"--quiet", "--keep-own-model"});
   const fs::path db_path = args.Required("--db");
@@ -582,6 +585,8 @@ int RunGrasping(const std::vector<std::string>& argv) {
                              : 8192;
   const bool quiet = args.Has("--quiet");
   const bool keep_own = args.Has("--keep-own-model");
+  // Geometric verification of the bag search's top K in every query (align/verify.h); 0: off.
+  const int verify_k = args.Has("--verify") ? IntArg(*args.Get("--verify"), "--verify", 0, 200) : 0;
   double scale = 1.0;
   if (auto s = args.Get("--scale")) {
     char* end = nullptr;
@@ -678,6 +683,10 @@ int RunGrasping(const std::vector<std::string>& argv) {
       base.top_n = 1000;
       base.scan_check = plan::ScanCheck::kSkip;  // checked lazily on the grasps chosen
       if (!keep_own) base.exclude_model_id = truth.model_id;
+      if (verify_k > 0) {
+        base.verify = align::VerifyOptions{};
+        base.verify->top_k = verify_k;
+      }
       for (int r = 0; r < kNumRuns; ++r) {
         if (!run_wanted[r] || (r != kMain && q.view_set >= ablation_sets)) continue;
         plan::PlanOptions o = base;
@@ -745,6 +754,7 @@ int RunGrasping(const std::vector<std::string>& argv) {
   out["view_sets"] = view_sets;
   out["candidates"] = count;
   out["own_model"] = keep_own ? "kept" : "left out";
+  out["verify_top_k"] = verify_k;
   out["dynamic"] = dynamic_mode;
   out["dynamic_time_step_s"] = dynamic_options.time_step_s;
   out["ablations"] = ablations;

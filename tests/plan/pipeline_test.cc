@@ -60,6 +60,18 @@ TEST(PlanOptions, RejectsBadFields) {
   o = {};
   o.transfer.backoff_m = -1;
   EXPECT_THROW(o.Validate(), Error);
+  o = {};
+  EXPECT_FALSE(o.verify.has_value());  // verification is an option
+  o.verify = align::VerifyOptions{};
+  o.verify->top_k = 0;
+  try {
+    o.Validate();
+    FAIL() << "verify top_k 0 was accepted";
+  } catch (const Error& e) {
+    EXPECT_NE(std::string(e.what()).find("top_k"), std::string::npos) << e.what();
+  }
+  o.verify.reset();
+  EXPECT_NO_THROW(o.Validate());
 }
 
 TEST(QueryOptionsForRelease, ReadsTheRecordedParameters) {
