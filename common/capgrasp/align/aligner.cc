@@ -206,13 +206,7 @@ std::optional<Eigen::Vector3d> VisibleCentroid(const AlignModel& model,
     }
     if (stride == 0) stride = std::max(1, K.width / kTargetPixels);
     if (u1 < u0 || v1 < v0) continue;
-    PinholeIntrinsics crop = K;
-    crop.width = (u1 - u0) / stride + 1;
-    crop.height = (v1 - v0) / stride + 1;
-    crop.fx = K.fx / stride;
-    crop.fy = K.fy / stride;
-    crop.cx = (K.cx - u0) / stride;
-    crop.cy = (K.cy - v0) / stride;
+    const PinholeIntrinsics crop = K.Crop(u0, v0, u1, v1, stride);
     const DepthImage d =
         RenderDepth(model.surface->scene(), crop, cam_to_model, RenderOptions{.jobs = 1});
     for (int v = 0; v < d.height; ++v)

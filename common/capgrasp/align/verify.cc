@@ -92,13 +92,7 @@ std::optional<double> ReverseCost(const VerifySource& scan,
     const int u1 = std::min(k.width - 1, static_cast<int>(std::ceil(px.x() + rad)));
     const int v1 = std::min(k.height - 1, static_cast<int>(std::ceil(px.y() + rad)));
     if (u1 < u0 || v1 < v0) continue;
-    PinholeIntrinsics crop = k;
-    crop.width = (u1 - u0) / stride + 1;
-    crop.height = (v1 - v0) / stride + 1;
-    crop.fx = k.fx / stride;
-    crop.fy = k.fy / stride;
-    crop.cx = (k.cx - u0) / stride;
-    crop.cy = (k.cy - v0) / stride;
+    const PinholeIntrinsics crop = k.Crop(u0, v0, u1, v1, stride);
     const DepthImage d =
         RenderDepth(model.surface->scene(), crop, cam_to_model, RenderOptions{.jobs = 1});
     for (int v = 0; v < d.height; ++v)

@@ -26,6 +26,18 @@ struct PinholeIntrinsics {
   Eigen::Vector2d Project(const Eigen::Vector3d& p_camera) const {
     return {fx * p_camera.x() / p_camera.z() + cx, fy * p_camera.y() / p_camera.z() + cy};
   }
+  // The camera of the pixel window [u0, u1] x [v0, v1] sampled every `stride` (>= 1) pixels:
+  // its pixel (i, j) sees what pixel (u0 + i stride, v0 + j stride) of this one sees.
+  PinholeIntrinsics Crop(int u0, int v0, int u1, int v1, int stride) const {
+    PinholeIntrinsics c = *this;
+    c.width = (u1 - u0) / stride + 1;
+    c.height = (v1 - v0) / stride + 1;
+    c.fx = fx / stride;
+    c.fy = fy / stride;
+    c.cx = (cx - u0) / stride;
+    c.cy = (cy - v0) / stride;
+    return c;
+  }
 };
 
 // A camera at `eye` looking at `target`, with image "up" (-y) as close to `up` as possible.
