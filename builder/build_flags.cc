@@ -76,6 +76,7 @@ const std::vector<std::string>& BuildValuedFlags() {
                                                   "--codebook-method",
                                                   "--codebook-words",
                                                   "--codebook-knn",
+                                                  "--codebook-max-training",
                                                   "--sift-contrast",
                                                   "--hand",
                                                   "--grasps-per-instance",
@@ -118,6 +119,10 @@ void MapBuildFlags(const CliArgs& args, release::BuildOptions& options) {
   });
   MapFlag(args, "--codebook-knn", [&](const std::string& v) {
     options.codebook.knn = static_cast<int>(ParseInt(v, "--codebook-knn"));
+  });
+  MapFlag(args, "--codebook-max-training", [&](const std::string& v) {
+    options.codebook.max_training_features =
+        static_cast<std::size_t>(NonNegative(v, "--codebook-max-training"));
   });
   MapFlag(args, "--sift-contrast", [&](const std::string& v) {
     options.sift.contrast_threshold = ParseDouble(v, "--sift-contrast");

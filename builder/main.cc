@@ -54,6 +54,8 @@ same --out skips every model already done and continues where the last run stopp
   --codebook-method M   affinity_propagation (default, the seed paper's) or kmeans
   --codebook-words N    words wanted (default 1500)
   --codebook-knn N      affinity propagation: neighbours per feature (default 500)
+  --codebook-max-training N   at most N training features, a seeded draw when there are
+                    more (default 250000; 0 = all: the exact kNN grows with N squared)
   --sift-contrast X     SIFT contrast threshold (default 0.04)
   --hand NAME       grasps stage: the hand, hands/NAME.json (default barrett)
   --grasps-per-instance N   force-closure grasps planned per model instance (default 15)

@@ -65,7 +65,9 @@ approach: what a robot gets that moves there and closes; the pose is seated on t
 static-carried (the same at the carried pose, not seated: the paper's static test).
 
 Ablations on the same scans (--ablations, comma-separated; default all): own-epsilon (the
-candidates ordered by their stored grasp's own epsilon), random (a seeded random order), k1 and
+candidates ordered by their stored grasp's own epsilon), random (a seeded random order), fit
+(cross-test x fit: the smoothed cross-test share (closed + 1) / (tested + 2) times the inlier
+share of the source neighbour's alignment to the scan, ties by mean epsilon), k1 and
 k5 (1 or 5 nearest models), live (cross-tests simulated among the chosen neighbours for this
 query, by approach-to-contact), exact (neighbours from the model's own stored database cap at Omega = pi around the
 lattice view nearest the scan's centre, searched by eq. 1: what retrieval from the scan
@@ -101,7 +103,7 @@ enum Run { kMain = 0, kLive, kExact, kOmega0, kOmegaPi3, kNumRuns };
 constexpr const char* kRunNames[kNumRuns] = {"main", "live", "exact", "omega0", "omega-pi3"};
 
 // A variant: the run it draws from, the nearest models it keeps and how it orders them.
-enum class Order { kCrossTest, kOwnEpsilon, kRandom };
+enum class Order { kCrossTest, kOwnEpsilon, kRandom, kCrossTestFit };
 struct VariantSpec {
   std::string name;
   std::string ablation;  // the --ablations token that enables it ("" for the main variant)
@@ -115,6 +117,7 @@ const std::vector<VariantSpec>& Variants() {
       {"cross-test", "", kMain, 3, Order::kCrossTest, false},
       {"own-epsilon", "own-epsilon", kMain, 3, Order::kOwnEpsilon, false},
       {"random", "random", kMain, 3, Order::kRandom, false},
+      {"cross-test x fit", "fit", kMain, 3, Order::kCrossTestFit, false},
       {"cross-test k=1", "k1", kMain, 1, Order::kCrossTest, false},
       {"cross-test k=5", "k5", kMain, 5, Order::kCrossTest, true},
       {"live cross-test", "live", kLive, 3, Order::kCrossTest, true},
@@ -194,6 +197,20 @@ std::vector<int> Choose(const VariantSpec& spec,
     std::stable_sort(idx.begin(), idx.end(), [&](int a, int b) {
       return plan.grasps[a].own_epsilon > plan.grasps[b].own_epsilon;
     });
+  if (spec.order == Order::kCrossTestFit) {
+    // The cross-test share (Laplace-smoothed) times the source neighbour's inlier share: a
+    // grasp that transfers among similar models, from a model that fits this scan.
+    auto score = [&](int i) {
+      const plan::RankedGrasp& g = plan.grasps[i];
+      return (g.crosstest_closed + 1.0) / (g.crosstest_tested + 2.0) *
+             plan.neighbours[g.neighbour].inlier_fraction;
+    };
+    std::stable_sort(idx.begin(), idx.end(), [&](int a, int b) {
+      const double sa = score(a), sb = score(b);
+      if (sa != sb) return sa > sb;
+      return plan.grasps[a].mean_epsilon > plan.grasps[b].mean_epsilon;
+    });
+  }
   if (spec.order == Order::kRandom) {
     std::mt19937_64 rng(MixSeed(seed ^ 0x52414E44ULL));
     std::shuffle(idx.begin(), idx.end(), rng);
@@ -605,7 +622,7 @@ int RunGrasping(const std::vector<std::string>& argv) {
   if (dynamic_mode != "main" && dynamic_mode != "all" && dynamic_mode != "none")
     throw UsageError{"--dynamic: expected main, all or none, got '" + dynamic_mode + "'"};
   std::vector<std::string> ablations = {
-      "own-epsilon", "random", "k1", "k5", "live", "exact", "omega0", "omega-pi3"};
+      "own-epsilon", "random", "fit", "k1", "k5", "live", "exact", "omega0", "omega-pi3"};
   if (auto list = args.Get("--ablations")) {
     const std::vector<std::string> known = ablations;
     ablations.clear();
@@ -613,7 +630,8 @@ int RunGrasping(const std::vector<std::string>& argv) {
       for (const std::string& a : SplitString(*list, ',')) {
         if (std::find(known.begin(), known.end(), a) == known.end())
           throw UsageError{"--ablations: unknown '" + a + "' (known: " +
-                           "own-epsilon,random,k1,k5,live,exact,omega0,omega-pi3" + ", or none)"};
+                           "own-epsilon,random,fit,k1,k5,live,exact,omega0,omega-pi3" +
+                           ", or none)"};
         ablations.push_back(a);
       }
   }

@@ -140,5 +140,33 @@ TEST(Codebook, BuildsByAffinityPropagationAndByKMeans) {
   EXPECT_THROW((CodebookOptions{.knn = 0}).Validate(), Error);
 }
 
+TEST(Codebook, TrainsOnASeededDrawBeyondItsBudget) {
+  const auto desc = SiftLike(12, 25, 4.0, 8);  // 300 features
+  CodebookOptions o{.target_words = 12, .knn = 40, .jobs = 2};
+  o.max_training_features = 120;
+  const Codebook a = BuildCodebook(desc, o);
+  EXPECT_EQ(a.stats.training_features, 120u);
+  EXPECT_NE(a.parameters_json.find("\"max_training_features\":120"), std::string::npos);
+  const Codebook b = BuildCodebook(desc, o);
+  EXPECT_EQ(a.words.data, b.words.data);  // the draw is seeded
+  // A draw of 120 of 12 prototypes' 300 features still finds the 12 prototypes.
+  EXPECT_EQ(a.size(), 12);
+  const auto words = Quantise(a, desc, 2);
+  for (int i = 12; i < 300; ++i) EXPECT_EQ(words[i], words[i % 12]);
+  // Another seed draws other features (the words are other means of the same prototypes).
+  o.seed = 2;
+  EXPECT_NE(BuildCodebook(desc, o).words.data, a.words.data);
+  // Under the budget every feature trains.
+  o.max_training_features = 300;
+  EXPECT_EQ(BuildCodebook(desc, o).stats.training_features, 300u);
+  // Releases recorded before the budget read as "all features".
+  std::string old_json = CodebookOptions{}.ToJson();
+  const std::string key = "\"max_training_features\":250000,";
+  ASSERT_NE(old_json.find(key), std::string::npos);
+  old_json.erase(old_json.find(key), key.size());
+  EXPECT_EQ(CodebookOptions::FromJson(old_json).max_training_features, 0u);
+  EXPECT_EQ(CodebookOptions::FromJson(CodebookOptions{}.ToJson()).max_training_features, 250000u);
+}
+
 }  // namespace
 }  // namespace capgrasp

@@ -5,6 +5,7 @@
 #include <cmath>
 #include <limits>
 #include <nlohmann/json.hpp>
+#include <numeric>
 #include <random>
 #include <sstream>
 
@@ -122,6 +123,9 @@ CodebookOptions CodebookOptions::FromJson(const std::string& json, const std::st
   else
     ThrowInvalid(f.Path("training") + ": unknown training selection '" + training + "'");
   o.seed = f.Get<std::uint64_t>("seed");
+  // Releases recorded before the budget trained on every feature.
+  o.max_training_features =
+      f.Has("max_training_features") ? f.Get<std::size_t>("max_training_features") : 0;
   if (const int dims = f.Get<int>("dims"); dims != kSiftDims)
     ThrowInvalid(f.Path("dims") + ": " + std::to_string(dims) + ", this build reads " +
                  std::to_string(kSiftDims));
@@ -152,6 +156,7 @@ std::string CodebookOptions::ToJson() const {
   j["training"] = std::string(TrainingSelectionName(training));
   j["seed"] = seed;
   j["dims"] = kSiftDims;
+  j["max_training_features"] = max_training_features;
   if (method == CodebookMethod::kAffinityPropagation) {
     j["knn"] = knn;
     j["knn_search"] = "exact";
@@ -297,6 +302,24 @@ Codebook BuildCodebook(std::span<const std::uint8_t> descriptors,
   if (descriptors.size() % kSiftDims != 0)
     ThrowInvalid("BuildCodebook: " + std::to_string(descriptors.size()) +
                  " bytes is not a whole number of 128-byte descriptors");
+  std::vector<std::uint8_t> drawn;
+  const std::size_t offered = descriptors.size() / kSiftDims;
+  if (options.max_training_features > 0 && offered > options.max_training_features) {
+    // A seeded draw without replacement, kept in the input's order.
+    std::vector<std::size_t> rows(offered);
+    std::iota(rows.begin(), rows.end(), std::size_t{0});
+    std::mt19937_64 rng(options.seed ^ 0x5452414953ULL);
+    for (std::size_t i = 0; i < options.max_training_features; ++i)
+      std::swap(rows[i], rows[i + rng() % (offered - i)]);
+    rows.resize(options.max_training_features);
+    std::sort(rows.begin(), rows.end());
+    drawn.reserve(rows.size() * kSiftDims);
+    for (std::size_t r : rows)
+      drawn.insert(drawn.end(),
+                   descriptors.begin() + static_cast<std::ptrdiff_t>(r * kSiftDims),
+                   descriptors.begin() + static_cast<std::ptrdiff_t>((r + 1) * kSiftDims));
+    descriptors = drawn;
+  }
   FloatRows points = FloatRows::FromBytes(descriptors, kSiftDims);
   if (points.rows < static_cast<std::size_t>(options.target_words))
     ThrowInvalid(

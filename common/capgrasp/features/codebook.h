@@ -58,6 +58,10 @@ struct CodebookOptions {
   std::uint64_t seed = 1;
   // Training features: the 6 views nearest the oriented-bounding-box face normals, or all.
   TrainingSelection training = TrainingSelection::kObbFaceViews;
+  // At most this many training features, a seeded draw (seed) when there are more; 0 = all.
+  // AP's exact kNN grows with the square of the count: psb-subset's 200 models give 234,000
+  // (about 300 s), a 1,814-model database about 2.1 million (6-7 h) without the budget.
+  std::size_t max_training_features = 250000;
   // Threads; <= 0 uses every hardware thread. Results do not depend on it.
   int jobs = 0;
   // The caller's pool for affinity propagation's loops (jobs is then its size there); not

@@ -63,9 +63,12 @@ class CodebookStage final : public Stage {
     co.pool = &context.pool;
     if (!options.quiet)
       std::fprintf(stderr,
-                   "codebook: %s over %zu training features, %d words wanted\n",
+                   "codebook: %s over %zu training features%s, %d words wanted\n",
                    std::string(CodebookMethodName(co.method)).c_str(),
-                   n,
+                   co.max_training_features > 0 ? std::min(n, co.max_training_features) : n,
+                   co.max_training_features > 0 && n > co.max_training_features
+                       ? (" (a seeded draw of the " + std::to_string(n) + " offered)").c_str()
+                       : "",
                    co.target_words);
     const Codebook codebook = BuildCodebook(training, co, nullptr);
     // Marks first, codebook second: a build killed between the two has no codebook and simply
