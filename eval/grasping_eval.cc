@@ -55,8 +55,8 @@ oriented bounding box, rendered as a sensor sees it (a camera at the centre and 
 boundary of an Omega = pi cap: 640 x 480, fx = fy = 525 px, 0.5 to 1.0 m away, noise on). Each
 scan goes through the query pipeline (plan/pipeline.h, as POST /v1/grasp-plans) with the model
 left out of the search: 3 nearest models, each at the 2 scales bracketing the scan's size,
-aligned, grasps carried into the scan's frame, ranked by the release's stored cross-tests,
-those whose hand would hold seen scan points dropped. The first --candidates (default 5) are
+aligned, grasps carried into the scan's frame, ranked by the pipeline's default (the release's
+stored cross-test share times the source neighbour's fit to the scan), those whose hand would hold seen scan points dropped. The first --candidates (default 5) are
 tested on the model's true geometry, in the object's frame: static (approach-to-contact from
 3 cm back, as the release's cross-tests, then the static analysis: success is force closure),
 dynamic (the same approach, then the ODE test from there: success is force closure or weak
@@ -64,10 +64,9 @@ closure, the object held), static-direct (the static test at the returned grasp 
 approach: what a robot gets that moves there and closes; the pose is seated on the scan) and
 static-carried (the same at the carried pose, not seated: the paper's static test).
 
-Ablations on the same scans (--ablations, comma-separated; default all): own-epsilon (the
-candidates ordered by their stored grasp's own epsilon), random (a seeded random order), fit
-(cross-test x fit: the smoothed cross-test share (closed + 1) / (tested + 2) times the inlier
-share of the source neighbour's alignment to the scan, ties by mean epsilon), k1 and
+Ablations on the same scans (--ablations, comma-separated; default all): crosstest (the
+paper's ranking: the stored cross-tests' closed count, ties by mean epsilon), own-epsilon (the
+candidates ordered by their stored grasp's own epsilon), random (a seeded random order), k1 and
 k5 (1 or 5 nearest models), live (cross-tests simulated among the chosen neighbours for this
 query, by approach-to-contact), exact (neighbours from the model's own stored database cap at Omega = pi around the
 lattice view nearest the scan's centre, searched by eq. 1: what retrieval from the scan
@@ -77,7 +76,8 @@ static-direct analysis for every variant; dynamic for the main one (--dynamic ma
 ablations (k5, live, exact, omega0, omega-pi3: pipeline runs of their own) run on the first
 --ablation-view-sets view sets (default 2). --keep-own-model (a diagnostic): the model stays
 searchable. --verify K: every query's neighbours from the bag search's top K re-ranked by
-geometric verification (align/verify.h; default 0, off, as the server). --retest-dynamic
+geometric verification (align/verify.h; default 20, as the server; 0: off, the paper's bag
+order). --retest-dynamic
 RUN.json: no queries; the dynamic tests of RUN's candidates run
 again from the same approach poses, everything else kept (give RUN's --models).
 
@@ -103,7 +103,8 @@ enum Run { kMain = 0, kLive, kExact, kOmega0, kOmegaPi3, kNumRuns };
 constexpr const char* kRunNames[kNumRuns] = {"main", "live", "exact", "omega0", "omega-pi3"};
 
 // A variant: the run it draws from, the nearest models it keeps and how it orders them.
-enum class Order { kCrossTest, kOwnEpsilon, kRandom, kCrossTestFit };
+// kPipeline: the pipeline's own (default) ranking; kCrossTest: the paper's closed count.
+enum class Order { kPipeline, kCrossTest, kOwnEpsilon, kRandom };
 struct VariantSpec {
   std::string name;
   std::string ablation;  // the --ablations token that enables it ("" for the main variant)
@@ -114,16 +115,16 @@ struct VariantSpec {
 };
 const std::vector<VariantSpec>& Variants() {
   static const std::vector<VariantSpec> v = {
-      {"cross-test", "", kMain, 3, Order::kCrossTest, false},
+      {"cross-test x fit", "", kMain, 3, Order::kPipeline, false},
+      {"cross-test", "crosstest", kMain, 3, Order::kCrossTest, false},
       {"own-epsilon", "own-epsilon", kMain, 3, Order::kOwnEpsilon, false},
       {"random", "random", kMain, 3, Order::kRandom, false},
-      {"cross-test x fit", "fit", kMain, 3, Order::kCrossTestFit, false},
-      {"cross-test k=1", "k1", kMain, 1, Order::kCrossTest, false},
-      {"cross-test k=5", "k5", kMain, 5, Order::kCrossTest, true},
-      {"live cross-test", "live", kLive, 3, Order::kCrossTest, true},
-      {"exact database cap", "exact", kExact, 3, Order::kCrossTest, true},
-      {"Omega 0", "omega0", kOmega0, 3, Order::kCrossTest, true},
-      {"Omega pi/3", "omega-pi3", kOmegaPi3, 3, Order::kCrossTest, true},
+      {"cross-test k=1", "k1", kMain, 1, Order::kPipeline, false},
+      {"cross-test k=5", "k5", kMain, 5, Order::kPipeline, true},
+      {"live cross-test", "live", kLive, 3, Order::kPipeline, true},
+      {"exact database cap", "exact", kExact, 3, Order::kPipeline, true},
+      {"Omega 0", "omega0", kOmega0, 3, Order::kPipeline, true},
+      {"Omega pi/3", "omega-pi3", kOmegaPi3, 3, Order::kPipeline, true},
   };
   return v;
 }
@@ -197,20 +198,13 @@ std::vector<int> Choose(const VariantSpec& spec,
     std::stable_sort(idx.begin(), idx.end(), [&](int a, int b) {
       return plan.grasps[a].own_epsilon > plan.grasps[b].own_epsilon;
     });
-  if (spec.order == Order::kCrossTestFit) {
-    // The cross-test share (Laplace-smoothed) times the source neighbour's inlier share: a
-    // grasp that transfers among similar models, from a model that fits this scan.
-    auto score = [&](int i) {
-      const plan::RankedGrasp& g = plan.grasps[i];
-      return (g.crosstest_closed + 1.0) / (g.crosstest_tested + 2.0) *
-             plan.neighbours[g.neighbour].inlier_fraction;
-    };
+  if (spec.order == Order::kCrossTest)  // the paper's ranking (plan::Ranking::kCrossTest)
     std::stable_sort(idx.begin(), idx.end(), [&](int a, int b) {
-      const double sa = score(a), sb = score(b);
-      if (sa != sb) return sa > sb;
-      return plan.grasps[a].mean_epsilon > plan.grasps[b].mean_epsilon;
+      const plan::RankedGrasp &ga = plan.grasps[a], &gb = plan.grasps[b];
+      if (ga.crosstest_closed != gb.crosstest_closed)
+        return ga.crosstest_closed > gb.crosstest_closed;
+      return ga.mean_epsilon > gb.mean_epsilon;
     });
-  }
   if (spec.order == Order::kRandom) {
     std::mt19937_64 rng(MixSeed(seed ^ 0x52414E44ULL));
     std::shuffle(idx.begin(), idx.end(), rng);
@@ -382,7 +376,8 @@ std::vector<GraspingRecord> SummariseQueries(const Json& out) {
   const int ablation_sets = out.at("ablation_view_sets").get<int>();
   const int count = out.at("candidates").get<int>();
   const std::string dynamic_mode = out.at("dynamic").get<std::string>();
-  const auto ablations = out.at("ablations").get<std::vector<std::string>>();
+  // Runs from before the fit ranking was the pipeline's default had the paper's as main.
+  const std::string main_variant = out.value("main_variant", std::string("cross-test"));
   std::vector<GraspingRecord> records;
   auto summarise = [&](std::size_t v, const std::string& name, int sets) {
     const VariantSpec& spec = Variants()[v];
@@ -390,7 +385,8 @@ std::vector<GraspingRecord> SummariseQueries(const Json& out) {
       const bool dyn = analysis == "dynamic";
       // Runs from before grasps were seated on the scan hold no carried-pose test.
       if (analysis == "static-carried" && !out.value("seat_on_scan", false)) continue;
-      if (dyn && !(dynamic_mode == "all" || (dynamic_mode == "main" && v == 0))) continue;
+      if (dyn && !(dynamic_mode == "all" || (dynamic_mode == "main" && spec.name == main_variant)))
+        continue;
       const std::string key = analysis == "static-direct"    ? "static_direct"
                               : analysis == "static-carried" ? "static_carried"
                                                              : analysis;
@@ -418,15 +414,20 @@ std::vector<GraspingRecord> SummariseQueries(const Json& out) {
       records.push_back(SummariseFirstSuccess(name, analysis, first, count));
     }
   };
+  // A variant is summarised where the queries hold its choices: the run chose them (so a
+  // run from before a variant existed, or with another main variant, is read as it ran).
+  auto in_queries = [&](const std::string& name) {
+    for (const Json& q : out.at("queries"))
+      if (q.contains("chosen") && q["chosen"].contains(name)) return true;
+    return false;
+  };
   for (std::size_t v = 0; v < Variants().size(); ++v) {
     const VariantSpec& spec = Variants()[v];
-    if (!spec.ablation.empty() &&
-        std::find(ablations.begin(), ablations.end(), spec.ablation) == ablations.end())
-      continue;
+    if (!in_queries(spec.name)) continue;
     const int sets = spec.costly ? std::min(ablation_sets, view_sets) : view_sets;
     if (sets == 0) continue;
     summarise(v, spec.name, sets);
-    if (v == 0 && ablation_sets > 0 && ablation_sets < view_sets)
+    if (spec.name == main_variant && ablation_sets > 0 && ablation_sets < view_sets)
       summarise(
           v, spec.name + " (view sets 1-" + std::to_string(ablation_sets) + ")", ablation_sets);
   }
@@ -603,7 +604,8 @@ int RunGrasping(const std::vector<std::string>& argv) {
   const bool quiet = args.Has("--quiet");
   const bool keep_own = args.Has("--keep-own-model");
   // Geometric verification of the bag search's top K in every query (align/verify.h); 0: off.
-  const int verify_k = args.Has("--verify") ? IntArg(*args.Get("--verify"), "--verify", 0, 200) : 0;
+  const int verify_k =
+      args.Has("--verify") ? IntArg(*args.Get("--verify"), "--verify", 0, 200) : 20;
   double scale = 1.0;
   if (auto s = args.Get("--scale")) {
     char* end = nullptr;
@@ -622,7 +624,7 @@ int RunGrasping(const std::vector<std::string>& argv) {
   if (dynamic_mode != "main" && dynamic_mode != "all" && dynamic_mode != "none")
     throw UsageError{"--dynamic: expected main, all or none, got '" + dynamic_mode + "'"};
   std::vector<std::string> ablations = {
-      "own-epsilon", "random", "fit", "k1", "k5", "live", "exact", "omega0", "omega-pi3"};
+      "crosstest", "own-epsilon", "random", "k1", "k5", "live", "exact", "omega0", "omega-pi3"};
   if (auto list = args.Get("--ablations")) {
     const std::vector<std::string> known = ablations;
     ablations.clear();
@@ -630,7 +632,7 @@ int RunGrasping(const std::vector<std::string>& argv) {
       for (const std::string& a : SplitString(*list, ',')) {
         if (std::find(known.begin(), known.end(), a) == known.end())
           throw UsageError{"--ablations: unknown '" + a + "' (known: " +
-                           "own-epsilon,random,fit,k1,k5,live,exact,omega0,omega-pi3" +
+                           "crosstest,own-epsilon,random,k1,k5,live,exact,omega0,omega-pi3" +
                            ", or none)"};
         ablations.push_back(a);
       }
@@ -701,10 +703,10 @@ int RunGrasping(const std::vector<std::string>& argv) {
       base.top_n = 1000;
       base.scan_check = plan::ScanCheck::kSkip;  // checked lazily on the grasps chosen
       if (!keep_own) base.exclude_model_id = truth.model_id;
-      if (verify_k > 0) {
-        base.verify = align::VerifyOptions{};
+      if (verify_k > 0)
         base.verify->top_k = verify_k;
-      }
+      else
+        base.verify.reset();
       for (int r = 0; r < kNumRuns; ++r) {
         if (!run_wanted[r] || (r != kMain && q.view_set >= ablation_sets)) continue;
         plan::PlanOptions o = base;
@@ -773,6 +775,7 @@ int RunGrasping(const std::vector<std::string>& argv) {
   out["candidates"] = count;
   out["own_model"] = keep_own ? "kept" : "left out";
   out["verify_top_k"] = verify_k;
+  out["main_variant"] = Variants()[0].name;
   out["dynamic"] = dynamic_mode;
   out["dynamic_time_step_s"] = dynamic_options.time_step_s;
   out["ablations"] = ablations;

@@ -99,7 +99,9 @@ int RunGraspingReport(const std::vector<std::string>& argv) {
         "mean over the view sets ± the standard deviation between them. Each query: a "
         "model in a seeded random pose scanned at Omega = pi (ring of sensor frames, noise on), "
         "the model left out of the search, 3 nearest models at the 2 scales bracketing the "
-        "scan, grasps ranked by the release's stored cross-tests, tested on the model's true "
+        "scan, grasps ranked by the release's stored cross-tests (the run's main variant: "
+        "cross-test x fit, or the paper's closed count in runs without it), tested on the "
+        "model's true "
         "geometry after approach-to-contact (static: the static analysis; dynamic: the ODE "
         "test; static-direct: the static test at the returned grasp pose, no approach, the pose "
         "seated on the scan in runs that report static-carried, the same test at the carried "
@@ -113,7 +115,8 @@ int RunGraspingReport(const std::vector<std::string>& argv) {
   }
   for (const RunDoc& d : runs)
     for (const char* analysis : {"static", "dynamic", "static-direct", "static-carried"})
-      if (const GraspingRecord* r = Find(d.records, "cross-test", analysis)) {
+      if (const GraspingRecord* r =
+              Find(d.records, d.json.value("main_variant", std::string("cross-test")), analysis)) {
         md << "| " << d.label << " | " << analysis;
         for (int n = 1; n <= 5; ++n) md << " | " << Cell(*r, n);
         md << " |\n";
@@ -148,7 +151,9 @@ int RunGraspingReport(const std::vector<std::string>& argv) {
          << (y ? Cell(*y, 2) : "") << " | " << (y ? Cell(*y, 4) : "") << " |\n";
     }
   }
-  md << "\nVariants: cross-test (the default: stored cross-test ranking, k = 3), own-epsilon "
+  md << "\nVariants: cross-test x fit (the default: the stored cross-test share times the "
+        "source neighbour's fit to the scan, k = 3), cross-test (the paper's ranking: the "
+        "closed count; the main variant of runs that have no cross-test x fit row), own-epsilon "
         "(ordered by the source grasp's own epsilon), random (a seeded random order), k=1 / "
         "k=5 (nearest models), live cross-test (simulated among the chosen neighbours for the "
         "query, by approach-to-contact), exact database cap (neighbours from the model's own "

@@ -61,7 +61,7 @@ TEST(PlanOptions, RejectsBadFields) {
   o.transfer.backoff_m = -1;
   EXPECT_THROW(o.Validate(), Error);
   o = {};
-  EXPECT_FALSE(o.verify.has_value());  // verification is an option
+  EXPECT_TRUE(o.verify.has_value());  // verification is the default
   o.verify = align::VerifyOptions{};
   o.verify->top_k = 0;
   try {

@@ -66,8 +66,14 @@ TEST(Request, ValidJsonRequest) {
   EXPECT_EQ(r.frame_id, "base_link");
   EXPECT_EQ(r.options.crosstest, plan::CrossTestSource::kLive);
   ASSERT_TRUE(r.options.workspace.has_value());
-  // Geometric verification only when the request asks for it.
-  EXPECT_FALSE(r.options.verify.has_value());
+  // The cross-test share times the neighbour's fit unless the request asks for the paper's.
+  EXPECT_EQ(r.options.ranking, plan::Ranking::kCrossTestFit);
+  j["ranking"] = "crosstest";
+  EXPECT_EQ(ParseJsonRequest(j.dump(), {}).options.ranking, plan::Ranking::kCrossTest);
+  j.erase("ranking");
+  // Geometric verification unless the request turns it off.
+  ASSERT_TRUE(r.options.verify.has_value());
+  EXPECT_EQ(r.options.verify->top_k, 20);
   j["verify"] = true;
   ASSERT_TRUE(ParseJsonRequest(j.dump(), {}).options.verify.has_value());
   EXPECT_EQ(ParseJsonRequest(j.dump(), {}).options.verify->top_k, 20);
@@ -205,6 +211,12 @@ TEST(Request, EachKindOfBadInputNamesItsField) {
   j = Valid();
   j["crosstest"] = "maybe";
   expect(j, P::kUnprocessable, "crosstest");
+  j = Valid();
+  j["ranking"] = "best";
+  expect(j, P::kUnprocessable, "ranking");
+  j = Valid();
+  j["ranking"] = 1;
+  expect(j, P::kMalformed, "ranking");
   j = Valid();
   j["verify"] = "yes";
   expect(j, P::kMalformed, "verify");

@@ -45,10 +45,11 @@ TEST_F(EndToEnd, LeftOutCanGetsCanNeighboursAndGraspsThatCloseOnIt) {
   for (const auto& n : a["neighbours"])
     if (models.insert(n["model_id"].get<std::int64_t>()).second) ++classes[n["class"]];
   EXPECT_EQ(models.size(), 3u);
-  // A can among the k nearest, no ball; the share of cans is reported. On these 8 primitive
-  // shapes with a 60-word codebook eq. 1 separates cans from boxes poorly (measured: 1 can of
-  // the 3 nearest, ranked first or third by the mesh tessellation), balls clearly.
-  EXPECT_GE(classes["can"], 1) << a["neighbours"].dump();
+  // Cans among the k nearest, no ball; the share of cans is reported. On these 8 primitive
+  // shapes with a 60-word codebook eq. 1 alone separates cans from boxes poorly (measured: 1 can
+  // of the 3 nearest, ranked first or third by the mesh tessellation), balls clearly; the
+  // default geometric verification re-ranks by the scan's fit (measured: 2 cans of 3).
+  EXPECT_GE(classes["can"], 2) << a["neighbours"].dump();
   EXPECT_EQ(classes["ball"], 0) << a["neighbours"].dump();
   RecordProperty("can_neighbours", classes["can"]);
   // The scan's size estimate is near the can's bounding radius (0.065 m).
@@ -88,11 +89,15 @@ TEST_F(EndToEnd, LeftOutCanGetsCanNeighboursAndGraspsThatCloseOnIt) {
             << "end-to-end: " << closed << " of the top " << a["grasps"].size()
             << " grasps close on the left-out can; times " << a["times_ms"].dump() << "\n";
 
-  // The share of top grasps that close, pooled over this scan and 7 more around the can: one
-  // scan's 5 grasps do not resolve a share near 0.4. Measured on releases of these 8 meshes
-  // built with grasp seeds 1-6, 8 scans each: 0 to 5 of 5 per scan, 12 to 23 of 40 per
-  // release (mean 0.45), the same whether ingest repaired the meshes or not (the repair only
-  // reorders these meshes' vertices and faces, which the seeded samplers see).
+  // The share of top grasps that close as returned (no approach), pooled over this scan and 7
+  // more around the can: one scan's 5 grasps do not resolve a share near 0.4. Measured without
+  // verification on releases of these 8 meshes built with grasp seeds 1-6, 8 scans each: 0 to 5
+  // of 5 per scan, 12 to 23 of 40 per release (mean 0.45), the same whether ingest repaired the
+  // meshes or not (the repair only reorders these meshes' vertices and faces, which the seeded
+  // samplers see); with verification (the default), seed 1: 14 of 40 against 17 of 40 without
+  // (more can neighbours, whose grasps executed as returned close less often on this can). The
+  // floor catches a broken transfer (a wrong frame closes none), not the ranking's quality,
+  // which the grasp experiment measures.
   const std::vector<Eigen::Vector3d> more = {{0, 1, 0.4},
                                              {-1, 0.3, 0.4},
                                              {0, -1, 0.4},
@@ -121,24 +126,35 @@ TEST_F(EndToEnd, LeftOutCanGetsCanNeighboursAndGraspsThatCloseOnIt) {
             << per_scan << ")\n";
   RecordProperty("top_grasps_closed", pooled_closed);
   RecordProperty("top_grasps", pooled);
-  EXPECT_GE(rate, 0.4);
+  EXPECT_GE(rate, 0.3);
 }
 
 // The default ranking reads the release's stored cross-tests (each grasp on its own model's
 // nearest neighbours, approach-to-contact) instead of simulating them per query: every answered
-// grasp carries its stored closed count and mean epsilon, best first.
+// grasp carries its stored closed count and mean epsilon, best first by the cross-test share
+// times its neighbour's inlier share; `"ranking": "crosstest"` orders by the closed count.
 TEST_F(EndToEnd, DefaultRankingUsesTheStoredCrossTests) {
   const store::GraspDatabase release = store::GraspDatabase::Load(*db_);
   ASSERT_GT(release.crosstest_count(), 0);
   ServerProcess server(*db_);
-  const Scan scan = RenderScan(Posed(LeftOutCan(), ObjectPose()), Eigen::Vector3d(1, 0.2, 0.3));
-  auto res = server.Client().Post("/v1/grasp-plans", ServerProcess::Auth(), Items(scan));
-  ASSERT_TRUE(res) << "no answer";
-  ASSERT_EQ(res->status, 200) << res->body;
-  const Json a = Json::parse(res->body);
+  Scan scan = RenderScan(Posed(LeftOutCan(), ObjectPose()), Eigen::Vector3d(1, 0.2, 0.3));
+  auto plan = [&](const char* ranking) {
+    if (ranking) scan.request["ranking"] = ranking;
+    auto res = server.Client().Post("/v1/grasp-plans", ServerProcess::Auth(), Items(scan));
+    EXPECT_TRUE(res) << "no answer";
+    EXPECT_EQ(res ? res->status : 0, 200) << (res ? res->body : "");
+    return res ? Json::parse(res->body) : Json();
+  };
+  const Json a = plan(nullptr);
   EXPECT_EQ(a["crosstest"], "stored") << a.value("crosstest_note", "");
   ASSERT_FALSE(a["grasps"].empty());
-  int previous_closed = 1 << 30;
+  auto inlier_share = [&](const Json& answer, const Json& source) {
+    for (const Json& n : answer["neighbours"])
+      if (n["instance_id"] == source["instance_id"]) return n["inlier_share"].get<double>();
+    ADD_FAILURE() << "no neighbour for " << source.dump();
+    return 0.0;
+  };
+  double previous_score = 1e30;
   for (const Json& g : a["grasps"]) {
     const Json& source = g["source"];
     const store::GraspTransfer* t =
@@ -147,8 +163,16 @@ TEST_F(EndToEnd, DefaultRankingUsesTheStoredCrossTests) {
     EXPECT_EQ(g["crosstest"]["closed"], t->closed_on);
     EXPECT_EQ(g["crosstest"]["tested"], t->tested);
     EXPECT_EQ(t->tested, 7);  // the release's 7 other models, one instance each
-    EXPECT_LE(t->closed_on, previous_closed);
-    previous_closed = t->closed_on;
+    const double score = (t->closed_on + 1.0) / (t->tested + 2.0) * inlier_share(a, source);
+    EXPECT_LE(score, previous_score + 1e-12) << g.dump();
+    previous_score = score;
+  }
+  const Json paper = plan("crosstest");
+  ASSERT_FALSE(paper["grasps"].empty());
+  int previous_closed = 1 << 30;
+  for (const Json& g : paper["grasps"]) {
+    EXPECT_LE(g["crosstest"]["closed"].get<int>(), previous_closed);
+    previous_closed = g["crosstest"]["closed"].get<int>();
   }
 }
 

@@ -109,6 +109,10 @@ std::string_view ScanCheckName(ScanCheck check) {
   return check == ScanCheck::kDrop ? "drop" : check == ScanCheck::kFlag ? "flag" : "skip";
 }
 
+std::string_view RankingName(Ranking ranking) {
+  return ranking == Ranking::kCrossTestFit ? "crosstest_fit" : "crosstest";
+}
+
 void PlanOptions::Validate() const {
   auto bad = [](const std::string& field, const std::string& what) {
     ThrowInvalid("plan options: " + field + " " + what);
@@ -367,11 +371,22 @@ PlanResult QueryGrasps(const GraspRelease& release,
       }
     });
   }
-  std::stable_sort(
-      candidates.begin(), candidates.end(), [](const Candidate& a, const Candidate& b) {
-        if (a.closed != b.closed) return a.closed > b.closed;
-        return a.MeanEpsilon() > b.MeanEpsilon();
-      });
+  auto fit_score = [&](const Candidate& c) {
+    return (c.closed + 1.0) / (c.tested + 2.0) * result.neighbours[c.neighbour].inlier_fraction;
+  };
+  if (options.ranking == Ranking::kCrossTestFit)
+    std::stable_sort(
+        candidates.begin(), candidates.end(), [&](const Candidate& a, const Candidate& b) {
+          const double sa = fit_score(a), sb = fit_score(b);
+          if (sa != sb) return sa > sb;
+          return a.MeanEpsilon() > b.MeanEpsilon();
+        });
+  else
+    std::stable_sort(
+        candidates.begin(), candidates.end(), [](const Candidate& a, const Candidate& b) {
+          if (a.closed != b.closed) return a.closed > b.closed;
+          return a.MeanEpsilon() > b.MeanEpsilon();
+        });
   result.times.crosstest_ms = MsSince(t);
 
   // 8. The top N, checked against the scan points.

@@ -17,8 +17,11 @@
 //     run by the static analysis (at the carried pose, or after approach-to-contact as the
 //     release's cross-tests: live_approach) on every chosen instance of the other neighbours
 //     (live), or
-//     read from the release's stored cross-tests; ranked by closed count, ties by the mean
-//     epsilon of its closed results including its own.
+//     read from the release's stored cross-tests; ranked (Ranking) by the cross-test share
+//     (closed + 1) / (tested + 2) times the inlier share of its neighbour's alignment to the
+//     scan (a grasp that transfers among similar models, from a model that fits this scan), or
+//     by closed count (the paper's); ties by the mean epsilon of its closed results including
+//     its own.
 //  8. The top N, best first, each seated on the scan (scan_seat.h: the palm slid along its
 //     approach to where the open hand touches the seen surface; seat_on_scan) and checked
 //     against the scan points: a grasp whose open or closed hand holds scan points more than
@@ -74,11 +77,16 @@ std::string_view CrossTestSourceName(CrossTestSource source);  // "stored", "liv
 // kSkip: no check in the pipeline (the caller checks the grasps it uses, CheckAgainstScan).
 enum class ScanCheck { kDrop = 0, kFlag = 1, kSkip = 2 };
 std::string_view ScanCheckName(ScanCheck check);  // "drop", "flag", "skip"
+// kCrossTestFit: the cross-test share times the neighbour's fit (the default: it ranks better in
+// the grasp experiment, docs/results/grasping.md); kCrossTest: the closed count (the paper's).
+enum class Ranking { kCrossTestFit = 0, kCrossTest = 1 };
+std::string_view RankingName(Ranking ranking);  // "crosstest_fit", "crosstest"
 
 struct PlanOptions {
   int k = 3;       // nearest models, in [1, 64]
   int top_n = 10;  // grasps returned at most, in [1, 1000]
   CrossTestSource crosstest = CrossTestSource::kStored;
+  Ranking ranking = Ranking::kCrossTestFit;
   std::optional<WorkspaceBox> workspace;
   ScanCheck scan_check = ScanCheck::kDrop;
   double scan_penetration_m = 0.004;  // deeper than this inside a link: a collision (noise)
@@ -101,11 +109,10 @@ struct PlanOptions {
   // When set, the pipeline stops between stages once it is past (DeadlineError).
   std::optional<std::chrono::steady_clock::time_point> deadline;
   align::AlignOptions align;
-  // Geometric verification of the search's top verify->top_k (step 3); none (the default): the
-  // bag's order (the paper's). It wins retrieval (docs/results.md) but the server's end-to-end
-  // grasp test closed 13 of 39 grasps with it against 17 of 40 without, so it stays an option
-  // until the grasp experiment measures it. Not applied to the caller's neighbour_ids.
-  std::optional<align::VerifyOptions> verify;
+  // Geometric verification of the search's top verify->top_k (step 3), on by default: it wins
+  // retrieval and the grasp experiment (docs/results.md); none: the bag's order (the paper's).
+  // Not applied to the caller's neighbour_ids.
+  std::optional<align::VerifyOptions> verify = align::VerifyOptions{};
   // Throws Error(kInvalidInput) naming the bad field.
   void Validate() const;
 };

@@ -406,8 +406,8 @@ PlanRequest ParseRequestObject(const Json& j, const Bytes& bytes, const Limits& 
         Unprocessable(field, "'" + s + "': expected scan_points, hand or contacts");
     }
   }
-  // Geometric verification of the search's top candidates (plan::PlanOptions::verify): off by
-  // default (the paper's bag order).
+  // Geometric verification of the search's top candidates (plan::PlanOptions::verify): on by
+  // default; false gives the paper's bag order.
   if (const Json* v = Optional(j, "verify")) {
     if (!v->is_boolean())
       Malformed("verify", "expected true or false, got " + std::string(v->type_name()));
@@ -418,7 +418,7 @@ PlanRequest ParseRequestObject(const Json& j, const Bytes& bytes, const Limits& 
   }
   if (const Json* v = Optional(j, "verify_top_k")) {
     const int k = Integer(*v, "verify_top_k", 1, 200);
-    if (!r.options.verify) Unprocessable("verify_top_k", "given without verify true");
+    if (!r.options.verify) Unprocessable("verify_top_k", "given with verify false");
     r.options.verify->top_k = k;
   }
   if (const Json* v = Optional(j, "crosstest")) {
@@ -429,6 +429,15 @@ PlanRequest ParseRequestObject(const Json& j, const Bytes& bytes, const Limits& 
       r.options.crosstest = plan::CrossTestSource::kLive;
     else
       Unprocessable("crosstest", "'" + s + "': expected stored or live");
+  }
+  if (const Json* v = Optional(j, "ranking")) {
+    const std::string s = String(*v, "ranking");
+    if (s == "crosstest_fit")
+      r.options.ranking = plan::Ranking::kCrossTestFit;
+    else if (s == "crosstest")
+      r.options.ranking = plan::Ranking::kCrossTest;
+    else
+      Unprocessable("ranking", "'" + s + "': expected crosstest_fit or crosstest");
   }
   if (const Json* v = Optional(j, "scan_check")) {
     const std::string s = String(*v, "scan_check");
