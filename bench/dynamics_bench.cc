@@ -7,7 +7,11 @@
 // (across the thumb-to-fingers line), the object then off centre in the hand.
 //
 //   capgrasp_dynamics_bench --db RELEASE.db [--out FILE.json] [--limit N] [--shift-mm D]
-//                           [--per-model N]
+//                           [--per-model N] [--sample-seed S] [--no-shifted]
+//                           [--set NAME=VALUE]...
+//
+// --per-model N: each model's first N grasps by rank, or with --sample-seed S a sample of N
+// drawn with that seed (std::mt19937_64 seeded with S and the model id).
 //
 // Prints per set the share closing statically and dynamically (force closure or weak), the
 // confusion matrix, the dynamic outcomes, and the median CPU time (this thread's clock) per
@@ -22,6 +26,8 @@
 #include <iostream>
 #include <map>
 #include <nlohmann/json.hpp>
+#include <optional>
+#include <random>
 #include <string>
 #include <vector>
 
@@ -111,6 +117,10 @@ struct Tally {
 int main(int argc, char** argv) {
   std::string db_path, out_path = "dynamics_bench.json";
   int limit = 0, per_model = 0;
+  std::optional<std::uint64_t> sample_seed;
+  bool shifted_set = true;
+  std::string only_model;  // --model NAME: that model only
+  int only_rank = -1;      // --rank N: that grasp only
   double shift_mm = 10.0;
   std::vector<std::pair<std::string, double>> overrides;
   double density_override = 0;  // > 0: density instead of the release's mass
@@ -131,6 +141,14 @@ int main(int argc, char** argv) {
       limit = std::stoi(value());
     } else if (a == "--per-model") {
       per_model = std::stoi(value());
+    } else if (a == "--model") {
+      only_model = value();
+    } else if (a == "--rank") {
+      only_rank = std::stoi(value());
+    } else if (a == "--no-shifted") {
+      shifted_set = false;
+    } else if (a == "--sample-seed") {
+      sample_seed = std::stoull(value());
     } else if (a == "--shift-mm") {
       shift_mm = std::stod(value());
     } else if (a == "--set") {
@@ -144,7 +162,8 @@ int main(int argc, char** argv) {
       overrides.emplace_back(kv.substr(0, eq), std::stod(kv.substr(eq + 1)));
     } else {
       std::cerr << "usage: capgrasp_dynamics_bench --db RELEASE.db [--out FILE.json] [--limit N]"
-                   " [--shift-mm D] [--per-model N] [--set NAME=VALUE]...\n";
+                   " [--shift-mm D] [--per-model N] [--sample-seed S] [--no-shifted]"
+                   " [--set NAME=VALUE]...\n";
       return 2;
     }
   }
@@ -189,6 +208,14 @@ int main(int argc, char** argv) {
         o.contact_skin_m = v;
       else if (name == "max_contacts_per_primitive")
         o.max_contacts_per_primitive = static_cast<int>(v);
+      else if (name == "friction_solves")
+        o.friction_solves = static_cast<int>(v);
+      else if (name == "friction_tolerance")
+        o.friction_tolerance = v;
+      else if (name == "close_time_s")
+        o.close_time_s = v;
+      else if (name == "joint_damping_nm_s")
+        o.joint_damping_nm_s = v;
       else if (name == "density_kg_m3")
         density_override = v;
       else if (name == "mu")
@@ -207,8 +234,14 @@ int main(int argc, char** argv) {
     int models = 0;
     for (const auto& model : store.Models()) {
       if (limit > 0 && models >= limit) break;
-      const auto grasps = capgrasp::store::LoadModelGrasps(store.db(), model.model_id);
+      if (!only_model.empty() && model.name != only_model) continue;
+      auto grasps = capgrasp::store::LoadModelGrasps(store.db(), model.model_id);
+      if (only_rank >= 0) std::erase_if(grasps, [&](const auto& g) { return g.rank != only_rank; });
       if (grasps.empty()) continue;
+      if (sample_seed && per_model > 0) {
+        std::mt19937_64 rng(*sample_seed * 1000003ULL + static_cast<std::uint64_t>(model.model_id));
+        std::shuffle(grasps.begin(), grasps.end(), rng);
+      }
       ++models;
       const capgrasp::Mesh base = store.LoadMesh(model.model_id);
       std::map<std::int64_t, double> scale_of;
@@ -230,7 +263,7 @@ int main(int argc, char** argv) {
         }
         const capgrasp::MassProperties mass = capgrasp::ComputeMassProperties(mesh, mass_options);
         const capgrasp::GraspSimulator sim(hand, object, static_options);
-        for (int variant = 0; variant < 2; ++variant) {
+        for (int variant = 0; variant < (shifted_set ? 2 : 1); ++variant) {
           Eigen::Isometry3d palm = g.grasp.palm_pose;
           if (variant == 1)
             palm.translation() += palm.linear() * Eigen::Vector3d(0, shift_mm * 1e-3, 0);

@@ -1,6 +1,6 @@
 // Dynamic grasp tests with known outcomes (issue acceptance): the Barrett's centred power grasp
 // on a cylinder closes with an epsilon near the static one and does not close at mu = 0; the
-// parallel jaw ejects a wedge when tan(half-angle) > mu and holds one when friction is ample; no
+// parallel jaw holds a wedge when tan(half-angle) <= mu and ejects it otherwise (mu 0.3 to 0.8); no
 // object gives no contact; an object offset toward one finger is pushed and still grasped; a 1 mm
 // initial overlap does not eject while a deep one fails the approach; the same test twice and on
 // two threads gives identical results; a spinning free body keeps its energy within 1%; errors are
@@ -237,29 +237,43 @@ TEST_F(BarrettCylinder, BadInputsAreRejected) {
 // The parallel jaw closing on a wedge whose faces lean by `half_angle`: the pads' lower edges
 // press on the slopes, so the squeeze pushes the wedge out of the hand (+z, away from the palm)
 // unless friction holds it: tan(half_angle) <= mu.
-DynamicGraspResult JawOnWedge(double half_angle, double mu) {
+DynamicGraspResult JawOnWedge(double half_angle, double mu, DynamicGraspOptions options = {}) {
   const HandModel hand = LoadHand("parallel_jaw");
   // Palm frame = object frame; pads reach from z = 15 to 55 mm.
   const GraspObject wedge(MakeWedge(half_angle, 0.008, 0.02, 0.065));
-  DynamicGraspOptions options;
   options.quality.mu = mu;
   return RunDynamicGrasp(hand, wedge, Isometry3d::Identity(), Eigen::VectorXd::Zero(1), options);
 }
 
-TEST(DynamicWedge, HoldsWhenFrictionIsAmple) {
-  // tan(half-angle) 0.2 at mu 5 (at mu 0.5 this wedge is ejected too: see dynamic_grasp.h).
-  const DynamicGraspResult d = JawOnWedge(std::atan(0.2), 5.0);
-  EXPECT_EQ(d.outcome, DynamicOutcome::kForceClosure)
-      << DynamicOutcomeName(d.outcome) << " " << d.error;
-  EXPECT_LT(d.displacement_m, 0.002);
+TEST(DynamicWedge, HoldsWhenTanHalfAngleIsAtMostMu) {
+  for (const auto& [tan_half, mu] : {std::pair{0.2, 0.5}, {0.45, 0.5}, {0.2, 0.3}, {0.7, 0.8}}) {
+    const DynamicGraspResult d = JawOnWedge(std::atan(tan_half), mu);
+    EXPECT_EQ(d.outcome, DynamicOutcome::kForceClosure)
+        << "tan " << tan_half << " mu " << mu << ": " << DynamicOutcomeName(d.outcome) << " "
+        << d.error;
+    EXPECT_LT(d.displacement_m, 0.003) << "tan " << tan_half << " mu " << mu;
+  }
   const DynamicGraspResult slick = JawOnWedge(std::atan(0.2), 0.0);
   EXPECT_EQ(slick.outcome, DynamicOutcome::kEjected);
 }
 
 TEST(DynamicWedge, EjectsWhenTanHalfAngleIsAboveMu) {
-  const DynamicGraspResult d = JawOnWedge(std::atan(0.6), 0.5);
-  EXPECT_EQ(d.outcome, DynamicOutcome::kEjected) << DynamicOutcomeName(d.outcome) << " " << d.error;
-  EXPECT_GT(d.object_pose.translation().z(), 0.01);
+  for (const auto& [tan_half, mu] : {std::pair{0.55, 0.5}, {0.6, 0.5}, {0.4, 0.3}, {0.9, 0.8}}) {
+    const DynamicGraspResult d = JawOnWedge(std::atan(tan_half), mu);
+    EXPECT_EQ(d.outcome, DynamicOutcome::kEjected)
+        << "tan " << tan_half << " mu " << mu << ": " << DynamicOutcomeName(d.outcome) << " "
+        << d.error;
+    EXPECT_GT(d.object_pose.translation().z(), 0.01);
+  }
+}
+
+// The cause of the old failure, kept measurable: ODE's own friction bound (dContactApprox1 in
+// its Dantzig LCP: mu times the normal force of the frictionless sub-problem) lets the jaw
+// squeeze out a wedge that friction holds.
+TEST(DynamicWedge, OdesOwnFrictionBoundLetsAHeldWedgeSlipOut) {
+  DynamicGraspOptions ode_bound;
+  ode_bound.friction_solves = 0;
+  EXPECT_EQ(JawOnWedge(std::atan(0.2), 0.5, ode_bound).outcome, DynamicOutcome::kEjected);
 }
 
 }  // namespace

@@ -224,7 +224,14 @@ class Simulation {
   // Contacts at the current state; sets *deep when a core meets the mesh.
   std::vector<FoundContact> FindContacts(std::string* deep) const;
   void Drive(const std::vector<FoundContact>& contacts, const Eigen::VectorXd& q);
-  void MakeContactJoints(const std::vector<FoundContact>& contacts);
+  // Contact joints for `contacts`; friction_limit[i]: contact i's friction force bound (N)
+  // for the exact solver (ODE's quick-step bounds friction by mu times its own normal force).
+  void MakeContactJoints(const std::vector<FoundContact>& contacts,
+                         const std::vector<double>& friction_limit);
+  // The normal force each contact joint carried in the last step (N, >= 0).
+  std::vector<double> NormalForces() const;
+  // One step from the current state (see Run).
+  void Step(const std::vector<FoundContact>& contacts);
   double ObjectEnergy() const;
   void RotateFreely(const Matrix3d& before, double h);
   DynamicFrame Frame(double t, const std::vector<FoundContact>& contacts) const;
@@ -249,12 +256,14 @@ class Simulation {
   // Friction memory: the previous step's contacts and the tangential force each carried.
   struct Carried {
     int link;
-    Vector3d point;    // object frame
-    Vector3d tangent;  // object frame, friction force direction (unnormalised)
+    Vector3d point;       // object frame
+    Vector3d tangent;     // object frame, friction force direction (unnormalised)
+    double normal_force;  // N
   };
   std::vector<Carried> carried_;
   std::vector<dJointFeedback> feedback_;
   std::vector<std::pair<dJointID, FoundContact>> contact_joints_;
+  std::vector<Vector3d> contact_normals_;  // of contact_joints_, world frame, into the object
 };
 
 Eigen::VectorXd Simulation::JointValues() const {
@@ -529,9 +538,11 @@ void Simulation::Drive(const std::vector<FoundContact>& contacts, const Eigen::V
   }
 }
 
-void Simulation::MakeContactJoints(const std::vector<FoundContact>& contacts) {
+void Simulation::MakeContactJoints(const std::vector<FoundContact>& contacts,
+                                   const std::vector<double>& friction_limit) {
   dJointGroupEmpty(contact_group_.get());
   contact_joints_.clear();
+  contact_normals_.clear();
   feedback_.assign(contacts.size(), dJointFeedback{});
   const Isometry3d object_pose = ObjectPose();
   const double mu = options_.quality.mu;
@@ -568,8 +579,13 @@ void Simulation::MakeContactJoints(const std::vector<FoundContact>& contacts) {
     if (t1.norm() < 1e-12) t1 = n.unitOrthogonal();
     t1.normalize();
     dContact contact{};
-    contact.surface.mode = dContactApprox1 | dContactFDir1 | dContactSoftERP | dContactSoftCFM;
-    contact.surface.mu = mu;
+    contact.surface.mode = dContactFDir1 | dContactSoftERP | dContactSoftCFM;
+    if (options_.solver == DynamicSolver::kExact && options_.friction_solves > 0) {
+      contact.surface.mu = friction_limit[i];  // a force bound (N): see Step
+    } else {
+      contact.surface.mode |= dContactApprox1;
+      contact.surface.mu = mu;
+    }
     contact.surface.soft_erp = options_.contact_erp;
     contact.surface.soft_cfm = options_.contact_cfm;
     for (int k = 0; k < 3; ++k) {
@@ -583,6 +599,107 @@ void Simulation::MakeContactJoints(const std::vector<FoundContact>& contacts) {
     dJointAttach(joint, object_body_, link_body);
     dJointSetFeedback(joint, &feedback_[i]);
     contact_joints_.emplace_back(joint, fc);
+    contact_normals_.push_back(n);
+  }
+}
+
+std::vector<double> Simulation::NormalForces() const {
+  std::vector<double> n(contact_joints_.size());
+  for (std::size_t i = 0; i < contact_joints_.size(); ++i)
+    n[i] = std::max(0.0, V3(feedback_[i].f1).dot(contact_normals_[i]));
+  return n;
+}
+
+void Simulation::Step(const std::vector<FoundContact>& contacts) {
+  const double h = options_.time_step_s;
+  const double mu = options_.quality.mu;
+  // Each contact's first friction bound: mu times the normal force the nearest contact of its
+  // link carried at the previous step (0 for a new contact).
+  std::vector<double> limit(contacts.size(), 0.0);
+  for (std::size_t i = 0; i < contacts.size(); ++i) {
+    double best = options_.contact_spacing_m;
+    for (const Carried& c : carried_)
+      if (c.link == contacts[i].link && (c.point - contacts[i].on_mesh).norm() < best) {
+        best = (c.point - contacts[i].on_mesh).norm();
+        limit[i] = mu * c.normal_force;
+      }
+  }
+  // The object's free rotation is integrated by the implicit midpoint rule on its angular
+  // momentum (ODE's own, first-order with its implicit gyroscopic term, loses 7% of a
+  // spinning box's energy in 3 s): the momentum is the step's new angular velocity times
+  // the inertia the solver used (constraint impulses included); the rotation over the step
+  // is about the angular velocity at the half-step orientation.
+  const Isometry3d before = BodyPose(object_body_);
+  if (options_.solver == DynamicSolver::kQuickStep) {
+    MakeContactJoints(contacts, limit);
+    ode::QuickStep(world_.get(), h, &seed_);
+  } else if (options_.friction_solves == 0) {  // ODE's own bound, for comparison
+    MakeContactJoints(contacts, limit);
+    ode::ExactStep(world_.get(), h);
+  } else {
+    // ODE's Dantzig LCP bounds a friction row (dContactApprox1) by mu times the normal force
+    // of the sub-problem solved without friction (lcp.cpp sets the bounds once, when it
+    // reaches the first friction row), so where the normal force exists only because
+    // friction holds the object (a squeeze on slopes) the bound is near 0 and the object
+    // slides out: a wedge with tan(half-angle) 0.2 left a parallel jaw at mu 0.5. Here the
+    // bounds are forces, mu N with N from the previous solve of the same step, and the step
+    // is solved again from the same state until they agree (friction_solves at most).
+    struct Saved {
+      dBodyID body;
+      Vector3d x, v, w, f, t;
+      dQuaternion q;
+    };
+    std::vector<Saved> saved;
+    auto save = [&](dBodyID b) {
+      Saved s{b,
+              V3(dBodyGetPosition(b)),
+              V3(dBodyGetLinearVel(b)),
+              V3(dBodyGetAngularVel(b)),
+              V3(dBodyGetForce(b)),
+              V3(dBodyGetTorque(b)),
+              {}};
+      const dReal* q = dBodyGetQuaternion(b);
+      for (int k = 0; k < 4; ++k) s.q[k] = q[k];
+      saved.push_back(s);
+    };
+    save(object_body_);
+    for (const SimLink& link : links_)
+      if (link.body) save(link.body);
+    for (int solve = 0;; ++solve) {
+      MakeContactJoints(contacts, limit);
+      ode::ExactStep(world_.get(), h);
+      if (contacts.empty() || solve + 1 >= options_.friction_solves) break;
+      const std::vector<double> normal = NormalForces();
+      bool agree = true;
+      for (std::size_t i = 0; i < limit.size(); ++i) {
+        const double want = mu * normal[i];
+        if (std::abs(want - limit[i]) >
+            options_.friction_tolerance * std::max(want, limit[i]) + 1e-6)
+          agree = false;
+        limit[i] = want;
+      }
+      if (agree) break;
+      for (const Saved& s : saved) {
+        dBodySetPosition(s.body, s.x.x(), s.x.y(), s.x.z());
+        dBodySetQuaternion(s.body, s.q);
+        dBodySetLinearVel(s.body, s.v.x(), s.v.y(), s.v.z());
+        dBodySetAngularVel(s.body, s.w.x(), s.w.y(), s.w.z());
+        dBodySetForce(s.body, s.f.x(), s.f.y(), s.f.z());
+        dBodySetTorque(s.body, s.t.x(), s.t.y(), s.t.z());
+      }
+    }
+  }
+  RotateFreely(before.linear(), h);
+  // Friction memory for the next step.
+  carried_.clear();
+  const std::vector<double> normal = NormalForces();
+  const Isometry3d object_from_world = ObjectPose().inverse();
+  for (std::size_t i = 0; i < contact_joints_.size(); ++i) {
+    const FoundContact& fc = contact_joints_[i].second;
+    const Vector3d n = fc.normal;
+    Vector3d f = object_from_world.linear() * V3(feedback_[i].f1);
+    f -= f.dot(n) * n;
+    carried_.push_back({fc.link, fc.on_mesh, f, normal[i]});
   }
 }
 
@@ -720,30 +837,9 @@ DynamicGraspResult Simulation::Run(const Eigen::VectorXd& pregrasp_dofs) {
     }
     if (settle_left == 0) break;
     Drive(contacts, q);
-    MakeContactJoints(contacts);
-    // The object's free rotation is integrated by the implicit midpoint rule on its angular
-    // momentum (ODE's own, first-order with its implicit gyroscopic term, loses 7% of a
-    // spinning box's energy in 3 s): the momentum is the step's new angular velocity times
-    // the inertia the solver used (constraint impulses included); the rotation over the step
-    // is about the angular velocity at the half-step orientation.
-    const Isometry3d before = BodyPose(object_body_);
-    if (options_.solver == DynamicSolver::kExact)
-      ode::ExactStep(world_.get(), h);
-    else
-      ode::QuickStep(world_.get(), h, &seed_);
-    RotateFreely(before.linear(), h);
+    Step(contacts);
     ++step;
     if (settle_left > 0) --settle_left;
-    // Friction memory for the next step.
-    carried_.clear();
-    const Isometry3d object_from_world = ObjectPose().inverse();
-    for (std::size_t i = 0; i < contact_joints_.size(); ++i) {
-      const FoundContact& fc = contact_joints_[i].second;
-      const Vector3d n = fc.normal;
-      Vector3d f = object_from_world.linear() * V3(feedback_[i].f1);
-      f -= f.dot(n) * n;
-      carried_.push_back({fc.link, fc.on_mesh, f});
-    }
     bool finite = Finite(object_body_);
     double fastest = V3(dBodyGetLinearVel(object_body_)).norm();
     for (const auto& link : links_)
@@ -884,6 +980,8 @@ void DynamicGraspOptions::Validate() const {
   non_negative("contact_cfm", contact_cfm);
   positive("max_correcting_speed_m_s", max_correcting_speed_m_s);
   if (solver_iterations < 1) fail("solver_iterations", solver_iterations, "must be >= 1");
+  if (friction_solves < 0) fail("friction_solves", friction_solves, "must be >= 0");
+  non_negative("friction_tolerance", friction_tolerance);
   non_negative("max_initial_overlap_m", max_initial_overlap_m);
   non_negative("weak_epsilon", weak_epsilon);
   positive("max_speed_m_s", max_speed_m_s);

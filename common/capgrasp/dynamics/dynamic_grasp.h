@@ -14,14 +14,15 @@
 //    stops. Links behind DOFs that do not close (the Barrett spread, whose 50 N m worm drive is
 //    never back-driven) stay rigid with the palm at their pre-grasp value.
 //  - Motors: each closing DOF moves at closing_speed_rad_s (or _m_s) with its joint
-//    efforts capped at HandDof::max_effort. The Barrett's values, 2.5 N m per finger flex,
-//    5 N m thumb flex, 50 N m spread, are GraspIt!'s (models/robots/Barrett/Barrett.xml:
-//    maxEffort 2.5e+9 / 5.0e+9 / 5.0e+10 in its units of 1e-9 N m, i.e. g mm^2 s^-2;
-//    defaultVelocity 1.0 rad/s; breakAwayTorque 0.5 N m), copied in hands/barrett.json.
-//    The DOF's first joint (the leader: the Barrett proximal) is a velocity motor; every other
-//    joint of the DOF is servoed to its coupling (value = ratio * dof + offset, the DOF read
-//    from the leader) by a velocity motor with the same effort cap, which holds the ratio
-//    unless that effort is exceeded.
+//    efforts capped at HandDof::max_effort: a velocity motor that stalls at its cap against
+//    the object (contact_speed_factor > 1 drives a touching joint faster). The Barrett's
+//    values, 2.5 N m per finger flex, 5 N m thumb flex, 50 N m spread, are GraspIt!'s
+//    (models/robots/Barrett/Barrett.xml: maxEffort 2.5e+9 / 5.0e+9 / 5.0e+10 in its units of 1e-9 N
+//    m, i.e. g mm^2 s^-2; defaultVelocity 1.0 rad/s; breakAwayTorque 0.5 N m), copied in
+//    hands/barrett.json. The DOF's first joint (the leader: the Barrett proximal) is a velocity
+//    motor; every other joint of the DOF is servoed to its coupling (value = ratio * dof + offset,
+//    the DOF read from the leader) by a velocity motor with the same effort cap, which holds the
+//    ratio unless that effort is exceeded.
 //  - Breakaway (Barrett TorqueSwitch): when the leader's link touches the object and the
 //    leader has stalled (its speed below a fifth of its command for breakaway_stall_s; the
 //    motor is then at its effort cap, above the 0.5 N m clutch torque), the leader is held
@@ -35,15 +36,17 @@
 //    depth. A core that meets the mesh (penetration > c) is a simulation error ("deep
 //    penetration"), detected, never hidden. Up to max_contacts_per_primitive deepest contacts
 //    at least contact_spacing apart are kept per primitive each step.
-//  - Friction: Coulomb at mu through ODE's friction pyramid (dContactApprox1: |f_t1| <= mu N
-//    and |f_t2| <= mu N along two tangents). The cone error is that of a square pyramid:
-//    exact along the two tangents, up to sqrt(2) mu (+41%) along their diagonals. The first
-//    tangent is aligned each step with the contact's sliding velocity, or when it is not
-//    sliding with the friction force it carried at the previous step, so the force that
-//    decides between sticking and sliding lies along an exact edge. Measured limit (the wedge
-//    tests, docs/dynamics.md): a parallel jaw's wedge with tan(half-angle) 0.6 is ejected at
-//    mu 0.5 and one of 0.2 held at mu 5, but at mu 0.5 wedges from 0.2 up are ejected too: the
-//    effective friction of a squeezed edge contact is below mu (cause not found).
+//  - Friction: Coulomb at mu, a friction pyramid (|f_t1| <= mu N and |f_t2| <= mu N along two
+//    tangents). The cone error is that of a square pyramid: exact along the two tangents, up
+//    to sqrt(2) mu (+41%) along their diagonals. The first tangent is aligned each step with
+//    the contact's sliding velocity, or when it is not sliding with the friction force it
+//    carried at the previous step, so the force that decides between sticking and sliding
+//    lies along an exact edge. ODE's own bound (dContactApprox1) is mu times the normal force
+//    of the LCP solved without friction, near 0 wherever the normal force exists only because
+//    friction holds the object (a squeeze on slopes): a parallel jaw let every wedge slip out
+//    at mu 0.3 to 0.8. So the bounds are forces, mu N with N from the previous solve of the
+//    same step, solved again until they agree (friction_solves); measured: a wedge holds
+//    while tan(half-angle) <= mu (docs/dynamics.md).
 //  - Stepping: dWorldStep by default (DynamicSolver below).
 //  - Phases: close until the hand is still (every moving joint and the object below the
 //    stillness speeds for still_time_s) or close_time_s has passed, then settle for
@@ -111,9 +114,11 @@ struct DynamicGraspOptions {
   double still_object_speed_m_s = 0.002;
   double still_time_s = 0.05;
   double breakaway_stall_s = 0.025;
-  // A joint whose links touch the object pushes at its effort limit up to this many times its
-  // closing speed (a stalled motor is a torque source, not a velocity constraint).
-  double contact_speed_factor = 4.0;
+  // A joint whose links touch the object is driven at this many times its closing speed (at
+  // most its effort). 1: the motor keeps its speed until it stalls at its effort, as the
+  // Barrett's velocity-controlled motors. Measured on 40 stored YCB grasps: 4 (the motor a
+  // torque source while touching) flung the object out of the hand, 0.775 closing against 0.850.
+  double contact_speed_factor = 1.0;
   // Coupled joints: servo velocity = ratio * DOF speed + error / coupling_time_s.
   double coupling_time_s = 0.01;
   // Viscous joint friction: revolute (GraspIt!'s Barrett viscousFriction, 5.0e+7 in its
@@ -133,6 +138,12 @@ struct DynamicGraspOptions {
   double contact_cfm = 1e-7;
   double max_correcting_speed_m_s = 0.01;
   DynamicSolver solver = DynamicSolver::kExact;
+  // kExact: solves per step with the friction bounds (forces) set to mu times the previous
+  // solve's normal forces, until every bound moves less than friction_tolerance (relative).
+  // 0: ODE's own bound (dContactApprox1: mu times the frictionless normal force), measured
+  // for comparison.
+  int friction_solves = 4;
+  double friction_tolerance = 0.05;
   int solver_iterations = 40;  // kQuickStep
   std::uint64_t seed = 1;      // kQuickStep's constraint reordering
   // Outcomes.
