@@ -66,11 +66,11 @@ capgrasp_add_module(store DEPS query features grasp LIBS SQLite::SQLite3
   SOURCES ${CMAKE_BINARY_DIR}/generated/capgrasp/store/schema_sql.h
   PRIVATE_INCLUDES ${CMAKE_BINARY_DIR}/generated)
 capgrasp_add_module(align DEPS query features views)
-capgrasp_add_module(release DEPS align store grasp features views
+capgrasp_add_module(release DEPS align store grasp dynamics features views
   PRIVATE_LIBS nlohmann_json::nlohmann_json)
 # The online pipeline (scan -> neighbours -> alignment -> ranked grasps) and the query
 # server's requests and answers (HTTP itself stays in server/).
-capgrasp_add_module(plan DEPS align store PRIVATE_LIBS nlohmann_json::nlohmann_json)
+capgrasp_add_module(plan DEPS align store dynamics PRIVATE_LIBS nlohmann_json::nlohmann_json)
 capgrasp_add_module(serve DEPS plan LIBS nlohmann_json::nlohmann_json)
 capgrasp_add_module(eval DEPS geometry LIBS ${OpenCV_LIBS})
 capgrasp_check_modules()

@@ -87,6 +87,7 @@ const std::vector<std::string>& BuildValuedFlags() {
                                                   "--neighbour-distance",
                                                   "--crosstest-neighbours",
                                                   "--transfer-backoff-m",
+                                                  "--crosstest-analysis",
                                                   "--dump-views"};
   return kFlags;
 }
@@ -147,6 +148,9 @@ void MapBuildFlags(const CliArgs& args, release::BuildOptions& options) {
   });
   MapFlag(args, "--transfer-backoff-m", [&](const std::string& v) {
     options.transfer.backoff_m = ParseDouble(v, "--transfer-backoff-m");
+  });
+  MapFlag(args, "--crosstest-analysis", [&](const std::string& v) {
+    options.crosstest_analysis = ParseGraspAnalysis(v, "--crosstest-analysis");
   });
   MapFlag(args, "--dump-views", [&](const std::string& v) { options.dump_views = v; });
 }

@@ -68,6 +68,8 @@ same --out skips every model already done and continues where the last run stopp
   --crosstest-neighbours N crosstests stage: each grasp tested on the N nearest (default 10)
   --transfer-backoff-m X   crosstests: approach-to-contact back-off along the palm's approach
                     axis before moving in (default 0.03)
+  --crosstest-analysis A   crosstests: static (default) or dynamic, the test after
+                    approach-to-contact (dynamic: the ODE test, about 0.1 s each; recorded)
   --dump-views DIR  write each model's 60 views as PNG and a contact sheet of them
   --quiet           no progress output
   --help, --version

@@ -93,6 +93,13 @@ Json Schemas() {
         {"verify_top_k", {{"type", "integer"}, {"default", 20}, {"minimum", 1}, {"maximum", 200}}},
         {"crosstest",
          {{"type", "string"}, {"enum", Json::array({"stored", "live"})}, {"default", "stored"}}},
+        {"crosstest_analysis",
+         {{"type", "string"},
+          {"enum", Json::array({"static", "dynamic"})},
+          {"default", "static"},
+          {"description",
+           "the live cross-tests' analysis: static, or dynamic (the ODE test, the object free "
+           "to move; about 0.1 s per test); dynamic needs crosstest live"}}},
         {"scan_check",
          {{"type", "string"}, {"enum", Json::array({"drop", "flag"})}, {"default", "drop"}}},
         {"seat",

@@ -73,6 +73,10 @@ TEST(Request, ValidJsonRequest) {
   EXPECT_EQ(ParseJsonRequest(j.dump(), {}).options.verify->top_k, 20);
   j["verify_top_k"] = 30;
   EXPECT_EQ(ParseJsonRequest(j.dump(), {}).options.verify->top_k, 30);
+  // The live cross-tests' analysis: static unless asked for.
+  EXPECT_EQ(ParseJsonRequest(j.dump(), {}).options.crosstest_analysis, GraspAnalysis::kStatic);
+  j["crosstest_analysis"] = "dynamic";
+  EXPECT_EQ(ParseJsonRequest(j.dump(), {}).options.crosstest_analysis, GraspAnalysis::kDynamic);
   j.erase("verify_top_k");
   j["verify"] = false;
   EXPECT_FALSE(ParseJsonRequest(j.dump(), {}).options.verify.has_value());
@@ -205,6 +209,13 @@ TEST(Request, EachKindOfBadInputNamesItsField) {
   j = Valid();
   j["crosstest"] = "maybe";
   expect(j, P::kUnprocessable, "crosstest");
+  j = Valid();
+  j["crosstest"] = "live";
+  j["crosstest_analysis"] = "wobbly";
+  expect(j, P::kUnprocessable, "crosstest_analysis");
+  j = Valid();
+  j["crosstest_analysis"] = "dynamic";  // with the stored cross-tests
+  expect(j, P::kUnprocessable, "crosstest_analysis");
   j = Valid();
   j["verify"] = "yes";
   expect(j, P::kMalformed, "verify");

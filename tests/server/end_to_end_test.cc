@@ -5,6 +5,7 @@
 #include <gtest/gtest.h>
 
 #include <future>
+#include <map>
 
 #include "capgrasp/grasp/autograsp.h"
 #include "capgrasp/hand/hand_model.h"
@@ -253,6 +254,50 @@ TEST_F(EndToEnd, MetricsCountRequestsAndStages) {
             std::string::npos);
   EXPECT_NE(m->body.find("# TYPE capgrasp_pipeline_stage_seconds histogram"), std::string::npos);
   EXPECT_NE(m->body.find("capgrasp_model_cache_resident_models 8"), std::string::npos);
+}
+
+// Live cross-tests by the dynamic analysis ("crosstest_analysis": "dynamic"): the same scan
+// ranks the same candidates, each tested on the same neighbours, but the closed results carry
+// the dynamic test's epsilons (taken at the contacts where the free object came to rest), so
+// the grasps' mean epsilons differ from the static ranking's; with stored cross-tests the field
+// is refused.
+TEST_F(EndToEnd, LiveCrossTestsRunTheDynamicAnalysisWhenAsked) {
+  ServerProcess server(*db_);
+  Scan scan = RenderScan(Posed(LeftOutCan(), ObjectPose()), Eigen::Vector3d(1, 0.3, 0.4));
+  scan.request["k"] = 2;
+  scan.request["top_n"] = 10;
+  scan.request["crosstest"] = "live";
+  auto answer = [&](const Scan& s) {
+    auto res = server.Client().Post("/v1/grasp-plans", ServerProcess::Auth(), Items(s));
+    EXPECT_TRUE(res) << "no answer";
+    EXPECT_EQ(res->status, 200) << res->body;
+    return Json::parse(res->body);
+  };
+  const Json statics = answer(scan);
+  scan.request["crosstest_analysis"] = "dynamic";
+  const Json dynamics = answer(scan);
+  ASSERT_EQ(statics["candidates"], dynamics["candidates"]);
+  ASSERT_FALSE(dynamics["grasps"].empty());
+  std::map<std::pair<std::int64_t, int>, double> static_mean;
+  int tested = 0;
+  for (const auto& g : statics["grasps"])
+    static_mean[{g["source"]["instance_id"], g["source"]["grasp_id"]}] =
+        g["crosstest"]["mean_epsilon"];
+  int differ = 0, closed = 0;
+  for (const auto& g : dynamics["grasps"]) {
+    tested += g["crosstest"]["tested"].get<int>();
+    closed += g["crosstest"]["closed"].get<int>();
+    const auto it = static_mean.find({g["source"]["instance_id"], g["source"]["grasp_id"]});
+    if (it != static_mean.end() && it->second != g["crosstest"]["mean_epsilon"].get<double>())
+      ++differ;
+  }
+  EXPECT_GT(tested, 0);
+  EXPECT_GT(closed, 0);
+  EXPECT_GT(differ, 0) << dynamics["grasps"].dump().substr(0, 600);
+  scan.request["crosstest"] = "stored";
+  auto refused = server.Client().Post("/v1/grasp-plans", ServerProcess::Auth(), Items(scan));
+  ASSERT_TRUE(refused);
+  EXPECT_EQ(refused->status, 422) << refused->body;
 }
 
 TEST_F(EndToEnd, SigtermDrainsTheRequestInFlightAndExitsZero) {

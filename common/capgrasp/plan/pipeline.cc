@@ -129,6 +129,12 @@ void PlanOptions::Validate() const {
   transfer.Validate();
   seat.Validate();
   if (verify) verify->Validate();
+  if (crosstest_analysis == GraspAnalysis::kDynamic) {
+    if (crosstest != CrossTestSource::kLive)
+      bad("crosstest_analysis",
+          "dynamic needs crosstest live (stored cross-tests are the release's)");
+    dynamic.Validate();
+  }
   if (workspace) {
     if (!workspace->min_m.allFinite() || !workspace->max_m.allFinite())
       bad("workspace", "must be finite");
@@ -346,22 +352,50 @@ PlanResult QueryGrasps(const GraspRelease& release,
     for (const Chosen& ch : chosen)
       simulators.push_back(std::make_unique<GraspSimulator>(
           release.hand(), models[ch.model]->Object(ch.instance), ag));
+    const bool dynamic = options.crosstest_analysis == GraspAnalysis::kDynamic;
+    DynamicGraspOptions dynamic_options = options.dynamic;
+    dynamic_options.quality.mu = ag.quality.mu;
+    // Each chosen instance's mass properties (unset: no volume, so no dynamic test on it).
+    std::vector<std::optional<MassProperties>> masses(chosen.size());
+    if (dynamic)
+      for (std::size_t c = 0; c < chosen.size(); ++c) try {
+          masses[c] = ComputeMassProperties(
+              models[chosen[c].model]->Object(chosen[c].instance).mesh(), dynamic_options.mass);
+        } catch (const Error& e) {
+          result.crosstest_note += std::string(result.crosstest_note.empty() ? "" : "; ") +
+                                   "neighbour " + std::to_string(c) +
+                                   " not tested dynamically: " + e.what();
+        }
     ForEach(pool, candidates.size(), [&](std::size_t k) {
       CheckDeadline(options, "a cross-test");
       Candidate& cand = candidates[k];
       const std::size_t own_model = chosen[cand.neighbour].model;
       for (std::size_t c = 0; c < chosen.size(); ++c) {
         if (chosen[c].model == own_model) continue;
+        if (dynamic && !masses[c]) continue;
         const Eigen::Isometry3d palm = result.neighbours[c].instance_from_world * cand.palm_world;
         const TransferResult r =
             options.live_approach
                 ? ApproachToContact(
                       *simulators[c], palm, cand.stored->grasp.pregrasp_dofs, options.transfer)
                 : DirectTest(*simulators[c], palm, cand.stored->grasp.pregrasp_dofs);
+        const AnalysedGrasp a =
+            dynamic ? AnalyseTransfer(r,
+                                      GraspAnalysis::kDynamic,
+                                      release.hand(),
+                                      models[chosen[c].model]->Object(chosen[c].instance),
+                                      *masses[c],
+                                      cand.stored->grasp.pregrasp_dofs,
+                                      dynamic_options)
+                    : AnalysedGrasp{.start_collides = r.start_collides,
+                                    .state = r.result.quality.state,
+                                    .epsilon = r.result.quality.epsilon,
+                                    .num_contacts = 0,
+                                    .dynamic = std::nullopt};
         ++cand.tested;
-        if (!r.start_collides && r.result.quality.state == ClosureState::kClosed) {
+        if (!a.start_collides && a.state == ClosureState::kClosed) {
           ++cand.closed;
-          cand.epsilon_sum += r.result.quality.epsilon;
+          cand.epsilon_sum += a.epsilon;
           ++cand.epsilon_count;
         }
       }

@@ -16,7 +16,7 @@
 //  7. Cross-testing among the chosen neighbours (grasp-quality.md): each grasp from a neighbour
 //     run by the static analysis (at the carried pose, or after approach-to-contact as the
 //     release's cross-tests: live_approach) on every chosen instance of the other neighbours
-//     (live), or
+//     (live; with crosstest_analysis dynamic, the dynamic test from that pose), or
 //     read from the release's stored cross-tests; ranked by closed count, ties by the mean
 //     epsilon of its closed results including its own.
 //  8. The top N, best first, each seated on the scan (scan_seat.h: the palm slid along its
@@ -39,6 +39,7 @@
 
 #include "capgrasp/align/aligner.h"
 #include "capgrasp/align/verify.h"
+#include "capgrasp/dynamics/grasp_analysis.h"
 #include "capgrasp/grasp/transfer.h"
 #include "capgrasp/plan/grasp_release.h"
 #include "capgrasp/plan/scan_seat.h"
@@ -98,6 +99,11 @@ struct PlanOptions {
   // approach-to-contact first as the release's stored cross-tests were (true, `transfer`).
   bool live_approach = false;
   TransferOptions transfer;
+  // Live cross-tests: the static analysis (the default) or the dynamic one from the same pose
+  // (dynamics/grasp_analysis.h; about 0.1 s per test: a query with 3 neighbours runs some
+  // hundreds). Stored cross-tests are the release's (its crosstests stage's analysis).
+  GraspAnalysis crosstest_analysis = GraspAnalysis::kStatic;
+  DynamicGraspOptions dynamic;  // kDynamic; quality.mu is the release's
   // When set, the pipeline stops between stages once it is past (DeadlineError).
   std::optional<std::chrono::steady_clock::time_point> deadline;
   align::AlignOptions align;

@@ -110,6 +110,7 @@ store::ReleaseParameters ReleaseParametersFor(const BuildOptions& options) {
   p.crosstests.backoff_m = options.transfer.backoff_m;
   p.crosstests.max_travel_m = options.transfer.max_travel_m;
   p.crosstests.approach_gap_m = options.transfer.approach_gap_m;
+  p.crosstests.analysis = std::string(GraspAnalysisName(options.crosstest_analysis));
   return p;
 }
 

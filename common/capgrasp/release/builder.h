@@ -12,6 +12,7 @@
 #include <string>
 #include <vector>
 
+#include "capgrasp/dynamics/grasp_analysis.h"
 #include "capgrasp/features/codebook.h"
 #include "capgrasp/features/sift.h"
 #include "capgrasp/geometry/units.h"
@@ -84,6 +85,8 @@ struct BuildOptions {
   // model's nearest neighbours, by approach-to-contact from this back-off (transfer.h).
   int crosstest_neighbours = 10;
   TransferOptions transfer;
+  // The analysis there: the static test (the default) or the dynamic one (grasp_analysis.h).
+  GraspAnalysis crosstest_analysis = GraspAnalysis::kStatic;
   // Where to write each model's view PNGs and contact sheet (none when empty).
   std::optional<std::filesystem::path> dump_views;
   // No progress output.

@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <cmath>
 #include <map>
+#include <optional>
 #include <string>
 
 #include "capgrasp/util/error.h"
@@ -27,6 +28,7 @@ void CrossTestOptions::Validate() const {
     ThrowInvalid("CrossTestOptions.neighbours = " + std::to_string(neighbours) + ": must be >= 1");
   transfer.Validate();
   autograsp.Validate();
+  if (analysis == GraspAnalysis::kDynamic) dynamic.Validate();
 }
 
 std::size_t NearestInstance(const std::vector<store::InstanceRecord>& instances, double radius_m) {
@@ -63,17 +65,28 @@ std::vector<store::CrossTestRecord> CrossTestModel(const HandModel& hand,
   struct Built {
     std::unique_ptr<GraspObject> object;
     std::unique_ptr<GraspSimulator> simulator;
+    std::optional<MassProperties> mass;  // kDynamic; unset when the mesh has no volume
   };
+  const bool dynamic = options.analysis == GraspAnalysis::kDynamic;
+  DynamicGraspOptions dynamic_options = options.dynamic;
+  dynamic_options.quality.mu = options.autograsp.quality.mu;
   std::map<std::pair<std::size_t, std::size_t>, Built> built;
-  auto simulator_for = [&](std::size_t t, std::size_t k) -> const GraspSimulator& {
+  auto built_for = [&](std::size_t t, std::size_t k) -> const Built& {
     auto& b = built[{t, k}];
     if (!b.simulator) {
       Mesh scaled = *input.targets[t].mesh;
       scaled.Scale(input.targets[t].instances[k].scale);
       b.object = std::make_unique<GraspObject>(scaled);
       b.simulator = std::make_unique<GraspSimulator>(hand, *b.object, closing);
+      if (dynamic) {
+        try {
+          b.mass = ComputeMassProperties(b.object->mesh(), dynamic_options.mass);
+        } catch (const Error&) {
+          b.mass.reset();  // the paper, too, left out the models it could not simulate
+        }
+      }
     }
-    return *b.simulator;
+    return b;
   };
 
   std::vector<store::CrossTestRecord> out;
@@ -89,7 +102,9 @@ std::vector<store::CrossTestRecord> CrossTestModel(const HandModel& hand,
       const CrossTestTarget& target = input.targets[t];
       const std::size_t k = NearestInstance(target.instances, from.sphere_radius_m);
       const store::InstanceRecord& to = target.instances[k];
-      const GraspSimulator& sim = simulator_for(t, k);
+      const Built& b = built_for(t, k);
+      if (dynamic && !b.mass) continue;
+      const GraspSimulator& sim = *b.simulator;
       const Eigen::Isometry3d pose =
           CarryPose(g.grasp.palm_pose, from.scale, target.transform, to.scale);
       const TransferResult approach =
@@ -100,10 +115,23 @@ std::vector<store::CrossTestRecord> CrossTestModel(const HandModel& hand,
       r.rank = g.rank;
       r.target_instance_id = to.instance_id;
       r.neighbour_rank = target.neighbour_rank;
-      r.state = StateOf(approach);
-      r.epsilon = EpsilonOf(approach);
-      r.num_contacts =
-          approach.start_collides ? 0 : static_cast<int>(approach.result.contacts.size());
+      if (dynamic) {
+        const AnalysedGrasp a = AnalyseTransfer(approach,
+                                                GraspAnalysis::kDynamic,
+                                                hand,
+                                                *b.object,
+                                                *b.mass,
+                                                g.grasp.pregrasp_dofs,
+                                                dynamic_options);
+        r.state = a.start_collides ? store::kStartCollides : static_cast<int>(a.state);
+        r.epsilon = a.epsilon;
+        r.num_contacts = a.num_contacts;
+      } else {
+        r.state = StateOf(approach);
+        r.epsilon = EpsilonOf(approach);
+        r.num_contacts =
+            approach.start_collides ? 0 : static_cast<int>(approach.result.contacts.size());
+      }
       r.approach_m = approach.travel_m;
       r.direct_state = StateOf(direct);
       r.direct_epsilon = EpsilonOf(direct);

@@ -3,7 +3,10 @@
 // each of i's nearest neighbours j by the stored neighbour alignment (j -> i at scale 1.0), onto
 // the instance of j whose bounding radius is nearest i's instance radius, and tested there by
 // approach-to-contact and the static analysis (transfer.h); the direct test (no approach) is
-// recorded beside it. Carrying between scales maps the palm origin p to
+// recorded beside it. With the dynamic analysis (CrossTestOptions::analysis) the test after
+// approach-to-contact is the dynamic one (dynamics/grasp_analysis.h) and `state` says whether it
+// closed; the direct test stays static; a target whose mass cannot be computed (a mesh without
+// volume) is not tested. Carrying between scales maps the palm origin p to
 // s_j T^-1 (p / s_i) and turns the palm by T's rotation inverted: the hand keeps its size and
 // its place relative to the object.
 // Pure functions; CrossTestModel is safe to run for many models on many threads at once.
@@ -14,6 +17,7 @@
 #include <memory>
 #include <vector>
 
+#include "capgrasp/dynamics/grasp_analysis.h"
 #include "capgrasp/grasp/autograsp.h"
 #include "capgrasp/grasp/transfer.h"
 #include "capgrasp/hand/hand_model.h"
@@ -27,7 +31,9 @@ struct CrossTestOptions {
   int neighbours = 10;         // nearest neighbours each grasp is tested on, >= 1
   TransferOptions transfer;    // approach-to-contact (3 cm back-off)
   AutoGraspOptions autograsp;  // closing and quality (autograsp.quality.mu: the release's mu)
-  void Validate() const;       // throws Error(kInvalidInput) naming the field
+  GraspAnalysis analysis = GraspAnalysis::kStatic;  // of the test after approach-to-contact
+  DynamicGraspOptions dynamic;  // kDynamic (its quality.mu is set from autograsp's)
+  void Validate() const;        // throws Error(kInvalidInput) naming the field
 };
 
 // One neighbour j of the model: its rank, alignment, mesh (scale 1.0) and instances.

@@ -22,6 +22,7 @@ class CrossTestsStage final : public PerModelStage {
     co.neighbours = options.crosstest_neighbours;
     co.transfer = options.transfer;
     co.autograsp.quality.mu = options.mu;
+    co.analysis = options.crosstest_analysis;
     co.Validate();
     return RunPerModel<CrossTestInput, std::vector<store::CrossTestRecord>>(
         context,

@@ -430,6 +430,19 @@ PlanRequest ParseRequestObject(const Json& j, const Bytes& bytes, const Limits& 
     else
       Unprocessable("crosstest", "'" + s + "': expected stored or live");
   }
+  // The live cross-tests' analysis (plan::PlanOptions::crosstest_analysis): static by default.
+  if (const Json* v = Optional(j, "crosstest_analysis")) {
+    const std::string s = String(*v, "crosstest_analysis");
+    if (s == "static")
+      r.options.crosstest_analysis = GraspAnalysis::kStatic;
+    else if (s == "dynamic")
+      r.options.crosstest_analysis = GraspAnalysis::kDynamic;
+    else
+      Unprocessable("crosstest_analysis", "'" + s + "': expected static or dynamic");
+    if (r.options.crosstest_analysis == GraspAnalysis::kDynamic &&
+        r.options.crosstest != plan::CrossTestSource::kLive)
+      Unprocessable("crosstest_analysis", "dynamic needs crosstest live");
+  }
   if (const Json* v = Optional(j, "scan_check")) {
     const std::string s = String(*v, "scan_check");
     if (s == "drop")

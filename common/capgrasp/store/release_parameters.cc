@@ -40,6 +40,7 @@ std::string ReleaseParameters::ToJson() const {
                      {"backoff_m", crosstests.backoff_m},
                      {"max_travel_m", crosstests.max_travel_m},
                      {"approach_gap_m", crosstests.approach_gap_m}};
+  if (crosstests.analysis != "static") j["crosstests"]["analysis"] = crosstests.analysis;
   return j.dump();
 }
 
@@ -97,6 +98,12 @@ ReleaseParameters ReleaseParameters::FromJson(const std::string& text) {
   p.crosstests.backoff_m = c.Get<double>("backoff_m");
   p.crosstests.max_travel_m = c.Get<double>("max_travel_m");
   p.crosstests.approach_gap_m = c.Get<double>("approach_gap_m");
+  if (c.Has("analysis")) {
+    p.crosstests.analysis = c.Get<std::string>("analysis");
+    if (p.crosstests.analysis != "static" && p.crosstests.analysis != "dynamic")
+      ThrowInvalid(c.Path("analysis") + ": '" + p.crosstests.analysis +
+                   "' is not static or dynamic");
+  }
   c.Done();
   f.Done();
   return p;

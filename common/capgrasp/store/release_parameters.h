@@ -63,6 +63,9 @@ struct CrossTestParameters {
   double backoff_m = 0.03;
   double max_travel_m = 0.08;
   double approach_gap_m = 1.5e-4;
+  // The analysis after approach-to-contact: "static" or "dynamic" (recorded only when not
+  // static, so releases from before the option read back the same).
+  std::string analysis = "static";
 
   bool operator==(const CrossTestParameters&) const = default;
 };
