@@ -7,7 +7,7 @@
 // (across the thumb-to-fingers line), the object then off centre in the hand.
 //
 //   capgrasp_dynamics_bench --db RELEASE.db [--out FILE.json] [--limit N] [--shift-mm D]
-//                           [--per-model N] [--sample-seed S] [--no-shifted]
+//                           [--per-model N] [--sample-seed S] [--no-shifted] [--skip-models N]
 //                           [--set NAME=VALUE]...
 //
 // --per-model N: each model's first N grasps by rank, or with --sample-seed S a sample of N
@@ -116,7 +116,7 @@ struct Tally {
 
 int main(int argc, char** argv) {
   std::string db_path, out_path = "dynamics_bench.json";
-  int limit = 0, per_model = 0;
+  int limit = 0, per_model = 0, skip_models = 0;
   std::optional<std::uint64_t> sample_seed;
   bool shifted_set = true;
   std::string only_model;  // --model NAME: that model only
@@ -145,6 +145,8 @@ int main(int argc, char** argv) {
       only_model = value();
     } else if (a == "--rank") {
       only_rank = std::stoi(value());
+    } else if (a == "--skip-models") {
+      skip_models = std::stoi(value());
     } else if (a == "--no-shifted") {
       shifted_set = false;
     } else if (a == "--sample-seed") {
@@ -161,9 +163,10 @@ int main(int argc, char** argv) {
       }
       overrides.emplace_back(kv.substr(0, eq), std::stod(kv.substr(eq + 1)));
     } else {
-      std::cerr << "usage: capgrasp_dynamics_bench --db RELEASE.db [--out FILE.json] [--limit N]"
-                   " [--shift-mm D] [--per-model N] [--sample-seed S] [--no-shifted]"
-                   " [--set NAME=VALUE]...\n";
+      std::cerr
+          << "usage: capgrasp_dynamics_bench --db RELEASE.db [--out FILE.json] [--limit N]"
+             " [--shift-mm D] [--per-model N] [--sample-seed S] [--no-shifted] [--skip-models N]"
+             " [--set NAME=VALUE]...\n";
       return 2;
     }
   }
@@ -231,13 +234,31 @@ int main(int argc, char** argv) {
     Tally stored, shifted;
     nlohmann::ordered_json rescued = nlohmann::ordered_json::array();
     nlohmann::ordered_json rows = nlohmann::ordered_json::array();
-    int models = 0;
+    int models = 0, skipped = 0;
+    // Written after every model, so a run cut short keeps what it measured.
+    auto write = [&] {
+      nlohmann::ordered_json out;
+      out["db"] = db_path;
+      out["hand"] = hand_name;
+      out["mu"] = mu;
+      out["shift_mm"] = shift_mm;
+      out["models"] = models;
+      out["stored"] = stored.Json();
+      out["shifted"] = shifted.Json();
+      out["static_rejects_dynamic_closes"] = rescued;
+      out["rows"] = rows;
+      std::ofstream(out_path) << out.dump(1) << "\n";
+    };
     for (const auto& model : store.Models()) {
       if (limit > 0 && models >= limit) break;
       if (!only_model.empty() && model.name != only_model) continue;
       auto grasps = capgrasp::store::LoadModelGrasps(store.db(), model.model_id);
       if (only_rank >= 0) std::erase_if(grasps, [&](const auto& g) { return g.rank != only_rank; });
       if (grasps.empty()) continue;
+      if (skipped < skip_models) {
+        ++skipped;
+        continue;
+      }
       if (sample_seed && per_model > 0) {
         std::mt19937_64 rng(*sample_seed * 1000003ULL + static_cast<std::uint64_t>(model.model_id));
         std::shuffle(grasps.begin(), grasps.end(), rng);
@@ -305,6 +326,7 @@ int main(int argc, char** argv) {
                    stored.matrix[1][1] + stored.matrix[0][1],
                    stored.n,
                    Median(stored.cpu));
+      write();
     }
     stored.Print("stored grasps (the planner kept them: static force closure)");
     shifted.Print("stored pre-grasps shifted " + std::to_string(shift_mm) + " mm along palm y");
@@ -319,17 +341,7 @@ int main(int argc, char** argv) {
           rescued[i]["dynamic_outcome"].get<std::string>().c_str(),
           rescued[i]["dynamic_epsilon"].get<double>(),
           1e3 * rescued[i]["displacement_m"].get<double>());
-    nlohmann::ordered_json out;
-    out["db"] = db_path;
-    out["hand"] = hand_name;
-    out["mu"] = mu;
-    out["shift_mm"] = shift_mm;
-    out["models"] = models;
-    out["stored"] = stored.Json();
-    out["shifted"] = shifted.Json();
-    out["static_rejects_dynamic_closes"] = rescued;
-    out["rows"] = rows;
-    std::ofstream(out_path) << out.dump(1) << "\n";
+    write();
     std::printf("wrote %s\n", out_path.c_str());
   } catch (const std::exception& e) {
     std::cerr << "capgrasp_dynamics_bench: " << e.what() << "\n";

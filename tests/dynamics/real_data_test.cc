@@ -2,8 +2,8 @@
 // that closes dynamically, found on real data (YCB 006_mustard_bottle, the planner's best grasp
 // of the YCB release with its palm shifted 10 mm along the palm's y axis, from
 // bench/dynamics_bench.cc): statically the fingers close on the bottle where it stands and
-// the contacts are not in force closure; dynamically the fingers push it about 9 mm into the
-// hand, where they close in force closure. Skips without ../shared/data.
+// the contacts are not in force closure; dynamically the fingers push it about 3 mm and turn it
+// in the hand, where they close in force closure (epsilon 0.118). Skips without ../shared/data.
 #include <gtest/gtest.h>
 
 #include <Eigen/Geometry>
