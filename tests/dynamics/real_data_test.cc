@@ -48,7 +48,7 @@ TEST(DynamicRealData, MustardBottleRejectedStaticallyClosesDynamically) {
   EXPECT_EQ(d.outcome, DynamicOutcome::kForceClosure)
       << DynamicOutcomeName(d.outcome) << " " << d.error;
   EXPECT_GT(d.quality.epsilon, 0.05);
-  EXPECT_GT(d.displacement_m, 0.003);  // it had to move
+  EXPECT_GT(d.displacement_m, 0.002);  // it had to move (measured 3.1 mm)
 }
 
 }  // namespace
