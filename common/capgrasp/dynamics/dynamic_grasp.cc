@@ -488,10 +488,9 @@ void Simulation::Drive(const std::vector<FoundContact>& contacts, const Eigen::V
       else
         dJointAddSliderForce(sj.id, -options_.joint_damping_n_s_m * rate(j));
     }
-    // A joint whose links touch the object is a torque source at the effort limit (its
-    // speed capped at contact_speed_factor times the closing speed), as a stalled motor: a
-    // hard velocity constraint pressing on the object would leave the solver a choice between
-    // stalling and shoving the object out of the way at whatever speed the closing demands.
+    // A joint whose links touch the object is driven at contact_speed_factor times the closing
+    // speed (default 1: the velocity motor keeps its speed and stalls at its effort; more made
+    // the first link to touch fling the free object out of the hand, docs/dynamics.md).
     auto touching = [&](int j) {
       for (const auto& fc : contacts)
         if (below_[j][fc.link]) return true;
