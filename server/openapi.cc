@@ -98,6 +98,13 @@ Json Schemas() {
          {{"type", "string"},
           {"enum", Json::array({"crosstest_fit", "crosstest"})},
           {"default", "crosstest_fit"}}},
+        {"crosstest_analysis",
+         {{"type", "string"},
+          {"enum", Json::array({"static", "dynamic"})},
+          {"default", "static"},
+          {"description",
+           "the live cross-tests' analysis: static, or dynamic (the ODE test, the object free "
+           "to move; about 0.1 s per test); dynamic needs crosstest live"}}},
         {"scan_check",
          {{"type", "string"}, {"enum", Json::array({"drop", "flag"})}, {"default", "drop"}}},
         {"seat",

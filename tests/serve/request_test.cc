@@ -79,6 +79,10 @@ TEST(Request, ValidJsonRequest) {
   EXPECT_EQ(ParseJsonRequest(j.dump(), {}).options.verify->top_k, 20);
   j["verify_top_k"] = 30;
   EXPECT_EQ(ParseJsonRequest(j.dump(), {}).options.verify->top_k, 30);
+  // The live cross-tests' analysis: static unless asked for.
+  EXPECT_EQ(ParseJsonRequest(j.dump(), {}).options.crosstest_analysis, GraspAnalysis::kStatic);
+  j["crosstest_analysis"] = "dynamic";
+  EXPECT_EQ(ParseJsonRequest(j.dump(), {}).options.crosstest_analysis, GraspAnalysis::kDynamic);
   j.erase("verify_top_k");
   j["verify"] = false;
   EXPECT_FALSE(ParseJsonRequest(j.dump(), {}).options.verify.has_value());
@@ -217,6 +221,13 @@ TEST(Request, EachKindOfBadInputNamesItsField) {
   j = Valid();
   j["ranking"] = 1;
   expect(j, P::kMalformed, "ranking");
+  j = Valid();
+  j["crosstest"] = "live";
+  j["crosstest_analysis"] = "wobbly";
+  expect(j, P::kUnprocessable, "crosstest_analysis");
+  j = Valid();
+  j["crosstest_analysis"] = "dynamic";  // with the stored cross-tests
+  expect(j, P::kUnprocessable, "crosstest_analysis");
   j = Valid();
   j["verify"] = "yes";
   expect(j, P::kMalformed, "verify");
