@@ -10,9 +10,17 @@ foreach(src ${bench_sources})
     CAPGRASP_DEFAULT_SHARED_DATA="${CAPGRASP_DEFAULT_SHARED_DATA}")
 endforeach()
 
+# The load benchmark's scans, shared by its HTTP client and its in-process replay.
+add_library(capgrasp_load_scans STATIC load_scans.cc)
+target_link_libraries(capgrasp_load_scans PUBLIC capgrasp_common)
+
+# The query server's request path in process on the same scans (profiling, answer checks).
+add_executable(capgrasp-plan-replay capgrasp-plan-replay.cc)
+target_link_libraries(capgrasp-plan-replay PRIVATE capgrasp_load_scans)
+
 # The query server's load client (a separate process on loopback; bench/serve_load.sh).
 pkg_check_modules(BENCH_HTTPLIB IMPORTED_TARGET cpp-httplib)
 if(BENCH_HTTPLIB_FOUND)
   add_executable(capgrasp-load capgrasp-load.cc)
-  target_link_libraries(capgrasp-load PRIVATE capgrasp_common PkgConfig::BENCH_HTTPLIB)
+  target_link_libraries(capgrasp-load PRIVATE capgrasp_load_scans PkgConfig::BENCH_HTTPLIB)
 endif()

@@ -1,8 +1,8 @@
 // capgrasp-load: the query server's load benchmark client, a separate process on loopback.
-// Renders sensor scans of the release's own models (each in a seeded random pose: a ring of 5
-// frames of 640 x 480 at Omega = pi, as capgrasp-eval's scan mode, or one frame for
-// --single-view), posts them to a running capgrasp-serve and reports latency percentiles,
-// throughput, errors and the answers' mean per-stage times as JSON on stdout.
+// Renders sensor scans of the release's own models (load_scans.h: each in a seeded random pose,
+// a ring of 5 frames of 640 x 480 at Omega = pi, or one frame for --single-view), posts them to a
+// running capgrasp-serve and reports latency percentiles, throughput, errors and the answers' mean
+// per-stage times as JSON on stdout.
 //   capgrasp-load --db RELEASE [--server URL] [--clients N] [--duration-s S | --requests N]
 //                 [--scans N] [--crosstest stored|live] [--single-view] [--token-file F]
 #include <algorithm>
@@ -10,20 +10,15 @@
 #include <chrono>
 #include <fstream>
 #include <iostream>
+#include <map>
 #include <mutex>
 #include <nlohmann/json.hpp>
-#include <opencv2/imgcodecs.hpp>
-#include <random>
 #include <thread>
 
-#include "capgrasp/query/scan_cameras.h"
-#include "capgrasp/serve/depth_sidecar.h"
 #include "capgrasp/store/release_store.h"
 #include "capgrasp/util/cli_args.h"
 #include "capgrasp/util/error.h"
-#include "capgrasp/views/camera.h"
-#include "capgrasp/views/embree_scene.h"
-#include "capgrasp/views/sensor.h"
+#include "load_scans.h"
 
 // clang-format off
 #include <httplib.h>  // last: its <resolv.h> defines _res, which breaks Eigen after it
@@ -33,48 +28,6 @@ namespace {
 
 using Json = nlohmann::json;
 using Clock = std::chrono::steady_clock;
-
-struct Scan {
-  Json request;
-  std::vector<std::string> pngs;
-};
-
-Scan RenderScan(const capgrasp::Mesh& mesh,
-                const capgrasp::MeshStats& stats,
-                std::uint64_t seed,
-                bool single_view) {
-  std::mt19937_64 rng(seed);
-  std::normal_distribution<double> n(0, 1);
-  const Eigen::Quaterniond q(n(rng), n(rng), n(rng), n(rng));
-  Eigen::Isometry3d pose = Eigen::Isometry3d::Identity();
-  pose.linear() = q.normalized().toRotationMatrix();
-  capgrasp::Mesh posed = mesh;
-  posed.Transform(Eigen::Affine3d(pose.matrix()));
-  const capgrasp::EmbreeScene scene(posed);
-  const Eigen::Vector3d target = pose * stats.sphere_center;
-  const Eigen::Vector3d centre = Eigen::Vector3d(n(rng), n(rng), n(rng)).normalized();
-  const std::vector<Eigen::Vector3d> dirs =
-      single_view ? std::vector<Eigen::Vector3d>{centre}
-                  : capgrasp::RingCameraDirections(centre, capgrasp::SolidAngle::kPi);
-  const double distance = std::uniform_real_distribution<double>(0.5, 1.0)(rng);
-  Scan scan;
-  scan.request = {{"images", Json::array()}};
-  const capgrasp::PinholeIntrinsics in;  // 640 x 480, f = 525 px
-  for (std::size_t i = 0; i < dirs.size(); ++i) {
-    const Eigen::Isometry3d camera = capgrasp::LookAt(target + distance * dirs[i], target);
-    capgrasp::SensorNoise noise;
-    noise.enabled = true;
-    noise.seed = seed * 16 + i;
-    const cv::Mat depth = capgrasp::RenderSensorView(scene, in, camera, noise, 1);
-    std::vector<unsigned char> bytes;
-    cv::imencode(".png", depth, bytes);
-    scan.pngs.emplace_back(bytes.begin(), bytes.end());
-    Json image = capgrasp::serve::RequestImageJson(in, camera);
-    image["part"] = "depth" + std::to_string(i);
-    scan.request["images"].push_back(image);
-  }
-  return scan;
-}
 
 double Percentile(std::vector<double> v, double p) {
   if (v.empty()) return 0;
@@ -140,15 +93,11 @@ int main(int argc, char** argv) {
 
     // Scans of seeded models of the release, rendered before any request is timed.
     auto release = capgrasp::store::ReleaseStore::OpenReadOnly(args.Required("--db"));
-    const auto models = release.Models();
-    std::vector<Scan> scans;
-    for (int s = 0; s < num_scans; ++s) {
-      const auto& m = models[(static_cast<std::size_t>(s) * 7919) % models.size()];
-      Scan scan =
-          RenderScan(release.LoadMesh(m.model_id), m.stats, 1000 + s, args.Has("--single-view"));
+    std::vector<capgrasp::bench::LoadScan> scans =
+        capgrasp::bench::RenderLoadScans(release, num_scans, args.Has("--single-view"));
+    for (capgrasp::bench::LoadScan& scan : scans) {
       scan.request["crosstest"] = crosstest;
       if (auto k = args.Get("--k")) scan.request["k"] = std::stoi(*k);
-      scans.push_back(std::move(scan));
     }
 
     std::mutex mutex;
@@ -167,7 +116,8 @@ int main(int argc, char** argv) {
       for (;;) {
         const int i = next++;
         if (duration ? Clock::now() >= end : i >= requests) break;
-        const Scan& scan = scans[static_cast<std::size_t>(i + c) % scans.size()];
+        const capgrasp::bench::LoadScan& scan =
+            scans[static_cast<std::size_t>(i + c) % scans.size()];
         httplib::MultipartFormDataItems items = {
             {"request", scan.request.dump(), "", "application/json"}};
         for (std::size_t p = 0; p < scan.pngs.size(); ++p)
