@@ -28,7 +28,7 @@ def numbers(x, prefix=""):
     elif isinstance(x, list):
         for i, v in enumerate(x):
             out.update(numbers(v, f"{prefix}[{i}]"))
-    elif isinstance(x, bool) or x is None or isinstance(x, str):
+    elif isinstance(x, (bool, str)) or x is None:
         out[prefix] = x
     else:
         out[prefix] = float(x)
@@ -63,7 +63,7 @@ def main():
         for name, ans in (("before", a), ("after", b)):
             for n in ans["neighbours"]:
                 stats[name]["residual_m"].append(n["residual_m"])
-                stats[name]["inlier_fraction"].append(n["inlier_fraction"])
+                stats[name]["inlier_fraction"].append(n["inlier_share"])
             for g in ans["grasps"]:
                 c = g["crosstest"]
                 if c["tested"]:

@@ -468,6 +468,9 @@ IcpResult Icp(const OrientedPoints& source,
       pairs.resize(keep);
     }
   };
+  // Each point's previous match: the bound its next nearest-sample search starts from (the pose
+  // moves little between iterations, so the search is fast; its result does not change).
+  std::vector<int> match(n, -1);
   auto correspond = [&](const Eigen::Isometry3d& t, bool trim) {
     pairs.clear();
     const Eigen::Matrix3d rot = t.linear();
@@ -476,8 +479,11 @@ IcpResult Icp(const OrientedPoints& source,
       Eigen::Vector3d q, nq;
       double d2 = 0;
       if (o.correspondence != Correspondence::kSurface || !model.surface) {
-        const int j = o.correspondence == Correspondence::kSeedGrid ? model.index.Seed(p, &d2)
-                                                                    : model.index.Nearest(p, &d2);
+        const int j =
+            o.correspondence == Correspondence::kSeedGrid
+                ? model.index.Seed(p, &d2)
+                : model.index.Nearest(p, &d2, std::numeric_limits<double>::infinity(), match[i]);
+        match[i] = j;
         q = model.samples.points[j];
         nq = model.samples.normals[j];
       } else {

@@ -24,6 +24,8 @@ PointIndex::PointIndex(std::span<const Eigen::Vector3d> points) {
   std::iota(ids_.begin(), ids_.end(), 0);
   nodes_.reserve(2 * points.size() / kLeafSize + 2);
   Build(0, static_cast<int>(points.size()));
+  tree_of_.resize(ids_.size());
+  for (std::size_t t = 0; t < ids_.size(); ++t) tree_of_[ids_[t]] = static_cast<int>(t);
 }
 
 int PointIndex::Build(int begin, int end) {
@@ -142,14 +144,18 @@ int PointIndex::Seed(const Eigen::Vector3d& query, double* distance2) const {
 }
 
 int PointIndex::NearestFrom(const Eigen::Vector3f& q, int best_i, float best) const {
-  // Explicit stack of (node, lower bound on the squared distance to its region along one axis).
+  // Explicit stack of (node, lower bound on the squared distance to its cell, the query's offset
+  // from that cell along each axis): a far child's bound replaces its axis's offset by the
+  // split's (Arya and Mount's incremental distance), so whole subtrees beside the query's cell
+  // are pruned, not only those beyond one split.
   struct Item {
     int node;
     float bound;
+    float offset[3];
   };
   Item stack[128];
   int top = 0;
-  stack[top++] = {0, 0.f};
+  stack[top++] = {0, 0.f, {0.f, 0.f, 0.f}};
   while (top > 0) {
     const Item it = stack[--top];
     if (it.bound >= best) continue;
@@ -164,18 +170,29 @@ int PointIndex::NearestFrom(const Eigen::Vector3f& q, int best_i, float best) co
     const float diff = q[n.axis] - n.split;
     const int near = diff < 0 ? n.left : n.right;
     const int far = diff < 0 ? n.right : n.left;
-    stack[top++] = {far, diff * diff};
-    stack[top++] = {near, 0.f};
+    Item f = it;
+    f.node = far;
+    f.bound = it.bound - it.offset[n.axis] * it.offset[n.axis] + diff * diff;
+    f.offset[n.axis] = diff;
+    stack[top++] = f;
+    Item c = it;
+    c.node = near;
+    stack[top++] = c;
   }
   return best_i;
 }
 
 int PointIndex::Nearest(const Eigen::Vector3d& query,
                         double* distance2,
-                        double max_distance2) const {
+                        double max_distance2,
+                        int hint) const {
   const Eigen::Vector3f q = query.cast<float>();
   float best = static_cast<float>(std::min(max_distance2, 3.0e38));
   int best_i = -1;
+  if (hint >= 0 && hint < static_cast<int>(tree_of_.size())) {
+    const int h = tree_of_[hint];
+    if (const float d = (points_[h] - q).squaredNorm(); d < best) best = d, best_i = h;
+  }
   if (!seeds_.empty()) {
     const int seed = SeedOf(q);
     if (const float d = (points_[seed] - q).squaredNorm(); d < best) best = d, best_i = seed;

@@ -5,7 +5,9 @@
 // cache density; distances are returned in double). Optionally a seed grid: for each cell of a
 // regular grid over the points' box (grown by a margin) the point nearest its centre. A query
 // starts from the seed of its cell (clamped into the grid) as the bound to beat, so the search
-// stays exact but prunes nearly the whole tree at once; ICP spends most of its time here.
+// stays exact but prunes nearly the whole tree at once; a caller's hint (the previous match)
+// tightens that bound further, and the traversal bounds each cell by its full distance to the
+// query. ICP spends most of its time here.
 // Immutable after construction: concurrent queries from any number of threads are safe. Ties
 // between equidistant points go to either.
 #pragma once
@@ -27,10 +29,13 @@ class PointIndex {
   PointIndex(std::span<const Eigen::Vector3d> points, int grid_cells, double margin);
 
   // Index (into the constructor's points) of the point nearest `query`, and its squared
-  // distance; -1 when no point lies within sqrt(max_distance2).
+  // distance; -1 when no point lies within sqrt(max_distance2). `hint` (a constructor index, or
+  // -1): a point likely near, e.g. the previous ICP iteration's match; its distance is the bound
+  // to beat, which makes the search faster, not different.
   int Nearest(const Eigen::Vector3d& query,
               double* distance2 = nullptr,
-              double max_distance2 = std::numeric_limits<double>::infinity()) const;
+              double max_distance2 = std::numeric_limits<double>::infinity(),
+              int hint = -1) const;
 
   // Approximate and O(1): the seed of the query's cell (the point nearest the cell centre; the
   // query is clamped into the grid), its squared distance to `query`; Nearest without a grid.
@@ -52,6 +57,7 @@ class PointIndex {
 
   std::vector<Eigen::Vector3f> points_;  // in tree order
   std::vector<int> ids_;                 // tree order -> constructor index
+  std::vector<int> tree_of_;             // constructor index -> tree order
   std::vector<Node> nodes_;
   // Seed grid (empty without one): tree-order index of the point nearest each cell centre.
   std::vector<int> seeds_;

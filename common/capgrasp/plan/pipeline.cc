@@ -8,6 +8,7 @@
 
 #include "capgrasp/align/measures.h"
 #include "capgrasp/grasp/collision.h"
+#include "capgrasp/plan/point_grid.h"
 #include "capgrasp/util/error.h"
 
 namespace capgrasp::plan {
@@ -137,39 +138,57 @@ void PlanOptions::Validate() const {
   }
 }
 
+namespace {
+
+// ScanPointsInsideHand with the points already on a grid: each link's primitive is tested
+// against the points near its bounds only, a point counted once however many links hold it.
+int PointsInsideHand(const HandModel& hand,
+                     const Eigen::Isometry3d& palm_world,
+                     const Eigen::VectorXd& joint_values,
+                     std::span<const Eigen::Vector3d> points,
+                     const PointGrid& grid,
+                     double depth_m) {
+  const std::vector<Eigen::Isometry3d> links = hand.LinkPosesFromJoints(joint_values);
+  std::vector<char> counted(points.size(), 0);
+  int inside = 0;
+  for (std::size_t l = 0; l < hand.links().size(); ++l)
+    for (const CollisionShape& shape : hand.links()[l].collision) {
+      if (shape.kind == CollisionShape::Kind::kMesh) continue;
+      const Primitive prim = Primitive::FromShape(shape, palm_world * links[l] * shape.pose);
+      const Eigen::AlignedBox3d box = prim.Bounds();
+      grid.ForEachNear(box, [&](int j) {
+        if (counted[j] || !box.contains(points[j]) || !(DepthInside(prim, points[j]) > depth_m))
+          return;
+        counted[j] = 1;
+        ++inside;
+      });
+    }
+  return inside;
+}
+
+constexpr int kGridCells = 32;
+
+}  // namespace
+
 int ScanPointsInsideHand(const HandModel& hand,
                          const Eigen::Isometry3d& palm_world,
                          const Eigen::VectorXd& joint_values,
                          std::span<const Eigen::Vector3d> points,
                          double depth_m) {
-  const std::vector<Eigen::Isometry3d> links = hand.LinkPosesFromJoints(joint_values);
-  std::vector<Primitive> prims;
-  std::vector<Eigen::AlignedBox3d> boxes;
-  for (std::size_t l = 0; l < hand.links().size(); ++l)
-    for (const CollisionShape& shape : hand.links()[l].collision) {
-      if (shape.kind == CollisionShape::Kind::kMesh) continue;
-      prims.push_back(Primitive::FromShape(shape, palm_world * links[l] * shape.pose));
-      boxes.push_back(prims.back().Bounds());
-    }
-  int inside = 0;
-  for (const Eigen::Vector3d& p : points)
-    for (std::size_t i = 0; i < prims.size(); ++i)
-      if (boxes[i].contains(p) && DepthInside(prims[i], p) > depth_m) {
-        ++inside;
-        break;
-      }
-  return inside;
+  return PointsInsideHand(
+      hand, palm_world, joint_values, points, PointGrid(points, kGridCells), depth_m);
 }
 
 void CheckAgainstScan(const HandModel& hand,
                       std::span<const Eigen::Vector3d> scan_points,
                       const PlanOptions& options,
                       RankedGrasp& g) {
-  g.scan_points_inside =
-      std::max(ScanPointsInsideHand(
-                   hand, g.palm_world, g.pregrasp_joints, scan_points, options.scan_penetration_m),
-               ScanPointsInsideHand(
-                   hand, g.palm_world, g.final_joints, scan_points, options.scan_penetration_m));
+  const PointGrid grid(scan_points, kGridCells);
+  g.scan_points_inside = std::max(
+      PointsInsideHand(
+          hand, g.palm_world, g.pregrasp_joints, scan_points, grid, options.scan_penetration_m),
+      PointsInsideHand(
+          hand, g.palm_world, g.final_joints, scan_points, grid, options.scan_penetration_m));
   g.collides_with_scan = g.scan_points_inside >= options.scan_penetration_points;
 }
 

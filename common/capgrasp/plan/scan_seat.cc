@@ -6,6 +6,7 @@
 #include <vector>
 
 #include "capgrasp/grasp/collision.h"
+#include "capgrasp/plan/point_grid.h"
 #include "capgrasp/util/error.h"
 
 namespace capgrasp::plan {
@@ -34,6 +35,19 @@ Interval Slab(double q, double d, double h) {
   if (std::abs(d) < 1e-12) return std::abs(q) <= h ? Interval{-kInf, kInf} : Interval{};
   const double a = (-h - q) / d, b = (h - q) / d;
   return {std::min(a, b), std::max(a, b)};
+}
+
+// A radius about the primitive's origin that holds all of it.
+double BoundingRadius(const Primitive& prim) {
+  switch (prim.kind) {
+    case Primitive::Kind::kBox:
+      return prim.half_size.norm();
+    case Primitive::Kind::kSphere:
+      return prim.radius;
+    case Primitive::Kind::kCapsule:
+      return prim.half_length + prim.radius;
+  }
+  return kInf;
 }
 
 Interval Intersect(Interval a, const Interval& b) {
@@ -110,33 +124,43 @@ SeatResult SeatOnScan(const HandModel& hand,
     for (const CollisionShape& shape : hand.links()[l].collision)
       if (shape.kind != CollisionShape::Kind::kMesh)
         prims.push_back(Primitive::FromShape(shape, palm_world * links[l] * shape.pose));
-  // The swept hand's bounding capsule: most points are far from it.
-  Eigen::AlignedBox3d bounds;
-  for (const Primitive& prim : prims) bounds.extend(prim.Bounds());
-  const Eigen::Vector3d centre = bounds.center();
-  const double reach = 0.5 * bounds.diagonal().norm();
+  // The points in a frame whose third axis is the approach: a link swept along it stays inside
+  // a box as wide as the link's bounding sphere there, so a grid of the points in that frame
+  // hands each link only the points near its sweep.
+  const Eigen::Vector3d w = approach_world, u = w.unitOrthogonal(), v = w.cross(u);
+  std::vector<Eigen::Vector3d> local(points.size());
+  for (std::size_t i = 0; i < points.size(); ++i)
+    local[i] = {points[i].dot(u), points[i].dot(v), points[i].dot(w)};
+  const PointGrid grid(local, 32);
   // Each point's first entry into the swept hand; a point inside at the start is noise or a
-  // surface the pre-grasp already holds, counted, not a contact.
+  // surface the pre-grasp already holds, counted, not a contact. Whether a point is inside at
+  // the start and its earliest entry do not depend on the order the links are taken in.
+  std::vector<double> entry(points.size(), kInf);
+  std::vector<char> inside_at_start(points.size(), 0);
+  for (const Primitive& prim : prims) {
+    const double r = BoundingRadius(prim) * (1 + 1e-9) + 1e-9;
+    const Eigen::Vector3d c = prim.pose.translation();
+    const Eigen::Vector3d cl(c.dot(u), c.dot(v), c.dot(w));
+    const Eigen::AlignedBox3d sweep(cl - Eigen::Vector3d(r, r, r - t_start),
+                                    cl + Eigen::Vector3d(r, r, r + t_end));
+    const Eigen::Matrix3d r_t = prim.pose.linear().transpose();
+    const Eigen::Vector3d d = r_t * (-approach_world);
+    grid.ForEachNear(sweep, [&](int j) {
+      if (inside_at_start[j]) return;
+      const Interval i = Inside(prim, r_t * (points[j] - c), d);
+      if (i.empty() || i.out < t_start || i.in > t_end) return;
+      if (i.in <= t_start)
+        inside_at_start[j] = 1;
+      else
+        entry[j] = std::min(entry[j], i.in);
+    });
+  }
   std::vector<double> entries;
-  for (const Eigen::Vector3d& p : points) {
-    const double along = std::clamp((p - centre).dot(approach_world), t_start, t_end);
-    if ((p - centre - along * approach_world).squaredNorm() > reach * reach) continue;
-    double entry = kInf;
-    bool inside_at_start = false;
-    for (const Primitive& prim : prims) {
-      const Eigen::Matrix3d r_t = prim.pose.linear().transpose();
-      const Interval i = Inside(prim, r_t * (p - prim.pose.translation()), r_t * (-approach_world));
-      if (i.empty() || i.out < t_start || i.in > t_end) continue;
-      if (i.in <= t_start) {
-        inside_at_start = true;
-        break;
-      }
-      entry = std::min(entry, i.in);
-    }
-    if (inside_at_start)
+  for (std::size_t j = 0; j < points.size(); ++j) {
+    if (inside_at_start[j])
       ++result.points_inside_at_start;
-    else if (entry < kInf)
-      entries.push_back(entry);
+    else if (entry[j] < kInf)
+      entries.push_back(entry[j]);
   }
   const std::size_t k = static_cast<std::size_t>(options.touch_points);
   if (entries.size() < k) return result;
