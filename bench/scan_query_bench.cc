@@ -1,7 +1,7 @@
 // A scan query's first steps, the query cap and the alignment's scan source, two ways: per call
 // (each builds its own depth images, object masks and points, the cap keeps its canonical views
 // and points: the query path before frames were prepared once) and prepared (PrepareScanFrames
-// once, shared by both, the caller's Embree device, no debug payloads). Four noisy 640 x 480
+// once, shared by both, no debug payloads). Four noisy 640 x 480
 // sensor frames of a box (the ring at pi), sphere framing, 64 random words.
 //
 // BM_SearchAndVerify: the search (eq. 1, own model left out) plus the geometric verification of
@@ -71,8 +71,7 @@ void BM_ScanQueryAndSource(benchmark::State& state) {
   for (auto _ : state) {
     if (prepared) {
       const capgrasp::ScanFrames frames = capgrasp::PrepareScanFrames(scan.frames);
-      const capgrasp::QueryCap q =
-          capgrasp::BuildQueryCap(frames, scan.quantiser, options, &device);
+      const capgrasp::QueryCap q = capgrasp::BuildQueryCap(frames, scan.quantiser, options);
       const capgrasp::align::AlignSource s = capgrasp::align::ScanSource(frames, q);
       benchmark::DoNotOptimize(s.points.size());
     } else {
@@ -134,8 +133,7 @@ const ReleaseQueries* LoadReleaseQueries() {
         const capgrasp::ScanFrames scan = capgrasp::PrepareScanFrames(frames);
         ReleaseQueries::Query q;
         q.own = static_cast<int>(m);
-        q.cap = capgrasp::BuildQueryCap(
-            scan, r->release->quantiser(), r->release->query_options(), &r->cache->device());
+        q.cap = capgrasp::BuildQueryCap(scan, r->release->quantiser(), r->release->query_options());
         q.source = capgrasp::align::ScanSource(scan, q.cap);
         r->queries.push_back(std::move(q));
       } catch (const capgrasp::Error&) {

@@ -335,7 +335,7 @@ int RunAlignment(const std::vector<std::string>& argv) {
       try {
         const auto t0 = Clock::now();
         const ScanFrames scan = PrepareScanFrames(frames);
-        const QueryCap q = BuildQueryCap(scan, quantiser, qopts, &device);
+        const QueryCap q = BuildQueryCap(scan, quantiser, qopts);
         s.source = align::ScanSource(scan, q);
         s.source_seconds = Since(t0);
       } catch (const Error& err) {

@@ -144,20 +144,9 @@ the queries (macro in the JSON too). Classes of 2 or fewer members give no queri
                 its views, rounded up: 0.05 keeps words of 3 of a 4pi cap's 60 views, 2 of a
                 2pi cap's 30, every word of smaller caps), siftN (at most N SIFT keypoints per
                 view, strongest first, both sides; database views re-extracted from the stored
-                images and quantised on the release's codebook), medianK (scan mode: masked
-                K x K median of the sensor depth before the canonical view; fills dropouts),
-                rerender (scan mode: each sensor frame's range image becomes a triangle mesh,
-                the meshes are fused and rendered by the builder's own camera and framing,
-                on the scan's estimated bounding sphere, from the database cap's layout of
-                views around the scan's centre direction: the query has the views a
-                database cap has; query/scan_cap.h QueryViews::kRerendered), smoothS (scan
-                mode: a Gaussian of S pixels over the sensor's metric depth, not across
-                depth jumps, before either; removes the 1 mm steps a median keeps), tsdf
-                or tsdfN (scan mode: all frames fused in a truncated signed distance volume
-                of N^3 voxels, default 160, over the scan's estimated bounding sphere, after
-                any median or smoothing; alone, each frame's depth is replaced by the volume
-                ray-cast from its pose; with rerender, the volume is ray-cast in the
-                builder's camera at the database cap's views; query/tsdf.h), dbomegaF
+                images and quantised on the release's codebook), smoothS (scan mode: a
+                Gaussian of S pixels over the sensor's metric depth, not across depth
+                jumps; removes the 1 mm steps), dbomegaF
                 (scan mode: the database CapSets built at F x the query's Omega, F in
                 (0, 1]: caps of fewer lattice views, nearer the query's few frames), idf
                 (words weighted log(N / n) over the N database caps searched, n of which
@@ -179,7 +168,7 @@ the queries (macro in the JSON too). Classes of 2 or fewer members give no queri
                 each start (0, 1, 4, 24), vfitN the fit points, vviewsN the rough stage's
                 views, vrefineN the short ICP's iterations; the note gives the re-rank's CPU
                 time per query).
-                Example: stop0.05,sift24,sift24+stop0.05,median5,rerender,tsdf+rerender
+                Example: stop0.05,sift24,sift24+stop0.05,smooth1+idf,verify20
   --framing     scan mode: canonical framing of the release's views, when its parameters do
                 not record it (default: from the release, else silhouette)
   --distances   also write each record's distance matrix in the Princeton Shape Benchmark's
@@ -282,8 +271,7 @@ struct Record {
 // F of the database's view bags are masked out on both sides), minvM (a cap keeps the words of
 // at least M of its views), minfF (... of at least a share F of its views, rounded up), siftN (at
 // most N SIFT keypoints per view, strongest first, both sides, quantised on the release's
-// codebook), medianK (scan queries: masked K x K median of the sensor depth before the canonical
-// view).
+// codebook), smoothS (scan queries: a Gaussian over the sensor depth), and the others of --help.
 
 std::string Fixed(double v, int digits = 3);
 
@@ -294,11 +282,7 @@ struct Variant {
   double min_view_fraction = 0;
   int sift_max = 0;           // 0: the release's features
   int words_per_feature = 1;  // maK: each feature to its K nearest codewords, both sides
-  int median_px = 0;
-  bool rerender = false;  // scan queries: QueryViews::kRerendered
-  double smooth_px = 0;   // scan queries: QueryCapOptions::depth_smooth_px
-  int tsdf_resolution =
-      0;  // scan queries: QueryFusion::kTsdf with this many voxels a side (0: off)
+  double smooth_px = 0;       // scan queries: QueryCapOptions::depth_smooth_px
   double db_omega_scale =
       1;             // scan queries: the database CapSets at this share of the query's Omega
   bool idf = false;  // idf: words weighted log(N / n) over the database caps (weighted_distance.h)
@@ -367,8 +351,6 @@ Variant ParseVariant(const std::string& text) {
       v.smooth_px = number(tok, 6);
       if (!(v.smooth_px > 0 && v.smooth_px <= 10))
         throw UsageError{"--variants: " + tok + ": S in (0, 10] pixels"};
-    } else if (tok == "rerender") {
-      v.rerender = true;
     } else if (tok.rfind("dbomega", 0) == 0) {
       v.db_omega_scale = number(tok, 7);
       if (!(v.db_omega_scale > 0 && v.db_omega_scale <= 1))
@@ -416,20 +398,10 @@ Variant ParseVariant(const std::string& text) {
       v.tversky_beta = number(tok, 7);
       if (!(v.tversky_beta > 0 && v.tversky_beta <= 1))
         throw UsageError{"--variants: " + tok + ": B in (0, 1]"};
-    } else if (tok.rfind("tsdf", 0) == 0) {
-      v.tsdf_resolution =
-          tok == "tsdf" ? capgrasp::TsdfOptions{}.resolution : static_cast<int>(number(tok, 4));
-      if (v.tsdf_resolution < 16 || v.tsdf_resolution > 256)
-        throw UsageError{"--variants: " + tok + ": N in [16, 256]"};
-    } else if (tok.rfind("median", 0) == 0) {
-      v.median_px = static_cast<int>(number(tok, 6));
-      if (v.median_px < 3 || v.median_px % 2 == 0 || v.median_px > 15)
-        throw UsageError{"--variants: " + tok + ": K odd in [3, 15]"};
     } else {
       throw UsageError{"--variants: unknown token '" + tok +
-                       "' (paper, stopF, minvM, minfF, siftN, medianK, smoothS, rerender, tsdf, "
-                       "tsdfN, dbomegaF, idf, tverskyB, maK, consK, verifyK, vbagW, vturnsN, "
-                       "vfitN, vviewsN, vrefineN, vvisP)"};
+                       "' (paper, stopF, minvM, minfF, siftN, smoothS, dbomegaF, idf, tverskyB, "
+                       "maK, consK, verifyK, vbagW, vturnsN, vfitN, vviewsN, vrefineN, vvisP)"};
     }
   }
   if (tuned && !v.verify_on)
@@ -950,7 +922,7 @@ std::vector<std::vector<capgrasp::QueryCap>> ScanQueries(
           if (!scan) scan = capgrasp::PrepareScanFrames(frames);
           capgrasp::QueryCapOptions options = configs[cfg];
           options.keep_debug = pictures;  // the views only where they are written
-          q = capgrasp::BuildQueryCap(*scan, quantiser, options, &device);
+          q = capgrasp::BuildQueryCap(*scan, quantiser, options);
           // The verifying variants' scan (the paper's query cap picks the rough stage's views).
           // Too few points to fit: the query keeps its bag order.
           if (cfg == 0 && sources) try {
@@ -1209,8 +1181,6 @@ int RunRetrieval(const std::vector<std::string>& argv) {
   if (auto list = args.Get("--variants")) {
     for (const std::string& item : capgrasp::SplitString(*list, ',')) {
       Variant v = ParseVariant(item);
-      if (v.median_px > 0 && mode != "scan")
-        throw UsageError{"--variants: " + item + ": medianK is for --mode scan"};
       if (v.consensus_k > 0 && mode != "scan")
         throw UsageError{"--variants: " + item + ": consK is for --mode scan"};
       if (v.consensus_k > 0 && keep)
@@ -1218,12 +1188,11 @@ int RunRetrieval(const std::vector<std::string>& argv) {
                          ": consK leaves the query's own model out; not with --keep-own-model"};
       if (v.db_omega_scale != 1 && mode != "scan")
         throw UsageError{"--variants: " + item + ": dbomegaF is for --mode scan"};
-      if ((v.rerender || v.smooth_px > 0 || v.tsdf_resolution > 0) && mode != "scan")
+      if (v.smooth_px > 0 && mode != "scan")
+        throw UsageError{"--variants: " + item + ": smoothS is for --mode scan"};
+      if (v.smooth_px > 0 && scan.camera == CameraKind::kBuilderViews)
         throw UsageError{"--variants: " + item +
-                         ": rerender, smoothS and tsdf are for --mode scan"};
-      if ((v.rerender || v.tsdf_resolution > 0) && scan.camera == CameraKind::kBuilderViews)
-        throw UsageError{"--variants: " + item +
-                         ": rerender and tsdf need frames (not --scan-camera builder-views)"};
+                         ": smoothS needs frames (not --scan-camera builder-views)"};
       if (item != "paper") variants.push_back(v);
     }
   }
@@ -1368,26 +1337,19 @@ int RunRetrieval(const std::vector<std::string>& argv) {
         (scan.random_pose ? " random pose" : "");
     notes.push_back(query_note + (scan.noise ? "" : "; sensor noise OFF (diagnostic)") +
                     "; query: " + scan_query);
-    // Distinct query-side options (keypoint cap, median) of the variants: one cap build each.
+    // Distinct query-side options (keypoint cap, smoothing, words per feature) of the variants:
+    // one cap build each.
     std::vector<capgrasp::QueryCapOptions> configs;
     std::vector<std::size_t> config_of;
-    std::vector<std::tuple<int, int, bool, double, int, int>> keys;
+    std::vector<std::tuple<int, double, int>> keys;
     for (const Variant& v : variants) {
-      const std::tuple<int, int, bool, double, int, int> key{
-          v.sift_max, v.median_px, v.rerender, v.smooth_px, v.tsdf_resolution, v.words_per_feature};
+      const std::tuple<int, double, int> key{v.sift_max, v.smooth_px, v.words_per_feature};
       auto it = std::find(keys.begin(), keys.end(), key);
       if (it == keys.end()) {
         capgrasp::QueryCapOptions o = release_query;
         if (v.sift_max > 0) o.sift.max_features = v.sift_max;
         o.words_per_feature = v.words_per_feature;
-        o.depth_median_px = v.median_px;
         o.depth_smooth_px = v.smooth_px;
-        o.views =
-            v.rerender ? capgrasp::QueryViews::kRerendered : capgrasp::QueryViews::kSensorFrames;
-        if (v.tsdf_resolution > 0) {
-          o.fusion = capgrasp::QueryFusion::kTsdf;
-          o.tsdf.resolution = v.tsdf_resolution;
-        }
         configs.push_back(o);
         keys.push_back(key);
         scan.config_names.push_back(v.name);

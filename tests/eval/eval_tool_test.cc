@@ -364,7 +364,7 @@ TEST_F(EvalTool, ScanLadderDiagnosticsAreRecordedAsSuch) {
   ASSERT_EQ(
       RunTool(base +
                   " --mode scan --scan-centres 1 --scan-camera database --scan-cameras lattice"
-                  " --scan-noise off --variants rerender,tsdf48+rerender --scan-pictures " +
+                  " --scan-noise off --variants smooth1,smooth1+idf --scan-pictures " +
                   dir.string(),
               dir,
               &err,
@@ -376,8 +376,8 @@ TEST_F(EvalTool, ScanLadderDiagnosticsAreRecordedAsSuch) {
     const nlohmann::json j = nlohmann::json::parse(f);
     ASSERT_EQ(j["records"].size(), 3u);
     EXPECT_EQ(j["records"][0]["variant"], "paper");
-    EXPECT_EQ(j["records"][1]["variant"], "rerender");
-    EXPECT_EQ(j["records"][2]["variant"], "tsdf48+rerender");
+    EXPECT_EQ(j["records"][1]["variant"], "smooth1");
+    EXPECT_EQ(j["records"][2]["variant"], "smooth1+idf");
     for (const auto& r : j["records"]) {
       EXPECT_EQ(r["mode"], "scan");
       EXPECT_EQ(r["query"], "scan database lattice noise off");
@@ -385,14 +385,17 @@ TEST_F(EvalTool, ScanLadderDiagnosticsAreRecordedAsSuch) {
     }
     // The pictures: model 0's canonical views, one file per query option set and view.
     EXPECT_TRUE(fs::exists(dir / "m0_pi_3_paper_v0.png"));
-    EXPECT_TRUE(fs::exists(dir / "m0_pi_3_tsdf48+rerender_v0.png"));
+    EXPECT_TRUE(fs::exists(dir / "m0_pi_3_smooth1_v0.png"));
   }
-  EXPECT_EQ(RunTool(base + " --mode scan --variants tsdf8", dir, &err), 2);
+  // The query options that lost are gone (docs/results.md keeps what they measured).
+  for (const char* gone : {"tsdf", "tsdf48", "rerender", "median5"}) {
+    EXPECT_EQ(RunTool(base + " --mode scan --variants " + gone, dir, &err), 2) << gone;
+    EXPECT_NE(err.find("unknown token"), std::string::npos) << err;
+  }
   EXPECT_EQ(RunTool(base + " --mode scan --variants dbomega1.5", dir, &err), 2);
   EXPECT_NE(err.find("F in (0, 1]"), std::string::npos) << err;
   EXPECT_EQ(RunTool(base + " --mode capset --variants dbomega0.5", dir, &err), 2);
   EXPECT_NE(err.find("dbomegaF is for --mode scan"), std::string::npos) << err;
-  EXPECT_EQ(RunTool(base + " --mode capset --variants tsdf", dir, &err), 2);
   EXPECT_EQ(RunTool(base + " --mode capset --variants tversky1.5", dir, &err), 2);
   EXPECT_NE(err.find("B in (0, 1]"), std::string::npos) << err;
   EXPECT_EQ(RunTool(base + " --mode capset --variants cons3", dir, &err), 2);
@@ -403,14 +406,15 @@ TEST_F(EvalTool, ScanLadderDiagnosticsAreRecordedAsSuch) {
   EXPECT_NE(err.find("K in [1, 16]"), std::string::npos) << err;
   EXPECT_EQ(RunTool(base + " --mode capset --scan-pictures " + dir.string(), dir, &err), 2);
   EXPECT_EQ(
-      RunTool(base + " --mode scan --scan-camera builder-views --variants rerender", dir, &err), 2);
-  EXPECT_NE(err.find("need frames"), std::string::npos) << err;
+      RunTool(base + " --mode scan --scan-camera builder-views --variants smooth1", dir, &err), 2);
+  EXPECT_NE(err.find("needs frames"), std::string::npos) << err;
   EXPECT_EQ(RunTool(base + " --mode scan --query single-cap", dir, &err), 2);
   EXPECT_EQ(RunTool(base + " --mode scan --scan-camera kinect", dir, &err), 2);
   EXPECT_EQ(RunTool(base + " --mode scan --scan-cameras grid", dir, &err), 2);
   EXPECT_EQ(RunTool(base + " --mode scan --scan-radius-m 0", dir, &err), 2);
   EXPECT_NE(err.find("--scan-radius-m"), std::string::npos) << err;
-  EXPECT_EQ(RunTool(base + " --mode capset --variants rerender", dir, &err), 2);
+  EXPECT_EQ(RunTool(base + " --mode capset --variants smooth1", dir, &err), 2);
+  EXPECT_NE(err.find("smoothS is for --mode scan"), std::string::npos) << err;
 }
 
 }  // namespace

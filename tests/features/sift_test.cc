@@ -2,7 +2,9 @@
 
 #include <gtest/gtest.h>
 
+#include <opencv2/features2d.hpp>
 #include <opencv2/imgproc.hpp>
+#include <tuple>
 
 #include "capgrasp/util/error.h"
 
@@ -38,6 +40,57 @@ TEST(Sift, FindsFeaturesWithUint8DescriptorsOnADepthLikeImage) {
   // Sorted by (y, x) and deterministic.
   for (int i = 1; i < f.count(); ++i) EXPECT_LE(f.keypoints[i - 1].y, f.keypoints[i].y);
   EXPECT_EQ(ExtractSift(DepthLike()).descriptors, f.descriptors);
+}
+
+// The two-pass extraction ExtractSift replaced: detect, sort, then describe the given keypoints.
+struct TwoPass {
+  std::vector<cv::KeyPoint> keypoints;
+  cv::Mat descriptors;  // CV_32F
+};
+TwoPass DetectThenDescribe(const cv::Mat& image8, const SiftOptions& o = {}) {
+  cv::Ptr<cv::SIFT> sift = cv::SIFT::create(
+      o.max_features, o.octave_layers, o.contrast_threshold, o.edge_threshold, o.sigma);
+  TwoPass r;
+  sift->detect(image8, r.keypoints);
+  std::sort(
+      r.keypoints.begin(), r.keypoints.end(), [](const cv::KeyPoint& a, const cv::KeyPoint& b) {
+        return std::tie(a.pt.y, a.pt.x, a.size, a.angle, a.response, a.octave) <
+               std::tie(b.pt.y, b.pt.x, b.size, b.angle, b.response, b.octave);
+      });
+  if (!r.keypoints.empty()) sift->compute(image8, r.keypoints, r.descriptors);
+  return r;
+}
+
+// One scale space for detection and descriptors gives what detecting and then describing gave,
+// on views with keypoints in the first (upsampled) octave and on a view without any (where
+// OpenCV describes given keypoints on a pyramid of its own, and ExtractSift does the same).
+TEST(Sift, OnePassGivesTheTwoPassFeatures) {
+  cv::Mat coarse(256, 256, CV_8UC1, cv::Scalar(0));
+  cv::circle(coarse, {128, 128}, 90, cv::Scalar(180), -1);
+  cv::GaussianBlur(coarse, coarse, {0, 0}, 12);
+  cv::Mat blurred;
+  cv::GaussianBlur(DepthLike(), blurred, {0, 0}, 2.5);
+  int without_first_octave = 0;
+  for (const cv::Mat& image : {DepthLike(), blurred, coarse}) {
+    const TwoPass want = DetectThenDescribe(image);
+    const ViewFeatures got = ExtractSift(image);
+    ASSERT_EQ(got.count(), static_cast<int>(want.keypoints.size()));
+    bool first_octave = false;
+    for (int i = 0; i < got.count(); ++i) {
+      first_octave |= (want.keypoints[i].octave & 255) == 255;
+      EXPECT_EQ(got.keypoints[i].x, want.keypoints[i].pt.x);
+      EXPECT_EQ(got.keypoints[i].y, want.keypoints[i].pt.y);
+      EXPECT_EQ(got.keypoints[i].angle, want.keypoints[i].angle);
+      for (int c = 0; c < 128; ++c)
+        ASSERT_EQ(got.descriptor(i)[c],
+                  static_cast<std::uint8_t>(
+                      std::clamp(std::lround(want.descriptors.at<float>(i, c)), 0l, 255l)))
+            << "keypoint " << i << " component " << c;
+    }
+    without_first_octave += got.count() > 0 && !first_octave;
+  }
+  // The sharp view takes the one-pass branch, the blurred and the coarse ones the other.
+  EXPECT_EQ(without_first_octave, 2);
 }
 
 TEST(Sift, EmptyViewHasNoFeaturesAndBadInputsThrow) {

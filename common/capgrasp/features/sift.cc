@@ -115,21 +115,45 @@ ViewFeatures ExtractSift(const cv::Mat& image8, const SiftOptions& options) {
                                             options.contrast_threshold,
                                             options.edge_threshold,
                                             options.sigma);
+  auto before = [](const cv::KeyPoint& a, const cv::KeyPoint& b) {
+    return std::tie(a.pt.y, a.pt.x, a.size, a.angle, a.response, a.octave) <
+           std::tie(b.pt.y, b.pt.x, b.size, b.angle, b.response, b.octave);
+  };
   std::vector<cv::KeyPoint> kps;
+  cv::Mat desc;
   if (options.sampling == SiftSampling::kDense) {
     kps = DenseKeypoints(image8, options);
   } else {
-    sift->detect(image8, kps);
+    // Detection and descriptors on one scale space. OpenCV describes given keypoints on a
+    // pyramid that starts at their lowest octave, so that equals the detector's (upsampled)
+    // pyramid only when a keypoint lies in its first octave (-1); otherwise the descriptors are
+    // computed again below from the keypoints, as given keypoints always were.
+    cv::Mat found;
+    sift->detectAndCompute(image8, cv::noArray(), kps, found, false);
+    const bool first_octave = std::any_of(
+        kps.begin(), kps.end(), [](const cv::KeyPoint& k) { return (k.octave & 255) == 255; });
+    if (first_octave && !kps.empty()) {
+      // A fixed order, independent of OpenCV's threads; each descriptor row moves with its
+      // keypoint.
+      std::vector<int> order(kps.size());
+      for (std::size_t i = 0; i < order.size(); ++i) order[i] = static_cast<int>(i);
+      std::sort(order.begin(), order.end(), [&](int a, int b) { return before(kps[a], kps[b]); });
+      std::vector<cv::KeyPoint> sorted(kps.size());
+      desc.create(found.rows, found.cols, found.type());
+      for (std::size_t i = 0; i < order.size(); ++i) {
+        sorted[i] = kps[order[i]];
+        found.row(order[i]).copyTo(desc.row(static_cast<int>(i)));
+      }
+      kps = std::move(sorted);
+    }
   }
-  // A fixed order, independent of OpenCV's threads.
-  std::sort(kps.begin(), kps.end(), [](const cv::KeyPoint& a, const cv::KeyPoint& b) {
-    return std::tie(a.pt.y, a.pt.x, a.size, a.angle, a.response, a.octave) <
-           std::tie(b.pt.y, b.pt.x, b.size, b.angle, b.response, b.octave);
-  });
   ViewFeatures out;
   if (kps.empty()) return out;
-  cv::Mat desc;
-  sift->compute(image8, kps, desc);
+  if (desc.empty()) {
+    // A fixed order, independent of OpenCV's threads.
+    std::sort(kps.begin(), kps.end(), before);
+    sift->compute(image8, kps, desc);
+  }
   CAPGRASP_CHECK(desc.rows == static_cast<int>(kps.size()) && desc.cols == 128,
                  "ExtractSift: OpenCV returned descriptors of an unexpected shape");
   cv::Mat desc32;

@@ -114,7 +114,7 @@ class ModelCache {
   // many.
   std::size_t Prewarm(const std::atomic<bool>* cancel = nullptr);
   ModelCacheStats Stats() const;
-  // The process's Embree device (models' scenes, the queries' re-rendered views): thread-safe.
+  // The process's Embree device (the models' scenes): thread-safe.
   const EmbreeDevice& device() const { return *device_; }
 
  private:

@@ -220,8 +220,7 @@ PlanResult QueryGrasps(const GraspRelease& release,
   // 2. Query cap.
   t = Clock::now();
   const ScanFrames scan = PrepareScanFrames(frames);  // masks and points once, for all below
-  const QueryCap q =
-      BuildQueryCap(scan, release.quantiser(), release.query_options(), &cache.device());
+  const QueryCap q = BuildQueryCap(scan, release.quantiser(), release.query_options(), pool);
   result.centroid_world = q.centroid;
   result.center_direction = q.center_direction;
   result.omega_sr = q.omega_sr;
