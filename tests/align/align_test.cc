@@ -2,11 +2,14 @@
 // recovering a known rigid transform of a real mesh (the YCB mug, else a generated asymmetric
 // mesh), ICP on a partial noisy sensor view, symmetry restarts recovering a half-turned start,
 // repeated start hypotheses dropped, the robust selection cost, the k-d tree's seed grid,
-// trimmed ICP with outliers, ADD-S on known answers, the scan size estimate.
+// trimmed ICP with outliers, ADD-S on known answers, the scan size estimate, ICP from a
+// neighbouring scale's pose.
 #include <gtest/gtest.h>
 
 #include <algorithm>
 #include <cmath>
+#include <iostream>
+#include <limits>
 #include <numbers>
 #include <random>
 
@@ -83,6 +86,21 @@ TEST(PointIndex, NearestMatchesBruteForce) {
     EXPECT_NEAR((pts[i] - x).squaredNorm(), best, 1e-6);
   }
   EXPECT_EQ(index.Nearest({5, 5, 5}, nullptr, 0.01), -1);  // nothing within the radius
+  // A hint (any point, near or far) only sets the bound to beat: the nearest is the same.
+  for (int q = 0; q < 300; ++q) {
+    const Eigen::Vector3d x(u(rng) * 1.3, u(rng) * 1.3, u(rng) * 1.3);
+    double best = 1e9;
+    int truth = -1;
+    for (std::size_t j = 0; j < pts.size(); ++j)
+      if (const double d = (pts[j] - x).squaredNorm(); d < best)
+        best = d, truth = static_cast<int>(j);
+    for (const int hint : {truth, static_cast<int>(rng() % pts.size()), -1}) {
+      double d2 = 0;
+      const int i = index.Nearest(x, &d2, std::numeric_limits<double>::infinity(), hint);
+      ASSERT_GE(i, 0);
+      EXPECT_NEAR(d2, best, 1e-6) << "hint " << hint;
+    }
+  }
 }
 
 TEST(PointIndex, SeedGridKeepsNearestExactAndSeedsNearTheCell) {
@@ -257,6 +275,37 @@ TEST(Align, IcpOnAPartialNoisyViewConverges) {
   const double radius = m.radius_m;
   EXPECT_GT(size.estimate_m, 0.6 * radius) << name;
   EXPECT_LT(size.estimate_m, 1.05 * radius) << name;
+}
+
+// The pipeline aligns a neighbour's second bracketing scale by ICP from the first scale's pose
+// (PlanOptions::reuse_alignment), an approximation. With the scan at 0.8 and 1.25 times the
+// model's size (no pose fits exactly) the refined fit is within 25% of a full alignment's
+// (measured 1.04-1.18 times), and ICP never ends worse than its start. The rotations are printed:
+// on the YCB mug the full alignment turns the mis-sized scan 2.30 / 3.14 rad from the truth and
+// the refined pose 1.19 / 0.18 rad; on the generated mesh 0.005 / 0.008 against 0.07 / 0.12.
+TEST(Align, RefineFromTheNeighbouringScalesPoseFitsNearlyAsTheFullAlignment) {
+  EmbreeDevice device;
+  const PartialView view = MakePartialView(device);
+  const AlignResult at1 = Align(view.src, view.m);
+  ASSERT_LT(AddSError(view.m, at1.transform, view.truth), 0.05 * view.diameter) << view.name;
+  auto turn_from_truth = [&](const Eigen::Isometry3d& t) {
+    return Eigen::AngleAxisd(t.linear() * view.truth.linear().transpose()).angle();
+  };
+  for (const double s : {0.8, 1.25}) {
+    const AlignSource scaled = ScaledSource(view.src, 1 / s);
+    Eigen::Isometry3d start = at1.transform;
+    start.translation() += start.linear() * (view.src.centroid - view.src.centroid / s);
+    const AlignResult refined = Refine(scaled, view.m, start);
+    const AlignResult full = Align(scaled, view.m);
+    std::cout << view.name << " at " << s << ": turn from the truth refined "
+              << turn_from_truth(refined.transform) << " rad (cost " << refined.icp.robust_cost_m
+              << " m), aligned in full " << turn_from_truth(full.transform) << " rad (cost "
+              << full.icp.robust_cost_m << " m)\n";
+    EXPECT_LT(refined.icp.robust_cost_m, 1.25 * full.icp.robust_cost_m) << view.name << " " << s;
+    AlignOptions none;
+    none.icp.max_iterations = 0;
+    EXPECT_LE(refined.icp.robust_cost_m, Refine(scaled, view.m, start, none).icp.robust_cost_m);
+  }
 }
 
 TEST(Align, SymmetryRestartRecoversAHalfTurnedStart) {

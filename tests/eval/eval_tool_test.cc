@@ -139,7 +139,7 @@ TEST_F(EvalTool, HelpAndArgumentErrors) {
   EXPECT_EQ(RunTool(base + " --mode capset --variants frob", dir, &err), 2);
   EXPECT_NE(err.find("unknown token 'frob'"), std::string::npos);
   EXPECT_EQ(RunTool(base + " --mode capset --variants stop2", dir, &err), 2);
-  EXPECT_EQ(RunTool(base + " --mode capset --variants median5", dir, &err), 2);  // scan only
+  EXPECT_EQ(RunTool(base + " --mode capset --variants smooth1", dir, &err), 2);  // scan only
   EXPECT_NE(err.find("--mode scan"), std::string::npos);
   EXPECT_EQ(RunTool(base + " --mode scan --variants vbag1", dir, &err), 2);
   EXPECT_NE(err.find("need verifyK"), std::string::npos) << err;

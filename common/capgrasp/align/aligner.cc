@@ -4,11 +4,13 @@
 #include <algorithm>
 #include <chrono>
 #include <cmath>
+#include <functional>
 #include <numbers>
 #include <opencv2/imgproc.hpp>
 #include <sstream>
 
 #include "capgrasp/util/error.h"
+#include "capgrasp/util/thread_pool.h"
 #include "capgrasp/views/depth_render.h"
 #include "capgrasp/views/viewpoints.h"
 
@@ -626,12 +628,20 @@ std::vector<std::pair<int, Eigen::Isometry3d>> StartHypotheses(
 StartChoice SelectStart(const AlignSource& source,
                         const AlignModel& model,
                         std::span<const Eigen::Isometry3d> starts,
-                        const AlignOptions& options) {
+                        const AlignOptions& options,
+                        ThreadPool* pool) {
   options.Validate();
   if (starts.empty()) ThrowInvalid("alignment: no start poses to select from");
   std::vector<std::pair<int, Eigen::Isometry3d>> hypotheses =
       StartHypotheses(source, model, starts, options);
   const bool robust = options.select_score == AlignOptions::SelectScore::kRobustCost;
+  // body(i) for every i, on the pool when there is one; each i writes only its own slot.
+  auto for_each = [&](std::size_t n, const std::function<void(std::size_t)>& body) {
+    if (pool && n > 1)
+      pool->ParallelFor(n, body);
+    else
+      for (std::size_t i = 0; i < n; ++i) body(i);
+  };
   auto score = [&](const IcpResult& r) { return robust ? r.robust_cost_m : r.trimmed_mean_m; };
   // Screen cheaply and keep the best `keep` (stable: ties keep the given order).
   auto screen = [&](std::size_t points, int iterations, int keep) {
@@ -640,12 +650,12 @@ StartChoice SelectStart(const AlignSource& source,
     IcpOptions o = options.icp;
     o.max_iterations = iterations;
     if (model.index.has_seed_grid()) o.correspondence = Correspondence::kSeedGrid;
-    std::vector<std::pair<double, std::size_t>> scored;
-    for (std::size_t h = 0; h < hypotheses.size(); ++h) {
+    std::vector<std::pair<double, std::size_t>> scored(hypotheses.size());
+    for_each(hypotheses.size(), [&](std::size_t h) {
       const IcpResult r = Icp(few, model, hypotheses[h].second, o);
       hypotheses[h].second = r.transform;
-      scored.push_back({score(r), h});
-    }
+      scored[h] = {score(r), h};
+    });
     std::stable_sort(
         scored.begin(), scored.end(), [](auto& a, auto& b) { return a.first < b.first; });
     std::vector<std::pair<int, Eigen::Isometry3d>> kept;
@@ -658,11 +668,13 @@ StartChoice SelectStart(const AlignSource& source,
   const OrientedPoints few = Subsample(source.icp_points, options.select_points);
   IcpOptions quick = options.icp;
   quick.max_iterations = options.select_iterations;
-  StartChoice best;
-  for (const auto& [i, t] : hypotheses) {
-    const IcpResult r = Icp(few, model, t, quick);
-    if (score(r) < best.score_m) best = {i, r.transform, score(r)};
-  }
+  std::vector<IcpResult> refined(hypotheses.size());
+  for_each(hypotheses.size(),
+           [&](std::size_t h) { refined[h] = Icp(few, model, hypotheses[h].second, quick); });
+  StartChoice best;  // the first of the smallest scores, as one at a time
+  for (std::size_t h = 0; h < hypotheses.size(); ++h)
+    if (score(refined[h]) < best.score_m)
+      best = {hypotheses[h].first, refined[h].transform, score(refined[h])};
   // Every score infinite or NaN: no points to fit (select/screen points 0) or NaN points.
   if (best.start < 0)
     ThrowInvalid(
@@ -672,7 +684,10 @@ StartChoice SelectStart(const AlignSource& source,
   return best;
 }
 
-AlignResult Align(const AlignSource& source, const AlignModel& model, const AlignOptions& options) {
+AlignResult Align(const AlignSource& source,
+                  const AlignModel& model,
+                  const AlignOptions& options,
+                  ThreadPool* pool) {
   options.Validate();
   AlignResult out;
   const auto t0 = Clock::now();
@@ -690,7 +705,7 @@ AlignResult Align(const AlignSource& source, const AlignModel& model, const Alig
     }
     if (options.principal_axes_starts)
       for (const Eigen::Isometry3d& t : PrincipalAxesStarts(source, model)) starts.push_back(t);
-    const StartChoice choice = SelectStart(source, model, starts, options);
+    const StartChoice choice = SelectStart(source, model, starts, options, pool);
     start = choice.pose;
     select_guard = options.select_score == AlignOptions::SelectScore::kRobustCost;
     if (choice.start < static_cast<int>(candidates.size())) {
@@ -719,6 +734,28 @@ AlignResult Align(const AlignSource& source, const AlignModel& model, const Alig
     out.transform = out.icp.transform;
     out.icp_seconds = Seconds(t1, Clock::now());
   }
+  return out;
+}
+
+AlignResult Refine(const AlignSource& source,
+                   const AlignModel& model,
+                   const Eigen::Isometry3d& start,
+                   const AlignOptions& options) {
+  options.Validate();
+  const auto t0 = Clock::now();
+  AlignResult out;
+  out.rough = out.transform = out.best.transform = start;
+  out.icp = Icp(source.icp_points, model, start, options.icp);
+  // As Align's select path: keep the start when ICP slid off it.
+  if (options.select_score == AlignOptions::SelectScore::kRobustCost) {
+    IcpOptions none = options.icp;
+    none.max_iterations = 0;
+    if (const IcpResult at_start = Icp(source.icp_points, model, start, none);
+        at_start.robust_cost_m < out.icp.robust_cost_m)
+      out.icp = at_start;
+  }
+  out.transform = out.icp.transform;
+  out.icp_seconds = Seconds(t0, Clock::now());
   return out;
 }
 

@@ -49,6 +49,10 @@
 #include "capgrasp/views/camera.h"
 #include "capgrasp/views/embree_scene.h"
 
+namespace capgrasp {
+class ThreadPool;
+}
+
 namespace capgrasp::align {
 
 struct ModelPrepOptions {
@@ -284,15 +288,26 @@ struct StartChoice {
   Eigen::Isometry3d pose = Eigen::Isometry3d::Identity();    // after the select ICP
   double score_m = std::numeric_limits<double>::infinity();  // its select_score
 };
+// With a pool, the hypotheses' ICPs run on it; the choice is the same with any pool or none.
 StartChoice SelectStart(const AlignSource& source,
                         const AlignModel& model,
                         std::span<const Eigen::Isometry3d> starts,
-                        const AlignOptions& options);
+                        const AlignOptions& options,
+                        ThreadPool* pool = nullptr);
 
-// Rough + fine.
+// Rough + fine; the start selection on `pool` when given (the same result with any pool).
 AlignResult Align(const AlignSource& source,
                   const AlignModel& model,
-                  const AlignOptions& options = {});
+                  const AlignOptions& options = {},
+                  ThreadPool* pool = nullptr);
+
+// The fine stage alone from `start` (source -> model), with Align's guard (the start kept when
+// ICP ends at a higher robust cost): a pose known near, e.g. the same scan's alignment to the
+// model at a neighbouring scale.
+AlignResult Refine(const AlignSource& source,
+                   const AlignModel& model,
+                   const Eigen::Isometry3d& start,
+                   const AlignOptions& options = {});
 
 // Baselines. Principal axes: the source's and the model's principal axes matched in order, the
 // 4 proper sign flips each refined by ICP, the best by trimmed distance kept; centroid: the

@@ -295,13 +295,12 @@ PlanResult QueryGrasps(const GraspRelease& release,
     for (std::size_t i : BracketingInstances(models[m]->instances, result.size_m))
       chosen.push_back({m, i});
   result.neighbours.resize(chosen.size());
-  ForEach(pool, chosen.size(), [&](std::size_t c) {
-    CheckDeadline(options, "an alignment");
+  std::vector<align::AlignResult> aligned(chosen.size());
+  auto report = [&](std::size_t c) {
     const PreparedModel& pm = *models[chosen[c].model];
     const PreparedInstance& inst = pm.instances[chosen[c].instance];
     const double s = inst.info.scale;
-    const align::AlignResult a =
-        align::Align(align::ScaledSource(source, 1.0 / s), pm.align, options.align);
+    const align::AlignResult& a = aligned[c];
     Neighbour& n = result.neighbours[c];
     n.model_id = pm.info->model_id;
     n.name = pm.info->name;
@@ -314,7 +313,57 @@ PlanResult QueryGrasps(const GraspRelease& release,
     n.instance_from_world.translation() = s * a.transform.translation();
     n.residual_m = s * a.icp.robust_cost_m;
     n.inlier_fraction = a.icp.inlier_fraction;
+  };
+  auto scale_of = [&](std::size_t c) {
+    return models[chosen[c].model]->instances[chosen[c].instance].info.scale;
+  };
+  // Per model, the instance whose radius is nearest the scan's size is aligned in full; with
+  // reuse_alignment the other bracketing instance starts from that pose (the scan scaled to it
+  // about its centroid) and is refined by ICP alone.
+  std::vector<std::size_t> full, refined, primary_of(chosen.size());
+  for (std::size_t c = 0; c < chosen.size(); ++c) {
+    const bool first = c == 0 || chosen[c - 1].model != chosen[c].model;
+    const bool second_of_pair = !first;
+    if (!options.reuse_alignment ||
+        (first && (c + 1 == chosen.size() || chosen[c + 1].model != chosen[c].model))) {
+      full.push_back(c);
+      primary_of[c] = c;
+      continue;
+    }
+    if (second_of_pair) continue;
+    const std::size_t other = c + 1;
+    auto misfit = [&](std::size_t k) {
+      const double r = models[chosen[k].model]->instances[chosen[k].instance].info.sphere_radius_m;
+      return std::abs(std::log(r / std::max(result.size_m, 1e-12)));
+    };
+    const std::size_t p = misfit(other) < misfit(c) ? other : c;
+    const std::size_t q = p == c ? other : c;
+    full.push_back(p);
+    refined.push_back(q);
+    primary_of[p] = p;
+    primary_of[q] = p;
+  }
+  ForEach(pool, full.size(), [&](std::size_t k) {
+    CheckDeadline(options, "an alignment");
+    const std::size_t c = full[k];
+    aligned[c] = align::Align(align::ScaledSource(source, 1.0 / scale_of(c)),
+                              models[chosen[c].model]->align,
+                              options.align,
+                              pool);
   });
+  ForEach(pool, refined.size(), [&](std::size_t k) {
+    CheckDeadline(options, "an alignment");
+    const std::size_t c = refined[k], p = primary_of[c];
+    // x / s_p -> T x / s_p; at the new scale the centroid keeps its place in the model.
+    const double sp = scale_of(p), sc = scale_of(c);
+    Eigen::Isometry3d start = aligned[p].transform;
+    start.translation() += start.linear() * (source.centroid / sp - source.centroid / sc);
+    aligned[c] = align::Refine(align::ScaledSource(source, 1.0 / sc),
+                               models[chosen[c].model]->align,
+                               start,
+                               options.align);
+  });
+  for (std::size_t c = 0; c < chosen.size(); ++c) report(c);
   result.times.align_ms = MsSince(t);
 
   // 6. Grasps into the world frame.
