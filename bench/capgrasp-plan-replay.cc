@@ -7,7 +7,7 @@
 // the latency target is measured over HTTP (capgrasp-load).
 //   capgrasp-plan-replay --db RELEASE [--scans N] [--repeat R] [--plan-threads T]
 //                        [--crosstest stored|live] [--k N] [--single-view] [--answers FILE]
-//                        [--full-alignments]
+//                        [--reuse-alignment]
 #include <algorithm>
 #include <chrono>
 #include <fstream>
@@ -40,14 +40,14 @@ double Percentile(std::vector<double> v, double p) {
 constexpr const char* kUsage =
     R"(usage: capgrasp-plan-replay --db RELEASE [--scans N] [--repeat R] [--plan-threads T]
                             [--crosstest stored|live] [--k N] [--single-view] [--answers FILE]
-                            [--full-alignments]
+                            [--reuse-alignment]
 
 Runs the load benchmark's scans (those capgrasp-load posts) through the server's request path
 in process (parse, plan::QueryGrasps on a pool of T threads, answer), every model prepared
 first, R passes over N scans (defaults 20, 1, 2), and prints the per-stage mean times and
 latency percentiles as JSON. --answers FILE: each scan's answer of the first pass without its
-times, one JSON line per scan. --full-alignments: both bracketing instances of a neighbour
-aligned in full (PlanOptions::reuse_alignment false).
+times, one JSON line per scan. --reuse-alignment: a neighbour's second bracketing instance
+refined from the first's pose (PlanOptions::reuse_alignment).
 Exit status: 0, 1 for an error, 2 for a usage error.
 )";
 
@@ -63,7 +63,7 @@ int main(int argc, char** argv) {
     const capgrasp::CliArgs args = capgrasp::ParseCliArgs(
         std::vector<std::string>(argv + 1, argv + argc),
         {"--db", "--scans", "--repeat", "--plan-threads", "--crosstest", "--k", "--answers"},
-        {"--single-view", "--full-alignments"});
+        {"--single-view", "--reuse-alignment"});
     const std::string db = args.Required("--db");
     const int num_scans =
         args.Has("--scans") ? capgrasp::IntArg(*args.Get("--scans"), "--scans", 1, 10000) : 20;
@@ -105,7 +105,7 @@ int main(int argc, char** argv) {
         for (std::size_t p = 0; p < scan.pngs.size(); ++p)
           parts["depth" + std::to_string(p)] = {"image/png", scan.pngs[p]};
         capgrasp::serve::PlanRequest r = capgrasp::serve::ParseMultipartRequest(parts, limits);
-        if (args.Has("--full-alignments")) r.options.reuse_alignment = false;
+        if (args.Has("--reuse-alignment")) r.options.reuse_alignment = true;
         const capgrasp::plan::PlanResult result = capgrasp::plan::QueryGrasps(
             release, cache, r.images, r.options, pool.size() > 1 ? &pool : nullptr);
         Json answer = capgrasp::serve::PlanResultJson(result, release, r.frame_id);
@@ -125,7 +125,7 @@ int main(int argc, char** argv) {
                 {"runs", runs},
                 {"plan_threads", threads},
                 {"crosstest", crosstest},
-                {"full_alignments", args.Has("--full-alignments")},
+                {"reuse_alignment", args.Has("--reuse-alignment")},
                 {"p50_ms", Percentile(latencies, 0.50)},
                 {"p90_ms", Percentile(latencies, 0.90)},
                 {"p99_ms", Percentile(latencies, 0.99)},

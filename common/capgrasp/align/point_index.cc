@@ -144,18 +144,14 @@ int PointIndex::Seed(const Eigen::Vector3d& query, double* distance2) const {
 }
 
 int PointIndex::NearestFrom(const Eigen::Vector3f& q, int best_i, float best) const {
-  // Explicit stack of (node, lower bound on the squared distance to its cell, the query's offset
-  // from that cell along each axis): a far child's bound replaces its axis's offset by the
-  // split's (Arya and Mount's incremental distance), so whole subtrees beside the query's cell
-  // are pruned, not only those beyond one split.
+  // Explicit stack of (node, lower bound on the squared distance to its region along one axis).
   struct Item {
     int node;
     float bound;
-    float offset[3];
   };
   Item stack[128];
   int top = 0;
-  stack[top++] = {0, 0.f, {0.f, 0.f, 0.f}};
+  stack[top++] = {0, 0.f};
   while (top > 0) {
     const Item it = stack[--top];
     if (it.bound >= best) continue;
@@ -170,14 +166,8 @@ int PointIndex::NearestFrom(const Eigen::Vector3f& q, int best_i, float best) co
     const float diff = q[n.axis] - n.split;
     const int near = diff < 0 ? n.left : n.right;
     const int far = diff < 0 ? n.right : n.left;
-    Item f = it;
-    f.node = far;
-    f.bound = it.bound - it.offset[n.axis] * it.offset[n.axis] + diff * diff;
-    f.offset[n.axis] = diff;
-    stack[top++] = f;
-    Item c = it;
-    c.node = near;
-    stack[top++] = c;
+    stack[top++] = {far, diff * diff};
+    stack[top++] = {near, 0.f};
   }
   return best_i;
 }

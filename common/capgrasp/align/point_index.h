@@ -6,8 +6,7 @@
 // regular grid over the points' box (grown by a margin) the point nearest its centre. A query
 // starts from the seed of its cell (clamped into the grid) as the bound to beat, so the search
 // stays exact but prunes nearly the whole tree at once; a caller's hint (the previous match)
-// tightens that bound further, and the traversal bounds each cell by its full distance to the
-// query. ICP spends most of its time here.
+// tightens that bound further. ICP spends most of its time here.
 // Immutable after construction: concurrent queries from any number of threads are safe. Ties
 // between equidistant points go to either.
 #pragma once

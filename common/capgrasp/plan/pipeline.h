@@ -12,8 +12,8 @@
 //     bounding radii bracket it (the two smallest or largest when outside the range).
 //  5. The scan aligned to each instance (align/aligner.h; the scan is scaled by 1 / scale and
 //     aligned to the model at scale 1, so the instance's pose is rigid: x_inst = R x + s t):
-//     per neighbour the instance nearest the scan's size in full, the other from that pose by
-//     ICP alone (reuse_alignment; both in full without it).
+//     each in full, or with reuse_alignment the other of a neighbour's two from the pose of the
+//     one nearest the scan's size by ICP alone.
 //  6. Every stored grasp of every chosen instance carried into the scan's (world) frame.
 //  7. Cross-testing among the chosen neighbours (grasp-quality.md): each grasp from a neighbour
 //     run by the static analysis (at the carried pose, or after approach-to-contact as the
@@ -103,10 +103,11 @@ struct PlanOptions {
   // When set, the pipeline stops between stages once it is past (DeadlineError).
   std::optional<std::chrono::steady_clock::time_point> deadline;
   align::AlignOptions align;
-  // Of a neighbour's two bracketing instances, only the one nearest the scan's size is aligned
-  // in full; the other is refined by ICP from that pose (docs/api.md, the load benchmark:
-  // what it saves and costs). false: both in full.
-  bool reuse_alignment = true;
+  // Of a neighbour's two bracketing instances, only the one nearest the scan's size aligned in
+  // full, the other refined by ICP from that pose: about a third of the alignment's CPU saved,
+  // but the server's end-to-end test closed 15 of 40 grasps on the left-out can with it against
+  // 18 of 40 without (docs/api.md, the load benchmark), so it is not the default.
+  bool reuse_alignment = false;
   // Geometric verification of the search's top verify->top_k (step 3); none (the default): the
   // bag's order (the paper's). It wins retrieval (docs/results.md) but the server's end-to-end
   // grasp test closed 13 of 39 grasps with it against 17 of 40 without, so it stays an option
