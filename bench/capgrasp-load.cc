@@ -29,13 +29,6 @@ namespace {
 using Json = nlohmann::json;
 using Clock = std::chrono::steady_clock;
 
-double Percentile(std::vector<double> v, double p) {
-  if (v.empty()) return 0;
-  std::sort(v.begin(), v.end());
-  const std::size_t i = std::min(v.size() - 1, static_cast<std::size_t>(p * (v.size() - 1) + 0.5));
-  return v[i];
-}
-
 }  // namespace
 
 constexpr const char* kUsage =
@@ -154,10 +147,10 @@ int main(int argc, char** argv) {
                 {"requests", latencies.size() + errors},
                 {"errors", errors},
                 {"throughput_per_s", latencies.size() / seconds},
-                {"p50_ms", Percentile(latencies, 0.50)},
-                {"p90_ms", Percentile(latencies, 0.90)},
-                {"p99_ms", Percentile(latencies, 0.99)},
-                {"max_ms", Percentile(latencies, 1.0)},
+                {"p50_ms", capgrasp::bench::LatencyPercentile(latencies, 0.50)},
+                {"p90_ms", capgrasp::bench::LatencyPercentile(latencies, 0.90)},
+                {"p99_ms", capgrasp::bench::LatencyPercentile(latencies, 0.99)},
+                {"max_ms", capgrasp::bench::LatencyPercentile(latencies, 1.0)},
                 {"crosstest", crosstest},
                 {"frames", args.Has("--single-view") ? 1 : 5}};
     Json stages = Json::object();

@@ -30,13 +30,6 @@ namespace {
 using Json = nlohmann::json;
 using Clock = std::chrono::steady_clock;
 
-double Percentile(std::vector<double> v, double p) {
-  if (v.empty()) return 0;
-  std::sort(v.begin(), v.end());
-  const std::size_t i = std::min(v.size() - 1, static_cast<std::size_t>(p * (v.size() - 1) + 0.5));
-  return v[i];
-}
-
 constexpr const char* kUsage =
     R"(usage: capgrasp-plan-replay --db RELEASE [--scans N] [--repeat R] [--plan-threads T]
                             [--crosstest stored|live] [--k N] [--single-view] [--answers FILE]
@@ -126,10 +119,10 @@ int main(int argc, char** argv) {
                 {"plan_threads", threads},
                 {"crosstest", crosstest},
                 {"reuse_alignment", args.Has("--reuse-alignment")},
-                {"p50_ms", Percentile(latencies, 0.50)},
-                {"p90_ms", Percentile(latencies, 0.90)},
-                {"p99_ms", Percentile(latencies, 0.99)},
-                {"max_ms", Percentile(latencies, 1.0)}};
+                {"p50_ms", capgrasp::bench::LatencyPercentile(latencies, 0.50)},
+                {"p90_ms", capgrasp::bench::LatencyPercentile(latencies, 0.90)},
+                {"p99_ms", capgrasp::bench::LatencyPercentile(latencies, 0.99)},
+                {"max_ms", capgrasp::bench::LatencyPercentile(latencies, 1.0)}};
     Json stages = Json::object();
     for (const auto& [stage, sum] : stage_sums) stages[stage] = sum / std::max(1, runs);
     out["mean_stage_ms"] = stages;

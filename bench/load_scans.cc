@@ -1,5 +1,6 @@
 #include "load_scans.h"
 
+#include <algorithm>
 #include <opencv2/imgcodecs.hpp>
 #include <random>
 
@@ -60,6 +61,13 @@ std::vector<LoadScan> RenderLoadScans(store::ReleaseStore& release, int count, b
     scans.push_back(std::move(scan));
   }
   return scans;
+}
+
+double LatencyPercentile(std::vector<double> v, double p) {
+  if (v.empty()) return 0;
+  std::sort(v.begin(), v.end());
+  const std::size_t i = std::min(v.size() - 1, static_cast<std::size_t>(p * (v.size() - 1) + 0.5));
+  return v[i];
 }
 
 }  // namespace capgrasp::bench

@@ -30,4 +30,7 @@ LoadScan RenderLoadScan(const Mesh& mesh,
 // Scans 0 .. count-1 of the release.
 std::vector<LoadScan> RenderLoadScans(store::ReleaseStore& release, int count, bool single_view);
 
+// The p-quantile (nearest rank) of latencies; 0 for none.
+double LatencyPercentile(std::vector<double> v, double p);
+
 }  // namespace capgrasp::bench

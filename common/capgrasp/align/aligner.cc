@@ -684,6 +684,29 @@ StartChoice SelectStart(const AlignSource& source,
   return best;
 }
 
+namespace {
+
+// The final ICP from `start`; with `guard`, the start kept when it scores better: ICP can slide
+// off a good start on a few points (measured: a PSB ship's single view of 104 points, 0.02 ->
+// 0.17 diameters).
+IcpResult FineStage(const AlignSource& source,
+                    const AlignModel& model,
+                    const Eigen::Isometry3d& start,
+                    const IcpOptions& icp,
+                    bool guard) {
+  IcpResult r = Icp(source.icp_points, model, start, icp);
+  if (guard) {
+    IcpOptions none = icp;
+    none.max_iterations = 0;
+    if (IcpResult at_start = Icp(source.icp_points, model, start, none);
+        at_start.robust_cost_m < r.robust_cost_m)
+      r = at_start;
+  }
+  return r;
+}
+
+}  // namespace
+
 AlignResult Align(const AlignSource& source,
                   const AlignModel& model,
                   const AlignOptions& options,
@@ -721,16 +744,7 @@ AlignResult Align(const AlignSource& source,
   const auto t1 = Clock::now();
   out.rough_seconds = Seconds(t0, t1);
   if (options.run_icp) {
-    out.icp = Icp(source.icp_points, model, start, options.icp);
-    // ICP can slide off a good start on a few points (measured: a PSB ship's single view of
-    // 104 points, 0.02 -> 0.17 diameters): keep the selected start when it scores better.
-    if (select_guard) {
-      IcpOptions none = options.icp;
-      none.max_iterations = 0;
-      if (const IcpResult at_start = Icp(source.icp_points, model, start, none);
-          at_start.robust_cost_m < out.icp.robust_cost_m)
-        out.icp = at_start;
-    }
+    out.icp = FineStage(source, model, start, options.icp, select_guard);
     out.transform = out.icp.transform;
     out.icp_seconds = Seconds(t1, Clock::now());
   }
@@ -745,15 +759,11 @@ AlignResult Refine(const AlignSource& source,
   const auto t0 = Clock::now();
   AlignResult out;
   out.rough = out.transform = out.best.transform = start;
-  out.icp = Icp(source.icp_points, model, start, options.icp);
-  // As Align's select path: keep the start when ICP slid off it.
-  if (options.select_score == AlignOptions::SelectScore::kRobustCost) {
-    IcpOptions none = options.icp;
-    none.max_iterations = 0;
-    if (const IcpResult at_start = Icp(source.icp_points, model, start, none);
-        at_start.robust_cost_m < out.icp.robust_cost_m)
-      out.icp = at_start;
-  }
+  out.icp = FineStage(source,
+                      model,
+                      start,
+                      options.icp,
+                      options.select_score == AlignOptions::SelectScore::kRobustCost);
   out.transform = out.icp.transform;
   out.icp_seconds = Seconds(t0, Clock::now());
   return out;
