@@ -24,6 +24,8 @@ PointIndex::PointIndex(std::span<const Eigen::Vector3d> points) {
   std::iota(ids_.begin(), ids_.end(), 0);
   nodes_.reserve(2 * points.size() / kLeafSize + 2);
   Build(0, static_cast<int>(points.size()));
+  tree_of_.resize(ids_.size());
+  for (std::size_t t = 0; t < ids_.size(); ++t) tree_of_[ids_[t]] = static_cast<int>(t);
 }
 
 int PointIndex::Build(int begin, int end) {
@@ -172,10 +174,15 @@ int PointIndex::NearestFrom(const Eigen::Vector3f& q, int best_i, float best) co
 
 int PointIndex::Nearest(const Eigen::Vector3d& query,
                         double* distance2,
-                        double max_distance2) const {
+                        double max_distance2,
+                        int hint) const {
   const Eigen::Vector3f q = query.cast<float>();
   float best = static_cast<float>(std::min(max_distance2, 3.0e38));
   int best_i = -1;
+  if (hint >= 0 && hint < static_cast<int>(tree_of_.size())) {
+    const int h = tree_of_[hint];
+    if (const float d = (points_[h] - q).squaredNorm(); d < best) best = d, best_i = h;
+  }
   if (!seeds_.empty()) {
     const int seed = SeedOf(q);
     if (const float d = (points_[seed] - q).squaredNorm(); d < best) best = d, best_i = seed;

@@ -8,6 +8,7 @@
 
 #include "capgrasp/align/measures.h"
 #include "capgrasp/grasp/collision.h"
+#include "capgrasp/plan/point_grid.h"
 #include "capgrasp/util/error.h"
 
 namespace capgrasp::plan {
@@ -147,39 +148,57 @@ void PlanOptions::Validate() const {
   }
 }
 
+namespace {
+
+// ScanPointsInsideHand with the points already on a grid: each link's primitive is tested
+// against the points near its bounds only, a point counted once however many links hold it.
+int PointsInsideHand(const HandModel& hand,
+                     const Eigen::Isometry3d& palm_world,
+                     const Eigen::VectorXd& joint_values,
+                     std::span<const Eigen::Vector3d> points,
+                     const PointGrid& grid,
+                     double depth_m) {
+  const std::vector<Eigen::Isometry3d> links = hand.LinkPosesFromJoints(joint_values);
+  std::vector<char> counted(points.size(), 0);
+  int inside = 0;
+  for (std::size_t l = 0; l < hand.links().size(); ++l)
+    for (const CollisionShape& shape : hand.links()[l].collision) {
+      if (shape.kind == CollisionShape::Kind::kMesh) continue;
+      const Primitive prim = Primitive::FromShape(shape, palm_world * links[l] * shape.pose);
+      const Eigen::AlignedBox3d box = prim.Bounds();
+      grid.ForEachNear(box, [&](int j) {
+        if (counted[j] || !box.contains(points[j]) || !(DepthInside(prim, points[j]) > depth_m))
+          return;
+        counted[j] = 1;
+        ++inside;
+      });
+    }
+  return inside;
+}
+
+constexpr int kGridCells = 32;
+
+}  // namespace
+
 int ScanPointsInsideHand(const HandModel& hand,
                          const Eigen::Isometry3d& palm_world,
                          const Eigen::VectorXd& joint_values,
                          std::span<const Eigen::Vector3d> points,
                          double depth_m) {
-  const std::vector<Eigen::Isometry3d> links = hand.LinkPosesFromJoints(joint_values);
-  std::vector<Primitive> prims;
-  std::vector<Eigen::AlignedBox3d> boxes;
-  for (std::size_t l = 0; l < hand.links().size(); ++l)
-    for (const CollisionShape& shape : hand.links()[l].collision) {
-      if (shape.kind == CollisionShape::Kind::kMesh) continue;
-      prims.push_back(Primitive::FromShape(shape, palm_world * links[l] * shape.pose));
-      boxes.push_back(prims.back().Bounds());
-    }
-  int inside = 0;
-  for (const Eigen::Vector3d& p : points)
-    for (std::size_t i = 0; i < prims.size(); ++i)
-      if (boxes[i].contains(p) && DepthInside(prims[i], p) > depth_m) {
-        ++inside;
-        break;
-      }
-  return inside;
+  return PointsInsideHand(
+      hand, palm_world, joint_values, points, PointGrid(points, kGridCells), depth_m);
 }
 
 void CheckAgainstScan(const HandModel& hand,
                       std::span<const Eigen::Vector3d> scan_points,
                       const PlanOptions& options,
                       RankedGrasp& g) {
-  g.scan_points_inside =
-      std::max(ScanPointsInsideHand(
-                   hand, g.palm_world, g.pregrasp_joints, scan_points, options.scan_penetration_m),
-               ScanPointsInsideHand(
-                   hand, g.palm_world, g.final_joints, scan_points, options.scan_penetration_m));
+  const PointGrid grid(scan_points, kGridCells);
+  g.scan_points_inside = std::max(
+      PointsInsideHand(
+          hand, g.palm_world, g.pregrasp_joints, scan_points, grid, options.scan_penetration_m),
+      PointsInsideHand(
+          hand, g.palm_world, g.final_joints, scan_points, grid, options.scan_penetration_m));
   g.collides_with_scan = g.scan_points_inside >= options.scan_penetration_points;
 }
 
@@ -211,8 +230,7 @@ PlanResult QueryGrasps(const GraspRelease& release,
   // 2. Query cap.
   t = Clock::now();
   const ScanFrames scan = PrepareScanFrames(frames);  // masks and points once, for all below
-  const QueryCap q =
-      BuildQueryCap(scan, release.quantiser(), release.query_options(), &cache.device());
+  const QueryCap q = BuildQueryCap(scan, release.quantiser(), release.query_options(), pool);
   result.centroid_world = q.centroid;
   result.center_direction = q.center_direction;
   result.omega_sr = q.omega_sr;
@@ -287,13 +305,12 @@ PlanResult QueryGrasps(const GraspRelease& release,
     for (std::size_t i : BracketingInstances(models[m]->instances, result.size_m))
       chosen.push_back({m, i});
   result.neighbours.resize(chosen.size());
-  ForEach(pool, chosen.size(), [&](std::size_t c) {
-    CheckDeadline(options, "an alignment");
+  std::vector<align::AlignResult> aligned(chosen.size());
+  auto report = [&](std::size_t c) {
     const PreparedModel& pm = *models[chosen[c].model];
     const PreparedInstance& inst = pm.instances[chosen[c].instance];
     const double s = inst.info.scale;
-    const align::AlignResult a =
-        align::Align(align::ScaledSource(source, 1.0 / s), pm.align, options.align);
+    const align::AlignResult& a = aligned[c];
     Neighbour& n = result.neighbours[c];
     n.model_id = pm.info->model_id;
     n.name = pm.info->name;
@@ -306,7 +323,57 @@ PlanResult QueryGrasps(const GraspRelease& release,
     n.instance_from_world.translation() = s * a.transform.translation();
     n.residual_m = s * a.icp.robust_cost_m;
     n.inlier_fraction = a.icp.inlier_fraction;
+  };
+  auto scale_of = [&](std::size_t c) {
+    return models[chosen[c].model]->instances[chosen[c].instance].info.scale;
+  };
+  // Per model, the instance whose radius is nearest the scan's size is aligned in full; with
+  // reuse_alignment the other bracketing instance starts from that pose (the scan scaled to it
+  // about its centroid) and is refined by ICP alone.
+  std::vector<std::size_t> full, refined, primary_of(chosen.size());
+  for (std::size_t c = 0; c < chosen.size(); ++c) {
+    const bool first = c == 0 || chosen[c - 1].model != chosen[c].model;
+    const bool second_of_pair = !first;
+    if (!options.reuse_alignment ||
+        (first && (c + 1 == chosen.size() || chosen[c + 1].model != chosen[c].model))) {
+      full.push_back(c);
+      primary_of[c] = c;
+      continue;
+    }
+    if (second_of_pair) continue;
+    const std::size_t other = c + 1;
+    auto misfit = [&](std::size_t k) {
+      const double r = models[chosen[k].model]->instances[chosen[k].instance].info.sphere_radius_m;
+      return std::abs(std::log(r / std::max(result.size_m, 1e-12)));
+    };
+    const std::size_t p = misfit(other) < misfit(c) ? other : c;
+    const std::size_t q = p == c ? other : c;
+    full.push_back(p);
+    refined.push_back(q);
+    primary_of[p] = p;
+    primary_of[q] = p;
+  }
+  ForEach(pool, full.size(), [&](std::size_t k) {
+    CheckDeadline(options, "an alignment");
+    const std::size_t c = full[k];
+    aligned[c] = align::Align(align::ScaledSource(source, 1.0 / scale_of(c)),
+                              models[chosen[c].model]->align,
+                              options.align,
+                              pool);
   });
+  ForEach(pool, refined.size(), [&](std::size_t k) {
+    CheckDeadline(options, "an alignment");
+    const std::size_t c = refined[k], p = primary_of[c];
+    // x / s_p -> T x / s_p; at the new scale the centroid keeps its place in the model.
+    const double sp = scale_of(p), sc = scale_of(c);
+    Eigen::Isometry3d start = aligned[p].transform;
+    start.translation() += start.linear() * (source.centroid / sp - source.centroid / sc);
+    aligned[c] = align::Refine(align::ScaledSource(source, 1.0 / sc),
+                               models[chosen[c].model]->align,
+                               start,
+                               options.align);
+  });
+  for (std::size_t c = 0; c < chosen.size(); ++c) report(c);
   result.times.align_ms = MsSince(t);
 
   // 6. Grasps into the world frame.

@@ -11,7 +11,9 @@
 //  4. The scan's size (align/measures.h) picks, per neighbour, the two instances whose
 //     bounding radii bracket it (the two smallest or largest when outside the range).
 //  5. The scan aligned to each instance (align/aligner.h; the scan is scaled by 1 / scale and
-//     aligned to the model at scale 1, so the instance's pose is rigid: x_inst = R x + s t).
+//     aligned to the model at scale 1, so the instance's pose is rigid: x_inst = R x + s t):
+//     each in full, or with reuse_alignment the other of a neighbour's two from the pose of the
+//     one nearest the scan's size by ICP alone.
 //  6. Every stored grasp of every chosen instance carried into the scan's (world) frame.
 //  7. Cross-testing among the chosen neighbours (grasp-quality.md): each grasp from a neighbour
 //     run by the static analysis (at the carried pose, or after approach-to-contact as the
@@ -115,6 +117,11 @@ struct PlanOptions {
   // When set, the pipeline stops between stages once it is past (DeadlineError).
   std::optional<std::chrono::steady_clock::time_point> deadline;
   align::AlignOptions align;
+  // Of a neighbour's two bracketing instances, only the one nearest the scan's size aligned in
+  // full, the other refined by ICP from that pose: about a third of the alignment's CPU saved,
+  // but the server's end-to-end test closed 15 of 40 grasps on the left-out can with it against
+  // 18 of 40 without (docs/api.md, the load benchmark), so it is not the default.
+  bool reuse_alignment = false;
   // Geometric verification of the search's top verify->top_k (step 3), on by default: it wins
   // retrieval and the grasp experiment (docs/results.md); none: the bag's order (the paper's).
   // Not applied to the caller's neighbour_ids.
