@@ -451,7 +451,8 @@ void WriteOutputs(Json& out, const fs::path& json_path, const fs::path& plot_pat
                   records,
                   fs::path(out["release"].get<std::string>()).stem().string(),
                   out["models"].get<std::size_t>(),
-                  out["view_sets"].get<int>());
+                  out["view_sets"].get<int>(),
+                  out.value("main_variant", std::string("cross-test")));
 }
 
 // The true objects: the first `max_models` models at their instance of `scale`.

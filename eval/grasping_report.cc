@@ -128,7 +128,8 @@ int RunGraspingReport(const std::vector<std::string>& argv) {
                     runs[i].records,
                     runs[i].label,
                     runs[i].json.value("models", std::size_t{0}),
-                    runs[i].json.value("view_sets", 0));
+                    runs[i].json.value("view_sets", 0),
+                    runs[i].json.value("main_variant", std::string("cross-test")));
   }
   for (std::size_t i = 0; i < plots.size(); ++i)
     md << "![" << runs[i].label << ": grasped within the first n candidates](" << plots[i]

@@ -36,8 +36,8 @@ GraspingRecord RecordFromJson(const nlohmann::json& j);
 // candidates, 90% within the first 4 for both; NaN where the paper gives no figure.
 double PaperFigure3(const std::string& analysis, int n);
 
-// Static and dynamic curves of `variant` (default: the main one) with error bars, and the
-// paper's published points.
+// Static and dynamic curves of `variant` (the run's main one; "cross-test" in runs from before
+// the fit ranking) with error bars, and the paper's published points.
 void WriteFigure3Png(const std::filesystem::path& path,
                      const std::vector<GraspingRecord>& records,
                      const std::string& release_label,
