@@ -198,13 +198,18 @@ std::vector<int> Choose(const VariantSpec& spec,
     std::stable_sort(idx.begin(), idx.end(), [&](int a, int b) {
       return plan.grasps[a].own_epsilon > plan.grasps[b].own_epsilon;
     });
-  if (spec.order == Order::kCrossTest)  // the paper's ranking (plan::Ranking::kCrossTest)
+  if (spec.order == Order::kCrossTest) {  // the paper's ranking
+    auto key = [&](int i) {
+      const plan::RankedGrasp& g = plan.grasps[i];
+      return plan::RankKey{g.crosstest_closed,
+                           g.crosstest_tested,
+                           plan.neighbours[g.neighbour].inlier_fraction,
+                           g.mean_epsilon};
+    };
     std::stable_sort(idx.begin(), idx.end(), [&](int a, int b) {
-      const plan::RankedGrasp &ga = plan.grasps[a], &gb = plan.grasps[b];
-      if (ga.crosstest_closed != gb.crosstest_closed)
-        return ga.crosstest_closed > gb.crosstest_closed;
-      return ga.mean_epsilon > gb.mean_epsilon;
+      return plan::RanksBefore(plan::Ranking::kCrossTest, key(a), key(b));
     });
+  }
   if (spec.order == Order::kRandom) {
     std::mt19937_64 rng(MixSeed(seed ^ 0x52414E44ULL));
     std::shuffle(idx.begin(), idx.end(), rng);

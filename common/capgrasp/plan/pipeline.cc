@@ -114,6 +114,18 @@ std::string_view RankingName(Ranking ranking) {
   return ranking == Ranking::kCrossTestFit ? "crosstest_fit" : "crosstest";
 }
 
+bool RanksBefore(Ranking ranking, const RankKey& a, const RankKey& b) {
+  if (ranking == Ranking::kCrossTestFit) {
+    // The cross-test share, smoothed so no grasp scores zero, times the neighbour's fit.
+    const double sa = (a.closed + 1.0) / (a.tested + 2.0) * a.inlier_share;
+    const double sb = (b.closed + 1.0) / (b.tested + 2.0) * b.inlier_share;
+    if (sa != sb) return sa > sb;
+  } else if (a.closed != b.closed) {
+    return a.closed > b.closed;
+  }
+  return a.mean_epsilon > b.mean_epsilon;
+}
+
 void PlanOptions::Validate() const {
   auto bad = [](const std::string& field, const std::string& what) {
     ThrowInvalid("plan options: " + field + " " + what);
@@ -472,22 +484,14 @@ PlanResult QueryGrasps(const GraspRelease& release,
       }
     });
   }
-  auto fit_score = [&](const Candidate& c) {
-    return (c.closed + 1.0) / (c.tested + 2.0) * result.neighbours[c.neighbour].inlier_fraction;
+  auto key = [&](const Candidate& c) {
+    return RankKey{
+        c.closed, c.tested, result.neighbours[c.neighbour].inlier_fraction, c.MeanEpsilon()};
   };
-  if (options.ranking == Ranking::kCrossTestFit)
-    std::stable_sort(
-        candidates.begin(), candidates.end(), [&](const Candidate& a, const Candidate& b) {
-          const double sa = fit_score(a), sb = fit_score(b);
-          if (sa != sb) return sa > sb;
-          return a.MeanEpsilon() > b.MeanEpsilon();
-        });
-  else
-    std::stable_sort(
-        candidates.begin(), candidates.end(), [](const Candidate& a, const Candidate& b) {
-          if (a.closed != b.closed) return a.closed > b.closed;
-          return a.MeanEpsilon() > b.MeanEpsilon();
-        });
+  std::stable_sort(
+      candidates.begin(), candidates.end(), [&](const Candidate& a, const Candidate& b) {
+        return RanksBefore(options.ranking, key(a), key(b));
+      });
   result.times.crosstest_ms = MsSince(t);
 
   // 8. The top N, checked against the scan points.

@@ -84,6 +84,14 @@ std::string_view ScanCheckName(ScanCheck check);  // "drop", "flag", "skip"
 // the grasp experiment, docs/results/grasping.md); kCrossTest: the closed count (the paper's).
 enum class Ranking { kCrossTestFit = 0, kCrossTest = 1 };
 std::string_view RankingName(Ranking ranking);  // "crosstest_fit", "crosstest"
+// What a grasp is ranked by: its cross-test counts, its neighbour's inlier share (the alignment
+// to the scan), the mean epsilon of its closed results including its own.
+struct RankKey {
+  int closed = 0, tested = 0;
+  double inlier_share = 0, mean_epsilon = 0;
+};
+// Whether `a` ranks before `b` under `ranking` (a strict weak order: for std::stable_sort).
+bool RanksBefore(Ranking ranking, const RankKey& a, const RankKey& b);
 
 struct PlanOptions {
   int k = 3;       // nearest models, in [1, 64]
