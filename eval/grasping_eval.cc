@@ -54,10 +54,10 @@ random pose: 6 view sets (--view-sets, 1..6), each centred on a face direction o
 oriented bounding box, rendered as a sensor sees it (a camera at the centre and a ring on the
 boundary of an Omega = pi cap: 640 x 480, fx = fy = 525 px, 0.5 to 1.0 m away, noise on). Each
 scan goes through the query pipeline (plan/pipeline.h, as POST /v1/grasp-plans) with the model
-left out of the search: 3 nearest models, each at the 2 scales bracketing the scan's size,
-aligned, grasps carried into the scan's frame, ranked by the pipeline's default (the release's
-stored cross-test share times the source neighbour's fit to the scan, hedged across neighbour
-models: plan/ranking.h), those whose hand would hold seen scan points dropped. The first --candidates (default 5) are
+left out of the search, with the pipeline's defaults: 3 nearest models, each at the 2 scales bracketing the scan's size, aligned, grasps carried into
+the scan's frame, ranked by the release's stored cross-test share times the source neighbour's
+fit to the scan (plan/ranking.h), those whose hand would hold seen scan points moved behind
+the clear ones. The first --candidates (default 5) are
 tested on the model's true geometry, in the object's frame: static (approach-to-contact from
 3 cm back, as the release's cross-tests, then the static analysis: success is force closure),
 dynamic (the same approach, then the ODE test from there: success is force closure or weak
@@ -65,14 +65,17 @@ closure, the object held), static-direct (the static test at the returned grasp 
 approach: what a robot gets that moves there and closes; the pose is seated on the scan) and
 static-carried (the same at the carried pose, not seated: the paper's static test).
 
-Ablations on the same scans (--ablations, comma-separated; default all): fit (cross-test x fit
-without the hedge across neighbour models, plan/ranking.h), crosstest (the
-paper's ranking: the stored cross-tests' closed count, ties by mean epsilon), own-epsilon (the
-candidates ordered by their stored grasp's own epsilon), random (a seeded random order), k1 and
-k5 (1 or 5 nearest models), live (cross-tests simulated among the chosen neighbours for this
-query, by approach-to-contact), exact (neighbours from the model's own stored database cap at Omega = pi around the
-lattice view nearest the scan's centre, searched by eq. 1: what retrieval from the scan
-costs), omega0 and omega-pi3 (scans of one camera, and of pi/3); none for none. Static and
+Ablations on the same scans (--ablations, comma-separated; default all), each one change to
+the pipeline's defaults (the main variant): hedged (cross-test x fit hedged across neighbour
+models, plan/ranking.h), fit (cross-test x fit), crosstest (the paper's ranking: the stored
+cross-tests' closed count, ties by mean epsilon), own-epsilon (the candidates ordered by their
+stored grasp's own epsilon), random (a seeded random order), extend (k = 3 extended to 5 models
+when the first 3 fit the scan poorly, plan/pipeline.h extend_k; off by default), drop (the grasps the scan check passes
+over lost instead of demoted behind the clear ones), k1 and k5 (1 or 5 nearest models, never
+extended), live (cross-tests simulated among the chosen neighbours for this query, by
+approach-to-contact), exact (neighbours from the model's own stored database cap at Omega = pi
+around the lattice view nearest the scan's centre, searched by eq. 1: what retrieval from the
+scan costs), omega0 and omega-pi3 (scans of one camera, and of pi/3); none for none. Static and
 static-direct analysis for every variant; dynamic for the main one (--dynamic main), every one
 (all) or none; --dynamic-time-step: its ODE step (default the paper's 2.5 ms). The costly
 ablations (k5, live, exact, omega0, omega-pi3: pipeline runs of their own) run on the first
@@ -104,10 +107,12 @@ double Since(Clock::time_point t) {
 enum Run { kMain = 0, kLive, kExact, kOmega0, kOmegaPi3, kNumRuns };
 constexpr const char* kRunNames[kNumRuns] = {"main", "live", "exact", "omega0", "omega-pi3"};
 
-// A variant: the run it draws from, the nearest models it keeps and how it orders them.
-// kPipeline: the pipeline's own (default) ranking; kCrossTest: the paper's closed count;
-// kCrossTestFit: cross-test x fit without the hedge across neighbours.
-enum class Order { kPipeline, kCrossTest, kCrossTestFit, kOwnEpsilon, kRandom };
+// A variant: the run it draws from, the nearest models it keeps and how it orders them; each
+// ablation changes one thing of the pipeline's defaults (plan::PlanOptions{}), which the main
+// variant follows. kPipeline: the pipeline's default ranking; kHedged, kCrossTestFit,
+// kCrossTest (the paper's closed count): plan/ranking.h.
+enum class Order { kPipeline, kHedged, kCrossTestFit, kCrossTest, kOwnEpsilon, kRandom };
+enum class Toggle { kDefault, kOff, kOn };
 struct VariantSpec {
   std::string name;
   std::string ablation;  // the --ablations token that enables it ("" for the main variant)
@@ -115,16 +120,47 @@ struct VariantSpec {
   int k;
   Order order;
   bool costly;  // a pipeline run of its own (or k = 5): only on the first --ablation-view-sets
+  // k extended to PlanOptions::extend_k when the first k models fit poorly (PlanOptions).
+  Toggle extend = Toggle::kDefault;
+  // The grasps the scan check passes over taken after every clear one (ScanCheck::kDemote) or
+  // lost (kDrop).
+  Toggle demote = Toggle::kDefault;
 };
+const plan::PlanOptions& Defaults() {
+  static const plan::PlanOptions o;
+  return o;
+}
+bool Extends(const VariantSpec& v) {
+  return v.extend == Toggle::kOn || (v.extend == Toggle::kDefault && Defaults().extend_k > v.k);
+}
+bool Demotes(const VariantSpec& v) {
+  return v.demote == Toggle::kOn ||
+         (v.demote == Toggle::kDefault && Defaults().scan_check == plan::ScanCheck::kDemote);
+}
+// The main variant's name: the pipeline's defaults in words.
+std::string DefaultName() {
+  const plan::PlanOptions& o = Defaults();
+  std::string name = o.ranking == plan::Ranking::kHedged         ? "hedged cross-test x fit"
+                     : o.ranking == plan::Ranking::kCrossTestFit ? "cross-test x fit"
+                                                                 : "cross-test";
+  if (o.extend_k > o.k)
+    name += ", k " + std::to_string(o.k) + " -> " + std::to_string(o.extend_k) + " on a poor fit";
+  if (o.scan_check == plan::ScanCheck::kDemote) name += ", demoting";
+  return name + " (default)";
+}
 const std::vector<VariantSpec>& Variants() {
+  using T = Toggle;
   static const std::vector<VariantSpec> v = {
-      {"hedged cross-test x fit", "", kMain, 3, Order::kPipeline, false},
+      {DefaultName(), "", kMain, 3, Order::kPipeline, false},
+      {"hedged cross-test x fit", "hedged", kMain, 3, Order::kHedged, false},
       {"cross-test x fit", "fit", kMain, 3, Order::kCrossTestFit, false},
       {"cross-test", "crosstest", kMain, 3, Order::kCrossTest, false},
       {"own-epsilon", "own-epsilon", kMain, 3, Order::kOwnEpsilon, false},
       {"random", "random", kMain, 3, Order::kRandom, false},
-      {"cross-test k=1", "k1", kMain, 1, Order::kPipeline, false},
-      {"cross-test k=5", "k5", kMain, 5, Order::kPipeline, true},
+      {"k=3 extended to 5 on a poor fit", "extend", kMain, 3, Order::kPipeline, false, T::kOn},
+      {"scan check drops", "drop", kMain, 3, Order::kPipeline, false, T::kDefault, T::kOff},
+      {"k=1", "k1", kMain, 1, Order::kPipeline, false, T::kOff},
+      {"k=5", "k5", kMain, 5, Order::kPipeline, true, T::kOff},
       {"live cross-test", "live", kLive, 3, Order::kPipeline, true},
       {"exact database cap", "exact", kExact, 3, Order::kPipeline, true},
       {"Omega 0", "omega0", kOmega0, 3, Order::kPipeline, true},
@@ -191,7 +227,15 @@ std::vector<int> Choose(const VariantSpec& spec,
   for (const plan::Neighbour& n : plan.neighbours)
     if (std::find(models.begin(), models.end(), n.model_id) == models.end())
       models.push_back(n.model_id);
-  if (static_cast<int>(models.size()) > spec.k) models.resize(spec.k);
+  int k = spec.k;
+  if (Extends(spec) && static_cast<int>(models.size()) > k) {
+    double best = 0;
+    for (const plan::Neighbour& n : plan.neighbours)
+      if (std::find(models.begin(), models.begin() + k, n.model_id) != models.begin() + k)
+        best = std::max(best, n.inlier_fraction);
+    if (best < Defaults().extend_below_inlier) k = ExtendTo();
+  }
+  if (static_cast<int>(models.size()) > k) models.resize(k);
   std::vector<int> idx;
   for (std::size_t i = 0; i < plan.grasps.size(); ++i) {
     const std::int64_t id = plan.neighbours[plan.grasps[i].neighbour].model_id;
@@ -209,9 +253,15 @@ std::vector<int> Choose(const VariantSpec& spec,
                          plan.neighbours[g.neighbour].inlier_fraction,
                          g.mean_epsilon};
   };
-  if (spec.order == Order::kCrossTest || spec.order == Order::kCrossTestFit) {
+  Order order = spec.order;
+  if (order == Order::kPipeline)
+    order = options.ranking == plan::Ranking::kHedged         ? Order::kHedged
+            : options.ranking == plan::Ranking::kCrossTestFit ? Order::kCrossTestFit
+                                                              : Order::kCrossTest;
+  const bool demote = Demotes(spec);
+  if (order == Order::kCrossTest || order == Order::kCrossTestFit) {
     const plan::Ranking r =
-        spec.order == Order::kCrossTest ? plan::Ranking::kCrossTest : plan::Ranking::kCrossTestFit;
+        order == Order::kCrossTest ? plan::Ranking::kCrossTest : plan::Ranking::kCrossTestFit;
     std::stable_sort(
         idx.begin(), idx.end(), [&](int a, int b) { return plan::RanksBefore(r, key(a), key(b)); });
   }
@@ -228,19 +278,37 @@ std::vector<int> Choose(const VariantSpec& spec,
     return run.scan_state[i] == 0;
   };
   std::vector<int> out;
-  if (spec.order == Order::kPipeline && options.ranking == plan::Ranking::kHedged) {
+  if (order == Order::kHedged) {
     // The hedge's order depends on which grasps the check drops, as in the pipeline's step 8.
     std::vector<plan::HedgeItem> items;
     for (int i : idx) items.push_back({key(i), plan.neighbours[plan.grasps[i].neighbour].model_id});
-    for (std::size_t j : plan::HedgedOrder(
-             items, static_cast<std::size_t>(count), [&](std::size_t j) { return clear(idx[j]); }))
+    std::vector<std::size_t> dropped;
+    for (std::size_t j :
+         plan::HedgedOrder(items, static_cast<std::size_t>(count), [&](std::size_t j) {
+           if (clear(idx[j])) return true;
+           dropped.push_back(j);
+           return false;
+         }))
       out.push_back(idx[j]);
+    if (demote && static_cast<int>(out.size()) < count) {
+      // Every clear grasp was taken: the dropped ones follow, hedged among themselves.
+      std::vector<plan::HedgeItem> rest;
+      for (std::size_t j : dropped) rest.push_back(items[j]);
+      for (std::size_t j : plan::HedgedOrder(rest, static_cast<std::size_t>(count) - out.size()))
+        out.push_back(idx[dropped[j]]);
+    }
     return out;
   }
+  std::vector<int> dropped;
   for (int i : idx) {
     if (static_cast<int>(out.size()) >= count) break;
-    if (clear(i)) out.push_back(i);
+    if (clear(i))
+      out.push_back(i);
+    else
+      dropped.push_back(i);
   }
+  for (int i : dropped)
+    if (demote && static_cast<int>(out.size()) < count) out.push_back(i);
   return out;
 }
 
@@ -340,6 +408,7 @@ Json RunJson(const RunResult& r) {
   j["size_m"] = p.size_m;
   j["omega"] = std::string(SolidAngleName(p.omega));
   j["candidates"] = p.candidates;
+  j["neighbours_extended"] = p.neighbours_extended;
   j["crosstest"] = std::string(plan::CrossTestSourceName(p.crosstest));
   j["plan_ms"] = p.times.total_ms;
   j["align_ms"] = p.times.align_ms;
@@ -646,16 +715,9 @@ int RunGrasping(const std::vector<std::string>& argv) {
   std::string dynamic_mode = args.Get("--dynamic").value_or("main");
   if (dynamic_mode != "main" && dynamic_mode != "all" && dynamic_mode != "none")
     throw UsageError{"--dynamic: expected main, all or none, got '" + dynamic_mode + "'"};
-  std::vector<std::string> ablations = {"fit",
-                                        "crosstest",
-                                        "own-epsilon",
-                                        "random",
-                                        "k1",
-                                        "k5",
-                                        "live",
-                                        "exact",
-                                        "omega0",
-                                        "omega-pi3"};
+  std::vector<std::string> ablations;  // default: every variant's
+  for (const VariantSpec& v : Variants())
+    if (!v.ablation.empty()) ablations.push_back(v.ablation);
   if (auto list = args.Get("--ablations")) {
     const std::vector<std::string> known = ablations;
     std::string names;
@@ -675,7 +737,12 @@ int RunGrasping(const std::vector<std::string>& argv) {
   std::array<bool, kNumRuns> run_wanted{};
   for (const VariantSpec& v : Variants())
     if (enabled(v)) run_wanted[v.run] = true;
-  const bool run_k5 = std::find(ablations.begin(), ablations.end(), "k5") != ablations.end();
+  bool run_k5 = false, run_extend = false;  // the main run with 5 neighbours, or extended
+  for (const VariantSpec& v : Variants())
+    if (enabled(v)) {
+      run_k5 |= v.k == 5;
+      run_extend |= v.run == kMain && Extends(v);
+    }
 
   if (!fs::exists(db_path)) throw UsageError{"--db: no such file: " + db_path.string()};
   const auto t_start = Clock::now();
@@ -743,6 +810,9 @@ int RunGrasping(const std::vector<std::string>& argv) {
         plan::PlanOptions o = base;
         SolidAngle omega = SolidAngle::kPi;
         o.k = r == kMain && run_k5 && q.view_set < ablation_sets ? 5 : 3;
+        // The extend ablation draws on the main run's extension (the first 3 models' alignments
+        // are the same either way).
+        if (r == kMain && run_extend) o.extend_k = std::max(o.extend_k, ExtendTo());
         if (r == kLive) {
           o.crosstest = plan::CrossTestSource::kLive;
           o.live_approach = true;  // as the stored cross-tests and the tests on the truth

@@ -65,7 +65,9 @@ TEST_F(GraspingTool, OwnModelKeptIsFoundAndGraspedLeftOutNeverAppears) {
     for (const Json& n : q["runs"]["exact"]["neighbours"]) self |= n["model_id"] == q["model_id"];
     EXPECT_TRUE(self) << q["name"];
   }
-  const Json* kept_static = Record(kept, "hedged cross-test x fit", "static");
+  const std::string main_variant = kept["main_variant"].get<std::string>();
+  EXPECT_NE(main_variant.find("(default)"), std::string::npos) << main_variant;
+  const Json* kept_static = Record(kept, main_variant, "static");
   ASSERT_NE(kept_static, nullptr);
   // Its own grasps, carried by the alignment onto the same geometry, close on it.
   EXPECT_GE((*kept_static)["within_first"][4].get<double>(), 0.75) << kept_static->dump();
@@ -81,13 +83,18 @@ TEST_F(GraspingTool, OwnModelKeptIsFoundAndGraspedLeftOutNeverAppears) {
   for (const Json& q : out["queries"])
     for (const char* run : {"main", "exact"}) {
       ASSERT_TRUE(q["runs"].contains(run)) << q["name"] << " " << run;
-      EXPECT_EQ(q["runs"][run]["neighbours"].size(), 6u)
-          << q["name"] << " " << run;  // 3 x 2 scales
+      // 3 x 2 scales; 5 x 2 when none of the 3 fitted (never with the exact cap's neighbours)
+      const bool extended = q["runs"][run]["neighbours_extended"].get<bool>();
+      EXPECT_EQ(q["runs"][run]["neighbours"].size(), extended ? 10u : 6u)
+          << q["name"] << " " << run;
+      if (std::string(run) == "exact") {
+        EXPECT_FALSE(extended) << q["name"];
+      }
       for (const Json& n : q["runs"][run]["neighbours"])
         EXPECT_NE(n["model_id"], q["model_id"]) << q["name"] << " found itself in " << run;
     }
   for (const char* analysis : {"static", "dynamic", "static-direct"}) {
-    const Json* r = Record(out, "hedged cross-test x fit", analysis);
+    const Json* r = Record(out, main_variant, analysis);
     ASSERT_NE(r, nullptr) << analysis;
     EXPECT_EQ((*r)["queries"].get<int>(), 8) << analysis;
     double last = 0;

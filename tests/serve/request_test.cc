@@ -66,8 +66,10 @@ TEST(Request, ValidJsonRequest) {
   EXPECT_EQ(r.frame_id, "base_link");
   EXPECT_EQ(r.options.crosstest, plan::CrossTestSource::kLive);
   ASSERT_TRUE(r.options.workspace.has_value());
-  // Cross-test x fit hedged across neighbours unless the request asks for another ranking.
-  EXPECT_EQ(r.options.ranking, plan::Ranking::kHedged);
+  // Cross-test x fit unless the request asks for another ranking.
+  EXPECT_EQ(r.options.ranking, plan::Ranking::kCrossTestFit);
+  j["ranking"] = "hedged";
+  EXPECT_EQ(ParseJsonRequest(j.dump(), {}).options.ranking, plan::Ranking::kHedged);
   j["ranking"] = "crosstest";
   EXPECT_EQ(ParseJsonRequest(j.dump(), {}).options.ranking, plan::Ranking::kCrossTest);
   j["ranking"] = "crosstest_fit";
@@ -75,6 +77,20 @@ TEST(Request, ValidJsonRequest) {
   j["ranking"] = "best";
   EXPECT_THROW(ParseJsonRequest(j.dump(), {}), RequestError);
   j.erase("ranking");
+  // Grasps the scan check passes over demoted, and no extension of k on a poor fit, unless the
+  // request says otherwise.
+  EXPECT_EQ(r.options.scan_check, plan::ScanCheck::kDemote);
+  EXPECT_EQ(r.options.extend_k, 0);
+  j["scan_check"] = "drop";
+  j["extend_k"] = 5;
+  j["extend_below_inlier"] = 0.4;
+  const PlanRequest asked = ParseJsonRequest(j.dump(), {});
+  EXPECT_EQ(asked.options.scan_check, plan::ScanCheck::kDrop);
+  EXPECT_EQ(asked.options.extend_k, 5);
+  EXPECT_DOUBLE_EQ(asked.options.extend_below_inlier, 0.4);
+  j.erase("scan_check");
+  j.erase("extend_k");
+  j.erase("extend_below_inlier");
   // Geometric verification unless the request turns it off.
   ASSERT_TRUE(r.options.verify.has_value());
   EXPECT_EQ(r.options.verify->top_k, 20);
@@ -222,6 +238,15 @@ TEST(Request, EachKindOfBadInputNamesItsField) {
   j = Valid();
   j["ranking"] = "best";
   expect(j, P::kUnprocessable, "ranking");
+  j.erase("ranking");
+  j["extend_k"] = 65;
+  expect(j, P::kUnprocessable, "extend_k");
+  j.erase("extend_k");
+  j["extend_below_inlier"] = 1.5;
+  expect(j, P::kUnprocessable, "extend_below_inlier");
+  j.erase("extend_below_inlier");
+  j["scan_check"] = "ignore";
+  expect(j, P::kUnprocessable, "scan_check");
   j = Valid();
   j["ranking"] = 1;
   expect(j, P::kMalformed, "ranking");

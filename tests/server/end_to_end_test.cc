@@ -133,14 +133,16 @@ TEST_F(EndToEnd, LeftOutCanGetsCanNeighboursAndGraspsThatCloseOnIt) {
 
 // The default ranking reads the release's stored cross-tests (each grasp on its own model's
 // nearest neighbours, approach-to-contact) instead of simulating them per query: every answered
-// grasp carries its stored closed count and mean epsilon, in the hedged order of those keys
-// (plan/ranking.h); `"ranking": "crosstest_fit"` orders best first by the cross-test share
-// times its neighbour's inlier share, `"ranking": "crosstest"` by the closed count.
+// grasp carries its stored closed count and mean epsilon, best first by the cross-test share
+// times its neighbour's inlier share (plan/ranking.h); `"ranking": "hedged"` in the hedged
+// order of those keys, `"ranking": "crosstest"` by the closed count. (The scan check drops, so
+// no demoted grasp follows the ranked ones.)
 TEST_F(EndToEnd, DefaultRankingUsesTheStoredCrossTests) {
   const store::GraspDatabase release = store::GraspDatabase::Load(*db_);
   ASSERT_GT(release.crosstest_count(), 0);
   ServerProcess server(*db_);
   Scan scan = RenderScan(Posed(LeftOutCan(), ObjectPose()), Eigen::Vector3d(1, 0.2, 0.3));
+  scan.request["scan_check"] = "drop";
   auto plan = [&](const char* ranking) {
     if (ranking) scan.request["ranking"] = ranking;
     auto res = server.Client().Post("/v1/grasp-plans", ServerProcess::Auth(), Items(scan));
@@ -156,22 +158,8 @@ TEST_F(EndToEnd, DefaultRankingUsesTheStoredCrossTests) {
   };
   // The answer is a prefix of the hedge over every candidate, so the hedge over the answered
   // grasps alone takes them in the answer's order.
-  const Json hedged = plan(nullptr);
-  EXPECT_EQ(hedged["crosstest"], "stored") << hedged.value("crosstest_note", "");
-  ASSERT_FALSE(hedged["grasps"].empty());
-  std::vector<plan::HedgeItem> items;
-  for (const Json& g : hedged["grasps"]) {
-    const Json& source = g["source"];
-    items.push_back({plan::RankKey{g["crosstest"]["closed"].get<int>(),
-                                   g["crosstest"]["tested"].get<int>(),
-                                   inlier_share(hedged, source),
-                                   g["crosstest"]["mean_epsilon"].get<double>()},
-                     source["model_id"].get<std::int64_t>()});
-  }
-  std::vector<std::size_t> in_order(items.size());
-  for (std::size_t i = 0; i < in_order.size(); ++i) in_order[i] = i;
-  EXPECT_EQ(plan::HedgedOrder(items, items.size()), in_order);
-  const Json a = plan("crosstest_fit");
+  const Json a = plan(nullptr);
+  EXPECT_EQ(a["crosstest"], "stored") << a.value("crosstest_note", "");
   ASSERT_FALSE(a["grasps"].empty());
   double previous_score = 1e30;
   for (const Json& g : a["grasps"]) {
@@ -186,6 +174,20 @@ TEST_F(EndToEnd, DefaultRankingUsesTheStoredCrossTests) {
     EXPECT_LE(score, previous_score + 1e-12) << g.dump();
     previous_score = score;
   }
+  const Json hedged = plan("hedged");
+  ASSERT_FALSE(hedged["grasps"].empty());
+  std::vector<plan::HedgeItem> items;
+  for (const Json& g : hedged["grasps"]) {
+    const Json& source = g["source"];
+    items.push_back({plan::RankKey{g["crosstest"]["closed"].get<int>(),
+                                   g["crosstest"]["tested"].get<int>(),
+                                   inlier_share(hedged, source),
+                                   g["crosstest"]["mean_epsilon"].get<double>()},
+                     source["model_id"].get<std::int64_t>()});
+  }
+  std::vector<std::size_t> in_order(items.size());
+  for (std::size_t i = 0; i < in_order.size(); ++i) in_order[i] = i;
+  EXPECT_EQ(plan::HedgedOrder(items, items.size()), in_order);
   const Json paper = plan("crosstest");
   ASSERT_FALSE(paper["grasps"].empty());
   int previous_closed = 1 << 30;

@@ -25,6 +25,7 @@
 #include "capgrasp/geometry/mesh.h"
 #include "capgrasp/geometry/stats.h"
 #include "capgrasp/query/scan_cameras.h"
+#include "capgrasp/query/scan_cap.h"
 #include "capgrasp/serve/depth_sidecar.h"
 #include "capgrasp/views/camera.h"
 #include "capgrasp/views/embree_scene.h"
@@ -131,12 +132,13 @@ struct Scan {
   Json request;                   // images naming parts depth0, depth1, ...
 };
 
-inline Scan RenderScan(const Mesh& world_mesh,
-                       const Eigen::Vector3d& centre_direction,
-                       SolidAngle omega = SolidAngle::kPi,
-                       int width = 640,
-                       int height = 480,
-                       std::uint64_t seed = 7) {
+// The frames of such a scan (the ring of 5 at Omega = pi, one camera at 0), in-process.
+inline std::vector<DepthFrame> RenderFrames(const Mesh& world_mesh,
+                                            const Eigen::Vector3d& centre_direction,
+                                            SolidAngle omega = SolidAngle::kPi,
+                                            int width = 640,
+                                            int height = 480,
+                                            std::uint64_t seed = 7) {
   const EmbreeScene scene(world_mesh);
   const MeshStats stats = ComputeMeshStats(world_mesh);
   const Eigen::Vector3d target = stats.sphere_center;
@@ -147,21 +149,35 @@ inline Scan RenderScan(const Mesh& world_mesh,
                              .fy = f,
                              .cx = (width - 1) / 2.0,
                              .cy = (height - 1) / 2.0};
-  Scan scan;
-  scan.request = {{"k", 3}, {"top_n", 5}, {"frame_id", "world"}, {"images", Json::array()}};
   const std::vector<Eigen::Vector3d> dirs =
       omega == SolidAngle::k0 ? std::vector<Eigen::Vector3d>{centre_direction.normalized()}
                               : RingCameraDirections(centre_direction.normalized(), omega);
+  std::vector<DepthFrame> frames;
   for (std::size_t i = 0; i < dirs.size(); ++i) {
     const Eigen::Isometry3d pose = LookAt(target + 0.6 * dirs[i], target, Eigen::Vector3d::UnitZ());
     SensorNoise noise;
     noise.enabled = true;
     noise.seed = seed + i;
-    const cv::Mat depth = RenderSensorView(scene, in, pose, noise, 1);
+    frames.push_back({RenderSensorView(scene, in, pose, noise, 1), in, pose});
+  }
+  return frames;
+}
+
+inline Scan RenderScan(const Mesh& world_mesh,
+                       const Eigen::Vector3d& centre_direction,
+                       SolidAngle omega = SolidAngle::kPi,
+                       int width = 640,
+                       int height = 480,
+                       std::uint64_t seed = 7) {
+  Scan scan;
+  scan.request = {{"k", 3}, {"top_n", 5}, {"frame_id", "world"}, {"images", Json::array()}};
+  const std::vector<DepthFrame> frames =
+      RenderFrames(world_mesh, centre_direction, omega, width, height, seed);
+  for (std::size_t i = 0; i < frames.size(); ++i) {
     std::vector<unsigned char> bytes;
-    cv::imencode(".png", depth, bytes);
+    cv::imencode(".png", frames[i].depth_mm, bytes);
     scan.pngs.emplace_back(bytes.begin(), bytes.end());
-    Json image = serve::RequestImageJson(in, pose);
+    Json image = serve::RequestImageJson(frames[i].intrinsics, frames[i].camera_to_world);
     image["part"] = "depth" + std::to_string(i);
     scan.request["images"].push_back(image);
   }

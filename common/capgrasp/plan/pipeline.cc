@@ -108,7 +108,17 @@ std::string_view CrossTestSourceName(CrossTestSource source) {
   return source == CrossTestSource::kStored ? "stored" : "live";
 }
 std::string_view ScanCheckName(ScanCheck check) {
-  return check == ScanCheck::kDrop ? "drop" : check == ScanCheck::kFlag ? "flag" : "skip";
+  switch (check) {
+    case ScanCheck::kDrop:
+      return "drop";
+    case ScanCheck::kFlag:
+      return "flag";
+    case ScanCheck::kDemote:
+      return "demote";
+    case ScanCheck::kSkip:
+      break;
+  }
+  return "skip";
 }
 
 void PlanOptions::Validate() const {
@@ -117,6 +127,10 @@ void PlanOptions::Validate() const {
   };
   if (k < 1 || k > 64) bad("k", "= " + std::to_string(k) + ", expected 1..64");
   if (top_n < 1 || top_n > 1000) bad("top_n", "= " + std::to_string(top_n) + ", expected 1..1000");
+  if (extend_k < 0 || extend_k > 64)
+    bad("extend_k", "= " + std::to_string(extend_k) + ", expected 0..64");
+  if (!(extend_below_inlier >= 0 && extend_below_inlier <= 1))
+    bad("extend_below_inlier", "must be in [0, 1]");
   if (!(scan_penetration_m >= 0) || !std::isfinite(scan_penetration_m))
     bad("scan_penetration_m", "must be finite and >= 0");
   if (scan_penetration_points < 1) bad("scan_penetration_points", "must be >= 1");
@@ -244,7 +258,8 @@ PlanResult QueryGrasps(const GraspRelease& release,
     if (options.exclude_model_id)
       if (const ModelInfo* info = release.FindModel(*options.exclude_model_id))
         exclude = static_cast<int>(info - release.models().data());
-    const int wanted = options.verify ? std::max(options.k, options.verify->top_k) : options.k;
+    const int most = std::max(options.k, options.extend_k);
+    const int wanted = options.verify ? std::max(most, options.verify->top_k) : most;
     matches = release.Index(q.omega).Search(q.cap, wanted, exclude);
   } else {
     const std::vector<CapMatch> all = release.Index(q.omega).MatchAll(q.cap);
@@ -289,11 +304,15 @@ PlanResult QueryGrasps(const GraspRelease& release,
     models = std::move(reordered);
     result.times.verify_ms = MsSince(t);
   }
-  if (matches.size() > static_cast<std::size_t>(options.k)) {
-    matches.resize(static_cast<std::size_t>(options.k));
-    models.resize(static_cast<std::size_t>(options.k));
-    verify_poses.resize(static_cast<std::size_t>(options.k));
-  }
+  // The k models, and behind them those an extension may add (caller's neighbours: never).
+  const std::size_t first_k = std::min(matches.size(), static_cast<std::size_t>(options.k));
+  const std::size_t kept =
+      options.neighbour_ids.empty()
+          ? std::max(first_k, std::min(matches.size(), static_cast<std::size_t>(options.extend_k)))
+          : first_k;
+  matches.resize(kept);
+  models.resize(kept);
+  verify_poses.resize(kept);
   CheckDeadline(options, "the alignment");
 
   // 5. Alignment to the bracketing instances.
@@ -303,11 +322,7 @@ PlanResult QueryGrasps(const GraspRelease& release,
     std::size_t instance;  // into its instances
   };
   std::vector<Chosen> chosen;
-  for (std::size_t m = 0; m < models.size(); ++m)
-    for (std::size_t i : BracketingInstances(models[m]->instances, result.size_m))
-      chosen.push_back({m, i});
-  result.neighbours.resize(chosen.size());
-  std::vector<align::AlignResult> aligned(chosen.size());
+  std::vector<align::AlignResult> aligned;
   auto report = [&](std::size_t c) {
     const PreparedModel& pm = *models[chosen[c].model];
     const PreparedInstance& inst = pm.instances[chosen[c].instance];
@@ -330,60 +345,80 @@ PlanResult QueryGrasps(const GraspRelease& release,
   auto scale_of = [&](std::size_t c) {
     return models[chosen[c].model]->instances[chosen[c].instance].info.scale;
   };
-  // Per model, the instance whose radius is nearest the scan's size is aligned in full; with
+  // The models [model_begin, model_end) chosen at their bracketing instances and aligned. Per
+  // model, the instance whose radius is nearest the scan's size is aligned in full; with
   // reuse_alignment the other bracketing instance starts from that pose (the scan scaled to it
   // about its centroid) and is refined by ICP alone.
-  std::vector<std::size_t> full, refined, primary_of(chosen.size());
-  for (std::size_t c = 0; c < chosen.size(); ++c) {
-    const bool first = c == 0 || chosen[c - 1].model != chosen[c].model;
-    const bool second_of_pair = !first;
-    if (!options.reuse_alignment ||
-        (first && (c + 1 == chosen.size() || chosen[c + 1].model != chosen[c].model))) {
-      full.push_back(c);
-      primary_of[c] = c;
-      continue;
+  auto align_models = [&](std::size_t model_begin, std::size_t model_end) {
+    const std::size_t begin = chosen.size();
+    for (std::size_t m = model_begin; m < model_end; ++m)
+      for (std::size_t i : BracketingInstances(models[m]->instances, result.size_m))
+        chosen.push_back({m, i});
+    result.neighbours.resize(chosen.size());
+    aligned.resize(chosen.size());
+    std::vector<std::size_t> full, refined, primary_of(chosen.size());
+    for (std::size_t c = begin; c < chosen.size(); ++c) {
+      const bool first = c == begin || chosen[c - 1].model != chosen[c].model;
+      const bool second_of_pair = !first;
+      if (!options.reuse_alignment ||
+          (first && (c + 1 == chosen.size() || chosen[c + 1].model != chosen[c].model))) {
+        full.push_back(c);
+        primary_of[c] = c;
+        continue;
+      }
+      if (second_of_pair) continue;
+      const std::size_t other = c + 1;
+      auto misfit = [&](std::size_t k) {
+        const double r =
+            models[chosen[k].model]->instances[chosen[k].instance].info.sphere_radius_m;
+        return std::abs(std::log(r / std::max(result.size_m, 1e-12)));
+      };
+      const std::size_t p = misfit(other) < misfit(c) ? other : c;
+      const std::size_t q = p == c ? other : c;
+      full.push_back(p);
+      refined.push_back(q);
+      primary_of[p] = p;
+      primary_of[q] = p;
     }
-    if (second_of_pair) continue;
-    const std::size_t other = c + 1;
-    auto misfit = [&](std::size_t k) {
-      const double r = models[chosen[k].model]->instances[chosen[k].instance].info.sphere_radius_m;
-      return std::abs(std::log(r / std::max(result.size_m, 1e-12)));
-    };
-    const std::size_t p = misfit(other) < misfit(c) ? other : c;
-    const std::size_t q = p == c ? other : c;
-    full.push_back(p);
-    refined.push_back(q);
-    primary_of[p] = p;
-    primary_of[q] = p;
+    ForEach(pool, full.size(), [&](std::size_t k) {
+      CheckDeadline(options, "an alignment");
+      const std::size_t c = full[k];
+      const align::AlignSource scaled = align::ScaledSource(source, 1.0 / scale_of(c));
+      const align::AlignModel& model = models[chosen[c].model]->align;
+      const auto& seed = verify_poses[chosen[c].model];
+      if (options.align_seed == PlanOptions::AlignSeed::kRough || !seed) {
+        aligned[c] = align::Align(scaled, model, options.align, pool);
+        return;
+      }
+      const Eigen::Isometry3d start =
+          align::PoseAtScale(seed->first, source.centroid, seed->second, 1.0 / scale_of(c));
+      aligned[c] = options.align_seed == PlanOptions::AlignSeed::kVerifyRefine
+                       ? align::Refine(scaled, model, start, options.align)
+                       : align::AlignFromStarts(scaled, model, {&start, 1}, options.align, pool);
+    });
+    ForEach(pool, refined.size(), [&](std::size_t k) {
+      CheckDeadline(options, "an alignment");
+      const std::size_t c = refined[k], p = primary_of[c];
+      const double sc = scale_of(c);
+      const Eigen::Isometry3d start =
+          align::PoseAtScale(aligned[p].transform, source.centroid, 1.0 / scale_of(p), 1.0 / sc);
+      aligned[c] = align::Refine(align::ScaledSource(source, 1.0 / sc),
+                                 models[chosen[c].model]->align,
+                                 start,
+                                 options.align);
+    });
+    for (std::size_t c = begin; c < chosen.size(); ++c) report(c);
+  };
+  align_models(0, first_k);
+  if (kept > first_k) {
+    double best = 0;
+    for (const Neighbour& n : result.neighbours) best = std::max(best, n.inlier_fraction);
+    if (best < options.extend_below_inlier) {
+      CheckDeadline(options, "the extended alignment");
+      align_models(first_k, kept);
+      result.neighbours_extended = true;
+    }
   }
-  ForEach(pool, full.size(), [&](std::size_t k) {
-    CheckDeadline(options, "an alignment");
-    const std::size_t c = full[k];
-    const align::AlignSource scaled = align::ScaledSource(source, 1.0 / scale_of(c));
-    const align::AlignModel& model = models[chosen[c].model]->align;
-    const auto& seed = verify_poses[chosen[c].model];
-    if (options.align_seed == PlanOptions::AlignSeed::kRough || !seed) {
-      aligned[c] = align::Align(scaled, model, options.align, pool);
-      return;
-    }
-    const Eigen::Isometry3d start =
-        align::PoseAtScale(seed->first, source.centroid, seed->second, 1.0 / scale_of(c));
-    aligned[c] = options.align_seed == PlanOptions::AlignSeed::kVerifyRefine
-                     ? align::Refine(scaled, model, start, options.align)
-                     : align::AlignFromStarts(scaled, model, {&start, 1}, options.align, pool);
-  });
-  ForEach(pool, refined.size(), [&](std::size_t k) {
-    CheckDeadline(options, "an alignment");
-    const std::size_t c = refined[k], p = primary_of[c];
-    const double sc = scale_of(c);
-    const Eigen::Isometry3d start =
-        align::PoseAtScale(aligned[p].transform, source.centroid, 1.0 / scale_of(p), 1.0 / sc);
-    aligned[c] = align::Refine(align::ScaledSource(source, 1.0 / sc),
-                               models[chosen[c].model]->align,
-                               start,
-                               options.align);
-  });
-  for (std::size_t c = 0; c < chosen.size(); ++c) report(c);
   result.times.align_ms = MsSince(t);
 
   // 6. Grasps into the world frame.
@@ -530,6 +565,10 @@ PlanResult QueryGrasps(const GraspRelease& release,
   // as one at a time, with few checks past the last one kept.
   const std::size_t batch =
       std::max<std::size_t>(static_cast<std::size_t>(options.top_n), pool ? 2 * pool->size() : 1);
+  // Grasps whose hand would hold seen surface are passed over (kDrop: lost; kDemote: taken
+  // after every clear one); kFlag keeps them in place.
+  const bool passes_over =
+      options.scan_check == ScanCheck::kDrop || options.scan_check == ScanCheck::kDemote;
   if (options.ranking == Ranking::kHedged) {
     // The hedge's order depends on which grasps the check drops: the grasps it would take if
     // none were dropped are checked in parallel first, any others as they are reached.
@@ -541,19 +580,30 @@ PlanResult QueryGrasps(const GraspRelease& release,
     ForEach(pool, likely.size(), [&](std::size_t k) {
       checked[likely[k]] = ranked(candidates[likely[k]]);
     });
-    const std::vector<std::size_t> taken =
+    std::vector<std::size_t> passed_over;  // by the check, in the order reached
+    std::vector<std::size_t> taken =
         HedgedOrder(items, static_cast<std::size_t>(options.top_n), [&](std::size_t i) {
           if (!checked[i]) checked[i] = ranked(candidates[i]);
-          const bool drop =
-              checked[i]->collides_with_scan && options.scan_check == ScanCheck::kDrop;
-          if (drop) ++result.dropped_by_scan_check;
+          const bool drop = checked[i]->collides_with_scan && passes_over;
+          if (drop) {
+            ++result.dropped_by_scan_check;
+            passed_over.push_back(i);
+          }
           return !drop;
         });
+    const std::size_t top_n = static_cast<std::size_t>(options.top_n);
+    if (options.scan_check == ScanCheck::kDemote && taken.size() < top_n) {
+      // Every clear grasp was taken: the demoted ones follow, hedged among themselves.
+      std::vector<HedgeItem> rest;
+      for (std::size_t i : passed_over) rest.push_back(items[i]);
+      for (std::size_t j : HedgedOrder(rest, top_n - taken.size())) taken.push_back(passed_over[j]);
+    }
     for (std::size_t i : taken) {
       checked[i]->rank = static_cast<int>(result.grasps.size());
       result.grasps.push_back(std::move(*checked[i]));
     }
   } else {
+    std::vector<RankedGrasp> passed_over;
     for (std::size_t first = 0;
          first < candidates.size() && static_cast<int>(result.grasps.size()) < options.top_n;
          first += batch) {
@@ -562,13 +612,19 @@ PlanResult QueryGrasps(const GraspRelease& release,
       ForEach(pool, n, [&](std::size_t k) { checked[k] = ranked(candidates[first + k]); });
       for (RankedGrasp& r : checked) {
         if (static_cast<int>(result.grasps.size()) >= options.top_n) break;
-        if (r.collides_with_scan && options.scan_check == ScanCheck::kDrop) {
+        if (r.collides_with_scan && passes_over) {
           ++result.dropped_by_scan_check;
+          if (options.scan_check == ScanCheck::kDemote) passed_over.push_back(std::move(r));
           continue;
         }
         r.rank = static_cast<int>(result.grasps.size());
         result.grasps.push_back(std::move(r));
       }
+    }
+    for (RankedGrasp& r : passed_over) {  // kDemote: every clear grasp was taken
+      if (static_cast<int>(result.grasps.size()) >= options.top_n) break;
+      r.rank = static_cast<int>(result.grasps.size());
+      result.grasps.push_back(std::move(r));
     }
   }
   result.times.scan_check_ms = MsSince(t);

@@ -7,13 +7,16 @@
 //  2. Query cap (query/scan_cap.h) with the release's options; its Omega, centre direction.
 //  3. The k nearest models by eq. 1 on the CapIndex of the scan's standard Omega (or the
 //     caller's own neighbours); with `verify`, the top verify->top_k of the search re-ranked by
-//     the scan's fit to each (align/verify.h: geometric verification) and the first k kept.
+//     the scan's fit to each (align/verify.h: geometric verification) and the first k kept
+//     (with the next ones up to extend_k held back for step 5).
 //  4. The scan's size (align/measures.h) picks, per neighbour, the two instances whose
 //     bounding radii bracket it (the two smallest or largest when outside the range).
 //  5. The scan aligned to each instance (align/aligner.h; the scan is scaled by 1 / scale and
-//     aligned to the model at scale 1, so the instance's pose is rigid: x_inst = R x + s t):
-//     each in full, or with reuse_alignment the other of a neighbour's two from the pose of the
-//     one nearest the scan's size by ICP alone, or with align_seed from the verification's pose.
+//     aligned to the model at scale 1, so the instance's pose is rigid: x_inst = R x + s t);
+//     when none of the k models fits (the best inlier share below extend_below_inlier), the
+//     held-back models are aligned too. Each in full, or with reuse_alignment the other of a
+//     neighbour's two from the pose of the one nearest the scan's size by ICP alone, or with
+//     align_seed from the verification's pose.
 //  6. Every stored grasp of every chosen instance carried into the scan's (world) frame.
 //  7. Cross-testing among the chosen neighbours (grasp-quality.md): each grasp from a neighbour
 //     run by the static analysis (at the carried pose, or after approach-to-contact as the
@@ -21,15 +24,15 @@
 //     (live; with crosstest_analysis dynamic, the dynamic test from that pose), or
 //     read from the release's stored cross-tests; ranked (ranking.h) by the cross-test share
 //     (closed + 1) / (tested + 2) times the inlier share of its neighbour's alignment to the
-//     scan (a grasp that transfers among similar models, from a model that fits this scan),
-//     hedged across neighbour models by default (a poorly fitting model gives way to the next
-//     after one grasp), or by closed count (the paper's); ties by the mean epsilon of its
-//     closed results including its own.
+//     scan (a grasp that transfers among similar models, from a model that fits this scan), or
+//     that hedged across neighbour models (a poorly fitting model gives way to the next after
+//     one grasp), or by closed count (the paper's); ties by the mean epsilon of its closed
+//     results including its own.
 //  8. The top N, best first, each seated on the scan (scan_seat.h: the palm slid along its
 //     approach to where the open hand touches the seen surface; seat_on_scan) and checked
 //     against the scan points: a grasp whose open or closed hand holds scan points more than
-//     `scan_penetration_m` inside a link would hit seen surface; it is dropped (or kept and
-//     flagged).
+//     `scan_penetration_m` inside a link would hit seen surface; it is flagged and moved behind
+//     every clear grasp (or dropped, or kept in place and flagged).
 // Thread-safe: everything is per call; the release is only read and the cache is thread-safe.
 #pragma once
 
@@ -79,16 +82,26 @@ struct ScanImage {
 
 enum class CrossTestSource { kStored = 0, kLive = 1 };
 std::string_view CrossTestSourceName(CrossTestSource source);  // "stored", "live"
+// kDrop: a grasp whose hand would hold seen surface is not returned; kFlag: it is returned in
+// its place, flagged; kDemote: flagged and returned after every clear grasp (in their order);
 // kSkip: no check in the pipeline (the caller checks the grasps it uses, CheckAgainstScan).
-enum class ScanCheck { kDrop = 0, kFlag = 1, kSkip = 2 };
-std::string_view ScanCheckName(ScanCheck check);  // "drop", "flag", "skip"
+enum class ScanCheck { kDrop = 0, kFlag = 1, kSkip = 2, kDemote = 3 };
+std::string_view ScanCheckName(ScanCheck check);  // "drop", "flag", "skip", "demote"
 struct PlanOptions {
-  int k = 3;       // nearest models, in [1, 64]
+  int k = 3;  // nearest models, in [1, 64]
+  // When none of the k models fits the scan (the best inlier share of their alignments below
+  // extend_below_inlier), the next models of the search are aligned too, up to extend_k in all
+  // (0 or <= k: never). A scan no stored model resembles gets more shapes to borrow from, at
+  // the alignment cost of the few queries that need them; off by default: with extend_k = 5
+  // the grasp experiment on YCB lost 0.005 within the first 2 candidates, on psb-subset it
+  // changed nothing (docs/results/grasping.md).
+  int extend_k = 0;
+  double extend_below_inlier = 0.25;
   int top_n = 10;  // grasps returned at most, in [1, 1000]
   CrossTestSource crosstest = CrossTestSource::kStored;
-  Ranking ranking = Ranking::kHedged;  // ranking.h
+  Ranking ranking = Ranking::kCrossTestFit;  // ranking.h
   std::optional<WorkspaceBox> workspace;
-  ScanCheck scan_check = ScanCheck::kDrop;
+  ScanCheck scan_check = ScanCheck::kDemote;
   double scan_penetration_m = 0.004;  // deeper than this inside a link: a collision (noise)
   int scan_penetration_points = 3;    // at least this many such points
   double pregrasp_backoff_m = 0.10;   // the pre-grasp pose: the palm this far back on the approach
@@ -193,8 +206,9 @@ struct PlanResult {
   SolidAngle omega = SolidAngle::k0;
   double size_m = 0;  // the scan's estimated bounding radius
   int images_used = 0;
-  int candidates = 0;  // grasps carried into the scan's frame
-  int dropped_by_scan_check = 0;
+  int candidates = 0;                // grasps carried into the scan's frame
+  int dropped_by_scan_check = 0;     // passed over by the check (kDrop: lost; kDemote: moved back)
+  bool neighbours_extended = false;  // extend_k applied: the k models fitted poorly
   CrossTestSource crosstest = CrossTestSource::kLive;  // what was used
   std::string crosstest_note;
   std::vector<Eigen::Vector3d> scan_points;  // world, every 2nd pixel (pictures, tests)

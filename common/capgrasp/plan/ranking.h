@@ -4,8 +4,9 @@
 // nearest neighbours), the inlier share of its neighbour's alignment to the scan, and the mean
 // epsilon of its closed results. Three rankings:
 // - kCrossTest: the closed count, ties by mean epsilon (the paper's).
-// - kCrossTestFit: the cross-test share (closed + 1) / (tested + 2) times the inlier share.
-// - kHedged (the default): cross-test x fit, hedged across neighbour models. A candidate's chance
+// - kCrossTestFit (the default): the cross-test share (closed + 1) / (tested + 2) times the
+//   inlier share.
+// - kHedged: cross-test x fit, hedged across neighbour models. A candidate's chance
 //   to work is taken as the chance that its neighbour is the right shape, aligned right (at
 //   first its inlier share), times its cross-test share. All grasps of one neighbour fail
 //   together when that neighbour is wrong, so a grasp is only needed after the ones before it
@@ -14,7 +15,8 @@
 //   highest chance. A well-fitting neighbour (p near 1) keeps its grasps on top; a poor fit
 //   gives way to the next model after one grasp. The two scales of a model share the update
 //   (as a ratio on each one's own inlier share). This ranks for "a success within the first n",
-//   the grasp experiment's measure (docs/results/grasping.md).
+//   the grasp experiment's measure; measured under the structured-light sensor it lost to
+//   kCrossTestFit on YCB and tied on psb-subset (docs/results/grasping.md).
 // Thread-safe: pure functions.
 #pragma once
 

@@ -388,6 +388,12 @@ PlanRequest ParseRequestObject(const Json& j, const Bytes& bytes, const Limits& 
   if (!j.is_object()) Malformed("", "the request must be a JSON object");
   PlanRequest r;
   if (const Json* v = Optional(j, "k")) r.options.k = Integer(*v, "k", 1, 64);
+  if (const Json* v = Optional(j, "extend_k")) r.options.extend_k = Integer(*v, "extend_k", 0, 64);
+  if (const Json* v = Optional(j, "extend_below_inlier")) {
+    r.options.extend_below_inlier = Number(*v, "extend_below_inlier");
+    if (!(r.options.extend_below_inlier >= 0 && r.options.extend_below_inlier <= 1))
+      Unprocessable("extend_below_inlier", "expected a share in [0, 1]");
+  }
   if (const Json* v = Optional(j, "top_n")) r.options.top_n = Integer(*v, "top_n", 1, 1000);
   if (const Json* v = Optional(j, "frame_id")) r.frame_id = String(*v, "frame_id");
   if (const Json* v = Optional(j, "hand")) r.hand = String(*v, "hand");
@@ -460,8 +466,10 @@ PlanRequest ParseRequestObject(const Json& j, const Bytes& bytes, const Limits& 
       r.options.scan_check = plan::ScanCheck::kDrop;
     else if (s == "flag")
       r.options.scan_check = plan::ScanCheck::kFlag;
+    else if (s == "demote")
+      r.options.scan_check = plan::ScanCheck::kDemote;
     else
-      Unprocessable("scan_check", "'" + s + "': expected drop or flag");
+      Unprocessable("scan_check", "'" + s + "': expected drop, flag or demote");
   }
   if (const Json* v = Optional(j, "seat")) {
     if (!v->is_boolean()) Malformed("seat", "expected true or false");
