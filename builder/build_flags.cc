@@ -73,6 +73,7 @@ const std::vector<std::string>& BuildValuedFlags() {
                                                   "--view-size",
                                                   "--framing",
                                                   "--rotate-views",
+                                                  "--db-views",
                                                   "--codebook-method",
                                                   "--codebook-words",
                                                   "--codebook-knn",
@@ -111,6 +112,9 @@ void MapBuildFlags(const CliArgs& args, release::BuildOptions& options) {
   MapFlag(args, "--framing", [&](const std::string& v) { options.framing = ParseFraming(v); });
   MapFlag(args, "--rotate-views", [&](const std::string& v) {
     options.view_rotation_seed = static_cast<std::uint64_t>(NonNegative(v, "--rotate-views"));
+  });
+  MapFlag(args, "--db-views", [&](const std::string& v) {
+    options.db_views = release::ParseDbViews(v, "--db-views");
   });
   MapFlag(args, "--codebook-method", [&](const std::string& v) {
     options.codebook.method = ParseCodebookMethod(v);

@@ -51,6 +51,9 @@ same --out skips every model already done and continues where the last run stopp
                     sphere, the seed paper's) or silhouette (reproducible from a scan)
   --rotate-views SEED    turn each model's 60 views by a random rotation (seeded per model),
                     as if each model had a random pose
+  --db-views clean|sensor|both   the views' bags: their own features (clean, default), the
+                    views seen by the simulated sensor (640 x 480, 0.5-1 m, the default sensor
+                    model) through the query-cap function a scan takes (sensor), or both OR-ed
   --codebook-method M   affinity_propagation (default, the seed paper's) or kmeans
   --codebook-words N    words wanted (default 1500)
   --codebook-knn N      affinity propagation: neighbours per feature (default 500)

@@ -834,8 +834,8 @@ std::vector<std::vector<capgrasp::QueryCap>> ScanQueries(
       mesh.Scale(setup.radius_m / stats.sphere_radius_m);
       stats = capgrasp::ComputeMeshStats(mesh);
     } else if (setup.camera == CameraKind::kSensor &&
-               (stats.sphere_radius_m < 0.02 || stats.sphere_radius_m > 0.45)) {
-      mesh.Scale(0.15 / stats.sphere_radius_m);
+               capgrasp::SensorScanRadiusM(stats.sphere_radius_m) != stats.sphere_radius_m) {
+      mesh.Scale(capgrasp::SensorScanRadiusM(stats.sphere_radius_m) / stats.sphere_radius_m);
       stats = capgrasp::ComputeMeshStats(mesh);
     }
     std::mt19937_64 pose_rng(capgrasp::MixSeed(0x5ca9 + i));
@@ -912,8 +912,7 @@ std::vector<std::vector<capgrasp::QueryCap>> ScanQueries(
                vf.camera_to_world});
           continue;
         }
-        const double distance =
-            std::max(0.5 + 0.5 * (h >> 11) * 0x1.0p-53, stats.sphere_radius_m + 0.2);
+        const double distance = capgrasp::SensorDistanceM(h, stats.sphere_radius_m);
         const Eigen::Isometry3d pose =
             capgrasp::LookAt(target + distance * dirs[f].normalized(), target);
         frames.push_back(
@@ -1589,6 +1588,12 @@ int RunRetrieval(const std::vector<std::string>& argv) {
     if (!r.query.empty()) j["query"] = r.query;
     j["queries"] = r.result.queries.size();
     j["macro"] = ScoresJson(r.result.macro);
+    // The share of queries with a model of their class in the top K (own model left out as
+    // above): what a re-ranker of the top K can at best put first.
+    nlohmann::json recall;
+    for (int k : {1, 5, 10, 20, 40})
+      recall[std::to_string(k)] = capgrasp::eval::RecallAtK(labels, r.result, k);
+    j["recall_at_k"] = recall;
     if (!r.note.empty()) j["note"] = r.note;
     if (auto it = matrix_files.find(&r); it != matrix_files.end()) j["distances"] = it->second;
     out["records"].push_back(j);

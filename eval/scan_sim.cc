@@ -39,7 +39,7 @@ std::vector<DepthFrame> RenderRingScan(const EmbreeScene& scene,
   const auto dirs = RingCameraDirections(centre, omega);
   for (std::size_t f = 0; f < dirs.size(); ++f) {
     const std::uint64_t h = MixSeed(seed ^ (f << 4));
-    const double distance = std::max(0.5 + 0.5 * (h >> 11) * 0x1.0p-53, radius + 0.2);
+    const double distance = SensorDistanceM(h, radius);
     const Eigen::Isometry3d pose = LookAt(target + distance * dirs[f], target);
     SensorNoise noise;
     noise.enabled = true;

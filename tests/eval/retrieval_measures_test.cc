@@ -119,6 +119,19 @@ TEST(RetrievalMeasures, HandComputedAverages) {
   EXPECT_NEAR(r.macro.first_tier, (1.0 / 3.0 + 2.0 / 3.0) / 2.0, kTol);
 }
 
+TEST(RetrievalMeasures, RecallAtKCountsQueriesWithTheirClassInTheTopK) {
+  const Labels labels = SevenItems();
+  const RetrievalResult r = EvaluateMatrix(labels, SevenMatrix());
+  // First hit of each query (0..5) at rank 2, 1, 4, 1, 1, 1 (query 2: 6 4 3 1 ...).
+  EXPECT_NEAR(RecallAtK(labels, r, 1), 4.0 / 6.0, kTol);  // = NN
+  EXPECT_NEAR(RecallAtK(labels, r, 1), r.micro.nn, kTol);
+  EXPECT_NEAR(RecallAtK(labels, r, 2), 5.0 / 6.0, kTol);
+  EXPECT_NEAR(RecallAtK(labels, r, 3), 5.0 / 6.0, kTol);
+  EXPECT_NEAR(RecallAtK(labels, r, 4), 1.0, kTol);
+  EXPECT_NEAR(RecallAtK(labels, r, 40), 1.0, kTol);  // longer than the lists
+  EXPECT_THROW(RecallAtK(labels, r, 0), Error);
+}
+
 TEST(RetrievalMeasures, KeptOwnModelIsARelevantResult) {
   const RetrievalResult r =
       EvaluateMatrix(SevenItems(), SevenMatrix(), {.leave_own_model_out = false});

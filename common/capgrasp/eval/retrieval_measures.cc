@@ -290,4 +290,18 @@ RetrievalResult EvaluateRankings(const Labels& labels,
   return Summarise(labels, std::move(results), skipped);
 }
 
+double RecallAtK(const Labels& labels, const RetrievalResult& result, int k) {
+  if (k < 1) ThrowInvalid("RecallAtK: k = " + std::to_string(k) + ": must be >= 1");
+  if (result.queries.empty()) return 0;
+  std::size_t hits = 0;
+  for (const QueryResult& q : result.queries) {
+    const int c = labels.item_class.at(static_cast<std::size_t>(q.item));
+    const std::size_t depth = std::min(q.ranked_items.size(), static_cast<std::size_t>(k));
+    hits += std::any_of(q.ranked_items.begin(),
+                        q.ranked_items.begin() + static_cast<std::ptrdiff_t>(depth),
+                        [&](int item) { return labels.item_class.at(item) == c; });
+  }
+  return static_cast<double>(hits) / static_cast<double>(result.queries.size());
+}
+
 }  // namespace capgrasp::eval

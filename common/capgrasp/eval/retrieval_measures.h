@@ -127,6 +127,12 @@ RetrievalResult EvaluateRankings(const Labels& labels,
                                  std::span<const QueryRanking> queries,
                                  const RetrievalOptions& options = {});
 
+// Recall at K: the share of `result`'s evaluated queries whose first k ranked items (the own
+// item left out when it was) hold an item of the query's class; k >= 1, a list shorter than k
+// counts whole. A diagnostic of a first stage that a re-ranker sees the top K of: a class it
+// never gets cannot be put first.
+double RecallAtK(const Labels& labels, const RetrievalResult& result, int k);
+
 // The measures of one sorted list of relevance flags with R relevant items in it (exposed for
 // tests and for callers with their own lists).
 Scores ScoreRankedList(const std::vector<bool>& relevant_flags, int relevant, int e_depth = 32);

@@ -1,5 +1,6 @@
 #include "capgrasp/query/scan_cameras.h"
 
+#include <algorithm>
 #include <cmath>
 #include <numbers>
 
@@ -46,6 +47,14 @@ std::uint64_t MixSeed(std::uint64_t x) {
   x = (x ^ (x >> 30)) * 0xBF58476D1CE4E5B9ull;
   x = (x ^ (x >> 27)) * 0x94D049BB133111EBull;
   return x ^ (x >> 31);
+}
+
+double SensorDistanceM(std::uint64_t seed, double radius_m) {
+  return std::max(0.5 + 0.5 * static_cast<double>(seed >> 11) * 0x1.0p-53, radius_m + 0.2);
+}
+
+double SensorScanRadiusM(double radius_m) {
+  return radius_m < 0.02 || radius_m > 0.45 ? 0.15 : radius_m;
 }
 
 }  // namespace capgrasp

@@ -25,4 +25,12 @@ std::vector<Eigen::Vector3d> CapLayoutDirections(const Eigen::Vector3d& center, 
 // SplitMix64 finaliser: well-mixed seeds from structured integers.
 std::uint64_t MixSeed(std::uint64_t x);
 
+// A simulated sensor's distance to the object's sphere centre, metres: 0.5-1.0 m drawn from
+// `seed`'s top 53 bits (the grasping range of a depth camera), at least radius + 0.2 m.
+double SensorDistanceM(std::uint64_t seed, double radius_m);
+
+// The bounding radius a simulated sensor sees an object at: its own within [0.02, 0.45] m, 0.15 m
+// otherwise (unitless collections brought to a graspable size before they are scanned).
+double SensorScanRadiusM(double radius_m);
+
 }  // namespace capgrasp

@@ -94,6 +94,7 @@ store::ReleaseParameters ReleaseParametersFor(const BuildOptions& options) {
   }
   p.framing = options.framing;
   p.view_rotation_seed = options.view_rotation_seed;
+  p.db_views = std::string(DbViewsName(options.db_views));
   p.canonical = CanonicalViewOptions{.size = options.view_resolution};
   p.sift = options.sift;
   p.codebook = options.codebook;

@@ -18,6 +18,7 @@
 #include "capgrasp/geometry/units.h"
 #include "capgrasp/grasp/transfer.h"
 #include "capgrasp/release/neighbours.h"
+#include "capgrasp/release/sensor_views.h"
 #include "capgrasp/store/release_parameters.h"
 #include "capgrasp/store/release_store.h"
 #include "capgrasp/views/canonical.h"
@@ -64,6 +65,9 @@ struct BuildOptions {
   // and the model's name, as if the model had been given a random pose (canonically posed
   // collections otherwise share the lattice between models and score unrealistically well).
   std::optional<std::uint64_t> view_rotation_seed;
+  // The views' bags (the bags stage, sensor_views.h): the rendered views' own features, the
+  // views seen by the simulated sensor through the query-cap function, or the two OR-ed.
+  DbViews db_views = DbViews::kClean;
   // SIFT on each view.
   SiftOptions sift;
   // Codebook construction (jobs is taken from `jobs`).

@@ -22,6 +22,7 @@ std::string ReleaseParameters::ToJson() const {
   j["framing"] = FramingName(framing);
   j["view_rotation_seed"] =
       view_rotation_seed ? nlohmann::json(*view_rotation_seed) : nlohmann::json(nullptr);
+  if (db_views != "clean") j["db_views"] = db_views;
   j["canonical"] = nlohmann::ordered_json::parse(canonical.ToJson());
   j["sift"] = nlohmann::json::parse(sift.ToJson());
   j["codebook"] = nlohmann::json::parse(codebook.ToJson());
@@ -73,6 +74,11 @@ ReleaseParameters ReleaseParameters::FromJson(const std::string& text) {
   p.framing = ParseFraming(f.Get<std::string>("framing"));
   if (const nlohmann::json& seed = f.Raw("view_rotation_seed"); !seed.is_null())
     p.view_rotation_seed = f.Get<std::uint64_t>("view_rotation_seed");
+  if (f.Has("db_views")) {
+    p.db_views = f.Get<std::string>("db_views");
+    if (p.db_views != "clean" && p.db_views != "sensor" && p.db_views != "both")
+      ThrowInvalid(f.Path("db_views") + ": '" + p.db_views + "' is not clean, sensor or both");
+  }
   p.canonical = CanonicalViewOptions::FromJson(f.Raw("canonical").dump(), f.Path("canonical"));
   p.sift = SiftOptions::FromJson(f.Raw("sift").dump(), f.Path("sift"));
   p.codebook = CodebookOptions::FromJson(f.Raw("codebook").dump(), f.Path("codebook"));

@@ -89,6 +89,10 @@ struct ReleaseParameters {
   Framing framing = Framing::kSphere;
   // The seed turning each model's view lattice, when set.
   std::optional<std::uint64_t> view_rotation_seed;
+  // The views' bags: "clean" (the rendered views' features), "sensor" (the views seen by the
+  // simulated sensor through the query-cap function) or "both" (OR-ed). Written to the JSON
+  // only when not clean, so releases built before the option keep their text and release id.
+  std::string db_views = "clean";
   // The canonical view (its size is view_resolution).
   CanonicalViewOptions canonical;
   SiftOptions sift;
