@@ -185,8 +185,10 @@ the queries (macro in the JSON too). Classes of 2 or fewer members give no queri
 
 Output: a table on stdout (method, mode, omega, nn, ft, st, e, dcg, P at recall 0.05), the JSON
 {"records": [{"method", "mode", "omega", "nn", "first_tier", "second_tier", "e_measure", "dcg",
-"precision_at_recall": [20 values], "own_model", "queries", "variant", "query", "macro": {...}}],
-...} ("query": capset, single-cap, or "scan CAMERA LAYOUT noise MODEL|off") and a PNG of
+"precision_at_recall": [20 values], "recall_at_k": {"1", "5", "10", "20", "40"}, "own_model",
+"queries", "variant", "query", "macro": {...}}], ...} ("recall_at_k": the share of queries with
+a model of their class among the first K; "query": capset, single-cap, or "scan CAMERA LAYOUT
+noise MODEL|off") and a PNG of
 the precision-recall curves (one per Omega plus the baselines).
 )";
 
