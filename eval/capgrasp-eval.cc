@@ -134,44 +134,37 @@ the queries (macro in the JSON too). Classes of 2 or fewer members give no queri
                 steps are negligible against the 8-bit levels (2R / 254)
   --scan-pictures  scan mode, for looking at the queries: the canonical 8-bit views of the
                 first 4 models' first centre direction are written to DIR as PNG
-                (m<i>_<omega>_<variant>_v<j>.png; pi/3 is written pi_3)
+                (m<i>_<omega>_v<j>.png; pi/3 is written pi_3)
   --query       capset mode: capset (default, eq. 2: the whole CapSet is the query) or
                 single-cap (a diagnostic, the scan ladder's step a1: ONE stored cap of the
                 query's model, at the lattice view nearest each of the --scan-centres scan
                 centre directions, against every CapSet, eq. 1; no sensor)
   --variants    CapSet variants beyond the paper, measured beside it in the same run (the
                 paper's method always runs first, variant "paper"): a comma-separated list of
-                tokens joined by '+': stopF (words in more than a share F of the database's
-                view bags are dropped from the bags of both sides), minvM (a cap keeps only
-                the words of at least M of its views), minfF (... of at least a share F of
-                its views, rounded up: 0.05 keeps words of 3 of a 4pi cap's 60 views, 2 of a
-                2pi cap's 30, every word of smaller caps), siftN (at most N SIFT keypoints per
-                view, strongest first, both sides; database views re-extracted from the stored
-                images and quantised on the release's codebook), smoothS (scan mode: a
-                Gaussian of S pixels over the sensor's metric depth, not across depth
-                jumps; removes the 1 mm steps), dbomegaF
-                (scan mode: the database CapSets built at F x the query's Omega, F in
-                (0, 1]: caps of fewer lattice views, nearer the query's few frames), idf
-                (words weighted log(N / n) over the N database caps searched, n of which
-                hold the word (0 for words in none), in a weighted Jaccard: the caps at the
-                search's Omega, at F x Omega with dbomegaF, after minvM / minfF / stopF;
-                features/weighted_distance.h),
-                consK (scan mode: each query's K nearest models, its own left out, vote on
-                the others by their eq. 2 distance: D' = (D + mean vote) / 2, query expansion
-                on the database's own structure), tverskyB (database-only words weigh B in
-                (0, 1] in the distance: Tversky's
-                ratio, forgiving database words a partial query did not see), maK (each
-                SIFT feature adds the words of its K nearest codewords, both sides: multiple
-                assignment against quantisation noise; database views re-extracted).
-                verifyK (scan mode: the bag's top K, the own model left out, re-ranked by
-                the scan's fit to each after a quick alignment, align/verify.h, its
-                defaults: the fit of both directions at 16 px plus the bag distance; vbagW
-                the bag distance's weight (default 1), vvisP the reverse fit's pixels (0:
-                scan to model only), vturnsN the principal-frame turns of
-                each start (0, 1, 4, 24), vfitN the fit points, vviewsN the rough stage's
-                views, vrefineN the short ICP's iterations; the note gives the re-rank's CPU
-                time per query).
-                Example: stop0.05,sift24,sift24+stop0.05,smooth1+idf,verify20
+                tokens joined by '+': minvM (a cap keeps only the words of at least M of its
+                views), minfF (... of at least a share F of its views, rounded up: 0.05 keeps
+                words of 3 of a 4pi cap's 60 views, 2 of a 2pi cap's 30, every word of
+                smaller caps), dbomegaF (scan mode: the database CapSets built at F x the
+                query's Omega, F in (0, 1]: caps of fewer lattice views, nearer the query's
+                few frames), idf (words weighted log(N / n) over the N database caps
+                searched, n of which hold the word (0 for words in none), in a weighted
+                Jaccard: the caps at the search's Omega, at F x Omega with dbomegaF, after
+                minvM / minfF; features/weighted_distance.h), consK (scan mode: each query's
+                K nearest models, its own left out, vote on the others by their eq. 2
+                distance: D' = (D + mean vote) / 2, query expansion on the database's own
+                structure), multicapD (scan mode: a query of several caps, the whole scan's
+                and around each frame's direction the OR of the frames within D degrees of
+                it, query/scan_cap.h QueryCapParts, each against the database caps of the
+                standard Omega nearest its frames' spread; a model's distance the min over
+                the caps, eq. 2, or their mean with mcmean), verifyK (scan mode: the bag's
+                top K, the own model left out, re-ranked by the scan's fit to each after a
+                quick alignment, align/verify.h, its defaults: the fit of both directions at
+                16 px plus the bag distance; vbagW the bag distance's weight (default 1),
+                vvisP the reverse fit's pixels (0: scan to model only), vturnsN the
+                principal-frame turns of each start (0, 1, 4, 24), vfitN the fit points,
+                vviewsN the rough stage's views, vrefineN the short ICP's iterations; the
+                note gives the re-rank's CPU time per query).
+                Example: idf,minf0.05+idf,verify20,verify20+multicap0
   --framing     scan mode: canonical framing of the release's views, when its parameters do
                 not record it (default: from the release, else silhouette)
   --distances   also write each record's distance matrix in the Princeton Shape Benchmark's
@@ -270,43 +263,35 @@ struct Record {
 
 // ---------------------------------------------------------------------------------------------
 // Variants of the CapSet method beyond the paper (--variants), measured in the same run.
-// A variant is tokens joined by '+': paper (none), stopF (stopwords: words in more than a share
-// F of the database's view bags are masked out on both sides), minvM (a cap keeps the words of
-// at least M of its views), minfF (... of at least a share F of its views, rounded up), siftN (at
-// most N SIFT keypoints per view, strongest first, both sides, quantised on the release's
-// codebook), smoothS (scan queries: a Gaussian over the sensor depth), and the others of --help.
+// A variant is tokens joined by '+': paper (none), minvM (a cap keeps the words of at least M of
+// its views), minfF (... of at least a share F of its views, rounded up), and the others of
+// --help. Options that lost are gone (docs/results.md, "What we tried"; the history keeps them).
 
 std::string Fixed(double v, int digits = 3);
 
 struct Variant {
   std::string name = "paper";
-  double stop_fraction = 0;  // 0: no stopwords
   int min_views = 1;
   double min_view_fraction = 0;
-  int sift_max = 0;           // 0: the release's features
-  int words_per_feature = 1;  // maK: each feature to its K nearest codewords, both sides
-  double smooth_px = 0;       // scan queries: QueryCapOptions::depth_smooth_px
   double db_omega_scale =
       1;             // scan queries: the database CapSets at this share of the query's Omega
   bool idf = false;  // idf: words weighted log(N / n) over the database caps (weighted_distance.h)
-  double tversky_beta = 1;  // tverskyB: database-only words weigh B (1: Jaccard)
-  int consensus_k = 0;      // consK (scan mode): re-ranked by the K nearest models' consensus
+  int consensus_k = 0;  // consK (scan mode): re-ranked by the K nearest models' consensus
   // verifyK (scan mode): the top K re-ranked by the scan's fit (align/verify.h); vbagW, vturnsN,
   // vfitN, vviewsN, vrefineN set its other options.
   capgrasp::align::VerifyOptions verify;
   bool verify_on = false;
-  bool PaperDistance() const { return !idf && tversky_beta == 1; }
+  // multicapD (scan mode): the query of several caps (QueryCapParts, frames within D degrees of
+  // each frame's direction), each against the database caps of its own Omega; a model's distance
+  // the min over the caps (eq. 2), or their mean with mcmean.
+  double multicap_deg = -1;  // < 0: one query cap (the paper's)
+  bool multicap_mean = false;
+  bool PaperDistance() const { return !idf; }
   // For record notes: the distance when it is not the paper's Jaccard.
-  std::string DistanceNote() const {
-    if (PaperDistance()) return "";
-    return std::string("; distance: ") + (idf ? "idf-weighted " : "") +
-           (tversky_beta == 1 ? "Jaccard"
-                              : "Tversky, database-only words x " + Fixed(tversky_beta, 2));
-  }
+  std::string DistanceNote() const { return idf ? "; distance: idf-weighted Jaccard" : ""; }
   // The distance options for a database of caps (idf needs them).
   capgrasp::CapDistanceOptions Distance(const std::vector<capgrasp::CapSet>& sets) const {
     capgrasp::CapDistanceOptions o;
-    o.beta = tversky_beta;
     if (idf) {
       std::vector<capgrasp::Bag> all;
       for (const auto& s : sets) all.insert(all.end(), s.caps.begin(), s.caps.end());
@@ -335,11 +320,7 @@ Variant ParseVariant(const std::string& text) {
   bool tuned = false;  // a verify option given
   for (const std::string& tok : capgrasp::SplitString(text, '+')) {
     if (tok == "paper") continue;
-    if (tok.rfind("stop", 0) == 0) {
-      v.stop_fraction = number(tok, 4);
-      if (!(v.stop_fraction > 0 && v.stop_fraction <= 1))
-        throw UsageError{"--variants: " + tok + ": F in (0, 1]"};
-    } else if (tok.rfind("minv", 0) == 0) {
+    if (tok.rfind("minv", 0) == 0) {
       v.min_views = static_cast<int>(number(tok, 4));
       if (v.min_views < 1 || v.min_views > capgrasp::kNumViews)
         throw UsageError{"--variants: " + tok + ": M in [1, 60]"};
@@ -347,23 +328,10 @@ Variant ParseVariant(const std::string& text) {
       v.min_view_fraction = number(tok, 4);
       if (!(v.min_view_fraction > 0 && v.min_view_fraction <= 1))
         throw UsageError{"--variants: " + tok + ": F in (0, 1]"};
-    } else if (tok.rfind("sift", 0) == 0) {
-      v.sift_max = static_cast<int>(number(tok, 4));
-      if (v.sift_max < 1) throw UsageError{"--variants: " + tok + ": N >= 1"};
-    } else if (tok.rfind("smooth", 0) == 0) {
-      v.smooth_px = number(tok, 6);
-      if (!(v.smooth_px > 0 && v.smooth_px <= 10))
-        throw UsageError{"--variants: " + tok + ": S in (0, 10] pixels"};
     } else if (tok.rfind("dbomega", 0) == 0) {
       v.db_omega_scale = number(tok, 7);
       if (!(v.db_omega_scale > 0 && v.db_omega_scale <= 1))
         throw UsageError{"--variants: " + tok + ": F in (0, 1]"};
-    } else if (tok.rfind("ma", 0) == 0 && tok.size() > 2 &&
-               std::isdigit(static_cast<unsigned char>(tok[2]))) {
-      const double k = number(tok, 2);
-      v.words_per_feature = static_cast<int>(k);
-      if (k != v.words_per_feature || v.words_per_feature < 1 || v.words_per_feature > 16)
-        throw UsageError{"--variants: " + tok + ": K in [1, 16], whole"};
     } else if (tok.rfind("cons", 0) == 0) {
       const double k = number(tok, 4);
       v.consensus_k = static_cast<int>(k);
@@ -395,18 +363,22 @@ Variant ParseVariant(const std::string& text) {
     } else if (tok.rfind("vrefine", 0) == 0) {
       tuned = true;
       v.verify.refine_iterations = static_cast<int>(number(tok, 7));
+    } else if (tok.rfind("multicap", 0) == 0) {
+      v.multicap_deg = number(tok, 8);
+      if (!(v.multicap_deg >= 0 && v.multicap_deg <= 180))
+        throw UsageError{"--variants: " + tok + ": D in [0, 180] degrees"};
+    } else if (tok == "mcmean") {
+      v.multicap_mean = true;
     } else if (tok == "idf") {
       v.idf = true;
-    } else if (tok.rfind("tversky", 0) == 0) {
-      v.tversky_beta = number(tok, 7);
-      if (!(v.tversky_beta > 0 && v.tversky_beta <= 1))
-        throw UsageError{"--variants: " + tok + ": B in (0, 1]"};
     } else {
       throw UsageError{"--variants: unknown token '" + tok +
-                       "' (paper, stopF, minvM, minfF, siftN, smoothS, dbomegaF, idf, tverskyB, "
-                       "maK, consK, verifyK, vbagW, vturnsN, vfitN, vviewsN, vrefineN, vvisP)"};
+                       "' (paper, minvM, minfF, dbomegaF, idf, consK, multicapD, mcmean, verifyK, "
+                       "vbagW, vturnsN, vfitN, vviewsN, vrefineN, vvisP)"};
     }
   }
+  if (v.multicap_mean && v.multicap_deg < 0)
+    throw UsageError{"--variants: " + text + ": mcmean needs multicapD"};
   if (tuned && !v.verify_on)
     throw UsageError{"--variants: " + text + ": vbagW, vturnsN, ... need verifyK"};
   try {
@@ -478,115 +450,13 @@ std::vector<capgrasp::CapSet> MakeCapSets(const std::vector<std::vector<capgrasp
   return MakeCapSets(bags, capgrasp::Steradians(omega), jobs, min_views);
 }
 
-// The items' view bags from SIFT re-extracted on the release's stored canonical views with
-// `sift` (a variant's keypoint cap), quantised on the release's codebook.
-std::vector<std::vector<capgrasp::Bag>> ReextractedViewBags(
-    const capgrasp::store::GraspDatabase& db,
-    const std::vector<Item>& items,
-    const capgrasp::Quantiser& quantiser,
-    const capgrasp::SiftOptions& sift,
-    int jobs,
-    bool quiet,
-    int words_per_feature = 1) {
-  std::vector<std::vector<capgrasp::Bag>> out(items.size());
-  capgrasp::Progress progress("sift max " + std::to_string(sift.max_features) +
-                                  ", words per feature " + std::to_string(words_per_feature),
-                              items.size(),
-                              quiet);
-  for (std::size_t i = 0; i < items.size(); ++i) {
-    const auto& views = db.views(items[i].model_id);
-    if (views.size() != static_cast<std::size_t>(capgrasp::kNumViews))
-      throw capgrasp::Error(capgrasp::ErrorKind::kInvalidInput,
-                            "model '" + items[i].model_name + "' has " +
-                                std::to_string(views.size()) + " views, not 60");
-    out[i].assign(capgrasp::kNumViews, capgrasp::Bag(quantiser.size()));
-    capgrasp::ParallelFor(views.size(), jobs, [&](std::size_t k) {
-      const cv::Mat img = cv::imdecode(views[k].image_png, cv::IMREAD_UNCHANGED);
-      if (img.empty() || img.type() != CV_8UC1)
-        throw capgrasp::Error(capgrasp::ErrorKind::kDatabase,
-                              "model '" + items[i].model_name + "' view " +
-                                  std::to_string(views[k].view_index) +
-                                  ": stored image is not an 8-bit PNG");
-      int features = 0;
-      out[i][views[k].view_index] =
-          capgrasp::CanonicalViewBag(img, quantiser, sift, &features, words_per_feature);
-    });
-    progress.Advance();
-  }
-  progress.Finish();
-  return out;
-}
-
-// Database side of the variants: view bags per keypoint cap (computed once each) and the
-// stopword keep-mask of each (keypoint cap, fraction), from all the items' view bags.
-class VariantBags {
- public:
-  VariantBags(const capgrasp::store::GraspDatabase& db,
-              const std::vector<Item>& items,
-              std::vector<std::vector<capgrasp::Bag>> paper,
-              int jobs,
-              bool quiet)
-      : db_(db), items_(items), jobs_(jobs), quiet_(quiet) {
-    bags_[{0, 1}] = std::move(paper);
-  }
-  const std::vector<std::vector<capgrasp::Bag>>& Paper() { return bags_.at({0, 1}); }
-  // View bags of a variant (stopwords removed).
-  std::vector<std::vector<capgrasp::Bag>> ViewBags(const Variant& v,
-                                                   const capgrasp::Quantiser* quantiser,
-                                                   const capgrasp::SiftOptions& release_sift) {
-    std::vector<std::vector<capgrasp::Bag>> bags =
-        Base(v.sift_max, v.words_per_feature, quantiser, release_sift);
-    if (v.stop_fraction > 0) {
-      const capgrasp::Bag keep = Mask(v);
-      for (auto& model : bags)
-        for (auto& b : model) b &= keep;
-    }
-    return bags;
-  }
-  // The stopword keep-mask of a variant (all words when it has none).
-  capgrasp::Bag Mask(const Variant& v) {
-    const auto& base = bags_.at({v.sift_max, v.words_per_feature});
-    const int bits = base.front().front().num_bits();
-    if (v.stop_fraction <= 0) {
-      capgrasp::Bag all(bits);
-      for (int w = 0; w < bits; ++w) all.Set(w);
-      return all;
-    }
-    std::vector<capgrasp::Bag> flat;
-    for (const auto& model : base) flat.insert(flat.end(), model.begin(), model.end());
-    return capgrasp::StopwordFreeMask(flat, v.stop_fraction);
-  }
-
- private:
-  const std::vector<std::vector<capgrasp::Bag>>& Base(int sift_max,
-                                                      int words_per_feature,
-                                                      const capgrasp::Quantiser* quantiser,
-                                                      const capgrasp::SiftOptions& release_sift) {
-    if (auto it = bags_.find({sift_max, words_per_feature}); it != bags_.end()) return it->second;
-    if (!quantiser)
-      throw capgrasp::Error(capgrasp::ErrorKind::kInvalidInput,
-                            "siftN and maK variants need the release's codebook");
-    capgrasp::SiftOptions sift = release_sift;
-    if (sift_max > 0) sift.max_features = sift_max;
-    return bags_[{sift_max, words_per_feature}] =
-               ReextractedViewBags(db_, items_, *quantiser, sift, jobs_, quiet_, words_per_feature);
-  }
-
-  const capgrasp::store::GraspDatabase& db_;
-  const std::vector<Item>& items_;
-  int jobs_;
-  bool quiet_;
-  // by (sift_max, words_per_feature); (0, 1): the stored bags
-  std::map<std::pair<int, int>, std::vector<std::vector<capgrasp::Bag>>> bags_;
-};
-
 capgrasp::CapIndex MakeIndex(const std::vector<capgrasp::CapSet>& sets) {
   capgrasp::CapIndex index(sets.front().caps.front().num_bits());
   for (const auto& s : sets) index.Add(s);
   return index;
 }
 
-// The weighted index of a variant with a distance of its own (idf, tverskyB) over the caps it
+// The weighted index of a variant with a distance of its own (idf) over the caps it
 // searches; none for the paper's Jaccard.
 std::optional<capgrasp::WeightedCapIndex> WeightedFor(const Variant& v,
                                                       const std::vector<capgrasp::CapSet>& sets) {
@@ -597,7 +467,7 @@ std::optional<capgrasp::WeightedCapIndex> WeightedFor(const Variant& v,
 }
 
 // Every model's distance to `query` (a cap: eq. 1; a CapSet: eq. 2), in model order: by the
-// popcount index, or by the weighted distance of a variant (idf, tverskyB) when it has one.
+// popcount index, or by the weighted distance of a variant (idf) when it has one.
 template <class Query>
 std::vector<double> Distances(const capgrasp::CapIndex& index,
                               const std::optional<capgrasp::WeightedCapIndex>& weighted,
@@ -607,6 +477,14 @@ std::vector<double> Distances(const capgrasp::CapIndex& index,
   for (const auto& m : index.MatchAll(query)) d.push_back(m.distance);  // model order
   return d;
 }
+
+// One Omega's database caps searched by a variant (multicapD: one per Omega its caps ask for).
+struct OmegaIndex {
+  OmegaIndex(const std::vector<capgrasp::CapSet>& sets, const Variant& v)
+      : index(MakeIndex(sets)), weighted(WeightedFor(v, sets)) {}
+  capgrasp::CapIndex index;
+  std::optional<capgrasp::WeightedCapIndex> weighted;
+};
 
 void RankAll(const capgrasp::CapIndex& index,
              const std::optional<capgrasp::WeightedCapIndex>& weighted,
@@ -788,9 +666,8 @@ struct ScanSetup {
   // 1 m the millimetre depth steps are negligible against the 8-bit levels of 2R / 254).
   double radius_m = 0;
   // Non-empty: the canonical views of the first kPictureModels models' first centre direction
-  // are written there as PNG, one file per query option set and view (for looking at them).
+  // are written there as PNG, one file per view (for looking at them).
   fs::path pictures_dir;
-  std::vector<std::string> config_names;  // per query option set, for the picture file names
 };
 
 constexpr std::size_t kPictureModels = 4;
@@ -804,23 +681,21 @@ std::string CameraName(CameraKind c) {
                                       : "builder-views";
 }
 
-// Query caps of every item at one Omega: items x centres, in that order, for each of `configs`
-// (query options of the variants) from the same rendered frames: out[config][query].
-// `lattices`: the items' stored view directions (the kLattice layout).
-std::vector<std::vector<capgrasp::QueryCap>> ScanQueries(
+// Query caps of every item at one Omega: items x centres, in that order (every variant searches
+// with them). `lattices`: the items' stored view directions (the kLattice layout).
+std::vector<capgrasp::QueryCap> ScanQueries(
     const std::vector<capgrasp::Mesh>& meshes,
     const std::vector<std::array<Eigen::Vector3d, capgrasp::kNumViews>>& lattices,
     const capgrasp::Quantiser& quantiser,
     SolidAngle omega,
     const ScanSetup& setup,
-    const std::vector<capgrasp::QueryCapOptions>& configs,
+    const capgrasp::QueryCapOptions& query_options,
     std::atomic<int>* omega_mismatches,
     const capgrasp::align::VerifyOptions* verify = nullptr,
     std::vector<std::optional<capgrasp::align::VerifySource>>* sources = nullptr) {
   const std::size_t n = meshes.size();
   const int c = setup.centres;
-  std::vector<std::vector<capgrasp::QueryCap>> caps(configs.size(),
-                                                    std::vector<capgrasp::QueryCap>(n * c));
+  std::vector<capgrasp::QueryCap> caps(n * c);
   if (sources) sources->assign(n * c, std::nullopt);
   capgrasp::EmbreeDevice device("threads=1");
   capgrasp::Progress progress(
@@ -871,28 +746,24 @@ std::vector<std::vector<capgrasp::QueryCap>> ScanQueries(
           break;
       }
       if (setup.camera == CameraKind::kBuilderViews) {
-        // The builder's path exactly (build/builder.cc Render + features + bags); the variants'
-        // query-side options apply to the SIFT step.
-        std::vector<capgrasp::ModelView> views;
-        for (const auto& d : dirs)
-          views.push_back(capgrasp::RenderModelView(
-              scene, stats.sphere_center, stats.sphere_radius_m, d, view_options));
-        for (std::size_t cfg = 0; cfg < configs.size(); ++cfg) {
-          capgrasp::QueryCap q;
-          q.cap = capgrasp::Bag(quantiser.size());
-          q.omega = omega;
-          for (const auto& v : views) {
-            const cv::Mat image8 = configs[cfg].framing == capgrasp::Framing::kSphere
-                                       ? v.image8
-                                       : capgrasp::MakeSilhouetteView(
-                                             v.depth, v.frame.intrinsics, configs[cfg].canonical)
-                                             .image8;
-            q.frame_bags.push_back(capgrasp::CanonicalViewBag(
-                image8, quantiser, configs[cfg].sift, &q.features, configs[cfg].words_per_feature));
-            q.cap |= q.frame_bags.back();
-          }
-          caps[cfg][i * c + k] = std::move(q);
+        // The builder's path exactly (build/builder.cc Render + features + bags).
+        capgrasp::QueryCap q;
+        q.cap = capgrasp::Bag(quantiser.size());
+        q.omega = omega;
+        for (const auto& d : dirs) {
+          const capgrasp::ModelView v = capgrasp::RenderModelView(
+              scene, stats.sphere_center, stats.sphere_radius_m, d, view_options);
+          const cv::Mat image8 = query_options.framing == capgrasp::Framing::kSphere
+                                     ? v.image8
+                                     : capgrasp::MakeSilhouetteView(
+                                           v.depth, v.frame.intrinsics, query_options.canonical)
+                                           .image8;
+          q.frame_directions.push_back(d.normalized());
+          q.frame_bags.push_back(
+              capgrasp::CanonicalViewBag(image8, quantiser, query_options.sift, &q.features));
+          q.cap |= q.frame_bags.back();
         }
+        caps[i * c + k] = std::move(q);
         continue;
       }
       std::vector<capgrasp::DepthFrame> frames;
@@ -920,47 +791,44 @@ std::vector<std::vector<capgrasp::QueryCap>> ScanQueries(
             {capgrasp::RenderSensorView(scene, intrinsics, pose, noise, 1), intrinsics, pose});
       }
       const bool pictures = !setup.pictures_dir.empty() && i < kPictureModels && k == 0;
-      std::optional<capgrasp::ScanFrames> scan;  // prepared once for every config
-      for (std::size_t cfg = 0; cfg < configs.size(); ++cfg) {
-        capgrasp::QueryCap q;
-        try {
-          if (!scan) scan = capgrasp::PrepareScanFrames(frames);
-          capgrasp::QueryCapOptions options = configs[cfg];
-          options.keep_debug = pictures;  // the views only where they are written
-          q = capgrasp::BuildQueryCap(*scan, quantiser, options);
-          // The verifying variants' scan (the paper's query cap picks the rough stage's views).
-          // Too few points to fit: the query keeps its bag order.
-          if (cfg == 0 && sources) try {
-              (*sources)[i * c + k] =
-                  capgrasp::align::MakeVerifySource(capgrasp::align::ScanSource(*scan, q), *verify);
-            } catch (const capgrasp::Error& e) {
-              if (e.kind() != capgrasp::ErrorKind::kInvalidInput) throw;
-            }
-        } catch (const capgrasp::Error& e) {
-          // A view that sees nothing (a flat model edge-on) is a failed query, not a failed
-          // run: its empty cap ranks every model at distance 1.
-          if (e.kind() != capgrasp::ErrorKind::kInvalidInput) throw;
-          q.cap = capgrasp::Bag(quantiser.size());
-          q.frame_bags.assign(1, q.cap);
-          q.omega = omega;
-        }
-        if (cfg == 0 && q.omega != omega) ++*omega_mismatches;
-        if (pictures) {
-          for (std::size_t j = 0; j < q.canonical_views.size(); ++j) {
-            std::string omega_name(capgrasp::SolidAngleName(omega));
-            std::replace(omega_name.begin(), omega_name.end(), '/', '_');
-            std::ostringstream name;  // (GCC 12 warns falsely on "m" + std::to_string(i))
-            name << 'm' << i << '_' << omega_name << '_' << setup.config_names[cfg] << "_v" << j
-                 << ".png";
-            const fs::path file = setup.pictures_dir / name.str();
-            if (!cv::imwrite(file.string(), q.canonical_views[j]))
-              throw capgrasp::Error(capgrasp::ErrorKind::kIo,
-                                    file.string() + ": cannot write the picture");
+      capgrasp::QueryCap q;
+      try {
+        const capgrasp::ScanFrames scan = capgrasp::PrepareScanFrames(frames);
+        capgrasp::QueryCapOptions options = query_options;
+        options.keep_debug = pictures;  // the views only where they are written
+        q = capgrasp::BuildQueryCap(scan, quantiser, options);
+        // The verifying variants' scan (the query cap picks the rough stage's views). Too few
+        // points to fit: the query keeps its bag order.
+        if (sources) try {
+            (*sources)[i * c + k] =
+                capgrasp::align::MakeVerifySource(capgrasp::align::ScanSource(scan, q), *verify);
+          } catch (const capgrasp::Error& e) {
+            if (e.kind() != capgrasp::ErrorKind::kInvalidInput) throw;
           }
-        }
-        q.canonical_views.clear();
-        caps[cfg][i * c + k] = std::move(q);
+      } catch (const capgrasp::Error& e) {
+        // A view that sees nothing (a flat model edge-on) is a failed query, not a failed
+        // run: its empty cap ranks every model at distance 1.
+        if (e.kind() != capgrasp::ErrorKind::kInvalidInput) throw;
+        q.cap = capgrasp::Bag(quantiser.size());
+        q.frame_bags.assign(1, q.cap);
+        q.frame_directions.assign(1, Eigen::Vector3d::UnitZ());
+        q.omega = omega;
       }
+      if (q.omega != omega) ++*omega_mismatches;
+      if (pictures) {
+        for (std::size_t j = 0; j < q.canonical_views.size(); ++j) {
+          std::string omega_name(capgrasp::SolidAngleName(omega));
+          std::replace(omega_name.begin(), omega_name.end(), '/', '_');
+          std::ostringstream name;  // (GCC 12 warns falsely on "m" + std::to_string(i))
+          name << 'm' << i << '_' << omega_name << "_v" << j << ".png";
+          const fs::path file = setup.pictures_dir / name.str();
+          if (!cv::imwrite(file.string(), q.canonical_views[j]))
+            throw capgrasp::Error(capgrasp::ErrorKind::kIo,
+                                  file.string() + ": cannot write the picture");
+        }
+      }
+      q.canonical_views.clear();
+      caps[i * c + k] = std::move(q);
     }
     progress.Advance();
   });
@@ -1199,11 +1067,13 @@ int RunRetrieval(const std::vector<std::string>& argv) {
                          ": consK leaves the query's own model out; not with --keep-own-model"};
       if (v.db_omega_scale != 1 && mode != "scan")
         throw UsageError{"--variants: " + item + ": dbomegaF is for --mode scan"};
-      if (v.smooth_px > 0 && mode != "scan")
-        throw UsageError{"--variants: " + item + ": smoothS is for --mode scan"};
-      if (v.smooth_px > 0 && scan.camera == CameraKind::kBuilderViews)
+      if (v.multicap_deg >= 0 && mode != "scan")
+        throw UsageError{"--variants: " + item + ": multicapD is for --mode scan"};
+      if (v.multicap_deg >= 0 &&
+          (v.db_omega_scale != 1 || v.min_views > 1 || v.min_view_fraction > 0))
         throw UsageError{"--variants: " + item +
-                         ": smoothS needs frames (not --scan-camera builder-views)"};
+                         ": multicapD searches each cap at its own Omega (not with dbomegaF, "
+                         "minvM, minfF)"};
       if (item != "paper") variants.push_back(v);
     }
   }
@@ -1223,14 +1093,11 @@ int RunRetrieval(const std::vector<std::string>& argv) {
   if (!fs::is_regular_file(cla_path))
     throw capgrasp::Error(capgrasp::ErrorKind::kInvalidInput,
                           "--classes: no such file " + cla_path.string());
-  const bool reextract = std::any_of(variants.begin(), variants.end(), [](const Variant& v) {
-    return v.sift_max > 0 || v.words_per_feature > 1;
-  });
   const capgrasp::store::GraspDatabase db = capgrasp::store::GraspDatabase::Load(
       db_path,
       {.meshes = mode == "scan" || zernike || d2 || query_kind == "single-cap",
        .grasps = false,
-       .view_images = reextract});
+       .view_images = false});
   std::vector<std::string> missing;
   const std::vector<Item> items = MatchItems(db, cla_path, &missing);
   if (items.empty())
@@ -1250,10 +1117,11 @@ int RunRetrieval(const std::vector<std::string>& argv) {
 
   std::vector<Record> records;
   std::vector<std::string> notes;
-  std::optional<VariantBags> bags;
-  if (mode != "baselines") bags.emplace(db, items, LoadItemBags(db, items), jobs, quiet);
+  // The release's view bags of every item (the database side of every variant).
+  std::vector<std::vector<capgrasp::Bag>> bags;
+  if (mode != "baselines") bags = LoadItemBags(db, items);
   const capgrasp::Quantiser* quantiser = nullptr;
-  if (mode == "scan" || reextract) {
+  if (mode == "scan") {
     if (!db.has_codebook())
       throw capgrasp::Error(
           capgrasp::ErrorKind::kInvalidInput,
@@ -1287,17 +1155,16 @@ int RunRetrieval(const std::vector<std::string>& argv) {
 
   if (mode == "capset") {
     for (const Variant& v : variants) {
-      const auto vbags = bags->ViewBags(v, quantiser, release_query.sift);
       for (SolidAngle omega : omegas) {
         const int min_views = v.MinViews(capgrasp::CapMembers(0, omega).size());
         double words = 0;
         const std::string note_words =
-            " words per database cap (of " + std::to_string(vbags.front().front().num_bits()) +
+            " words per database cap (of " + std::to_string(bags.front().front().num_bits()) +
             "), words kept when in >= " + std::to_string(min_views) + " of the cap's views";
         if (query_kind == "single-cap") {
           // Step a1 of the scan ladder: ONE stored cap of the query's model (at the lattice
           // view nearest each scan centre direction) against every CapSet (eq. 1), no sensor.
-          const std::vector<capgrasp::CapSet> sets = MakeCapSets(vbags, omega, jobs, min_views);
+          const std::vector<capgrasp::CapSet> sets = MakeCapSets(bags, omega, jobs, min_views);
           const capgrasp::CapIndex index = MakeIndex(sets);
           const std::optional<capgrasp::WeightedCapIndex> weighted = WeightedFor(v, sets);
           for (const auto& set : sets)
@@ -1327,7 +1194,7 @@ int RunRetrieval(const std::vector<std::string>& argv) {
         }
         std::vector<double> matrix;
         RetrievalResult result = CapSetRetrieval(
-            labels, vbags, omega, options, jobs, quiet, min_views, &words, v, &matrix);
+            labels, bags, omega, options, jobs, quiet, min_views, &words, v, &matrix);
         records.push_back({"capset",
                            "capset",
                            std::string(capgrasp::SolidAngleName(omega)),
@@ -1348,32 +1215,6 @@ int RunRetrieval(const std::vector<std::string>& argv) {
         (scan.random_pose ? " random pose" : "");
     notes.push_back(query_note + (scan.noise ? "" : "; sensor noise OFF (diagnostic)") +
                     "; query: " + scan_query);
-    // Distinct query-side options (keypoint cap, smoothing, words per feature) of the variants:
-    // one cap build each.
-    std::vector<capgrasp::QueryCapOptions> configs;
-    std::vector<std::size_t> config_of;
-    std::vector<std::tuple<int, double, int>> keys;
-    for (const Variant& v : variants) {
-      const std::tuple<int, double, int> key{v.sift_max, v.smooth_px, v.words_per_feature};
-      auto it = std::find(keys.begin(), keys.end(), key);
-      if (it == keys.end()) {
-        capgrasp::QueryCapOptions o = release_query;
-        if (v.sift_max > 0) o.sift.max_features = v.sift_max;
-        o.words_per_feature = v.words_per_feature;
-        o.depth_smooth_px = v.smooth_px;
-        configs.push_back(o);
-        keys.push_back(key);
-        scan.config_names.push_back(v.name);
-        it = keys.end() - 1;
-      }
-      config_of.push_back(static_cast<std::size_t>(it - keys.begin()));
-    }
-    std::vector<std::vector<std::vector<capgrasp::Bag>>> vbags;
-    std::vector<capgrasp::Bag> masks;
-    for (const Variant& v : variants) {
-      vbags.push_back(bags->ViewBags(v, quantiser, release_query.sift));
-      masks.push_back(bags->Mask(v));
-    }
     // Geometric verification (verifyK): every item prepared for alignment once, as the server's
     // cache holds them; the scans thinned for the largest point counts asked.
     const bool verifying =
@@ -1397,7 +1238,7 @@ int RunRetrieval(const std::vector<std::string>& argv) {
             meshes[i],
             capgrasp::ComputeMeshStats(meshes[i]),
             std::vector<Eigen::Vector3d>(dirs[i].begin(), dirs[i].end()),
-            vbags[0][i]);
+            bags[i]);
         progress.Advance();
       });
       progress.Finish();
@@ -1410,40 +1251,67 @@ int RunRetrieval(const std::vector<std::string>& argv) {
                                     *quantiser,
                                     omega,
                                     scan,
-                                    configs,
+                                    release_query,
                                     &mismatches,
                                     verifying ? &thin : nullptr,
                                     verifying ? &sources : nullptr);
       const std::string name(capgrasp::SolidAngleName(omega));
       for (std::size_t vi = 0; vi < variants.size(); ++vi) {
         const Variant& v = variants[vi];
-        const auto& vcaps = caps[config_of[vi]];
         // dbomegaF: the database caps of a smaller solid angle, nearer the query's few frames in
         // word count (a ring of 5 frames against a cap of every lattice view within Omega).
         const double db_omega_sr = v.db_omega_scale * capgrasp::Steradians(omega);
         const std::vector<capgrasp::CapSet> db_sets = MakeCapSets(
-            vbags[vi], db_omega_sr, jobs, v.MinViews(capgrasp::CapMembers(0, db_omega_sr).size()));
+            bags, db_omega_sr, jobs, v.MinViews(capgrasp::CapMembers(0, db_omega_sr).size()));
         const capgrasp::CapIndex index = MakeIndex(db_sets);
         const std::optional<capgrasp::WeightedCapIndex> weighted = WeightedFor(v, db_sets);
-        std::vector<capgrasp::eval::QueryRanking> rankings(vcaps.size());
+        std::vector<capgrasp::eval::QueryRanking> rankings(caps.size());
         std::atomic<long long> features{0}, empty{0}, words{0}, same_as_stored{0};
-        std::vector<double> own_distance(vcaps.size(), 1.0);
+        std::vector<double> own_distance(caps.size(), 1.0);
         const int min_views = v.MinViews(capgrasp::CapMembers(0, omega).size());
-        capgrasp::ParallelFor(vcaps.size(), jobs, [&](std::size_t q) {
+        // multicapD: each query's caps, and the database's caps at each Omega they ask for.
+        std::vector<std::vector<capgrasp::QueryCapPart>> parts;
+        std::map<SolidAngle, OmegaIndex> part_indexes;
+        double parts_per_query = 0;
+        if (v.multicap_deg >= 0) {
+          for (const capgrasp::QueryCap& qc : caps) {
+            parts.push_back(capgrasp::QueryCapParts(qc, v.multicap_deg * std::numbers::pi / 180));
+            parts_per_query += static_cast<double>(parts.back().size()) / caps.size();
+            for (const auto& p : parts.back()) {
+              if (part_indexes.count(p.omega)) continue;
+              std::vector<capgrasp::CapSet> sets = MakeCapSets(bags, p.omega, jobs);
+              part_indexes.emplace(p.omega, OmegaIndex(sets, v));
+            }
+          }
+        }
+        capgrasp::ParallelFor(caps.size(), jobs, [&](std::size_t q) {
           capgrasp::Bag cap =
-              capgrasp::WordsInAtLeast(vcaps[q].frame_bags, v.MinViews(vcaps[q].frame_bags.size()));
-          cap &= masks[vi];
-          features += vcaps[q].features;
+              capgrasp::WordsInAtLeast(caps[q].frame_bags, v.MinViews(caps[q].frame_bags.size()));
+          features += caps[q].features;
           words += cap.Count();
           if (cap.Empty()) ++empty;
           const std::size_t i = q / scan.centres;
           rankings[q].query_item = static_cast<int>(i);
-          RankAll(index, weighted, cap, &rankings[q]);
+          if (parts.empty()) {
+            RankAll(index, weighted, cap, &rankings[q]);
+          } else {
+            std::vector<double> d;
+            for (const capgrasp::QueryCapPart& p : parts[q]) {
+              const OmegaIndex& oi = part_indexes.at(p.omega);
+              const std::vector<double> dp = Distances(oi.index, oi.weighted, p.cap);
+              if (d.empty()) d.assign(dp.size(), v.multicap_mean ? 0.0 : 1.0);
+              for (std::size_t m = 0; m < dp.size(); ++m)
+                d[m] = v.multicap_mean ? d[m] + dp[m] / static_cast<double>(parts[q].size())
+                                       : std::min(d[m], dp[m]);
+            }
+            for (std::size_t m = 0; m < d.size(); ++m)
+              rankings[q].results.push_back({static_cast<int>(m), d[m]});
+          }
           own_distance[q] = rankings[q].results[i].distance;
           // The query's model's stored cap at the lattice view nearest the scan's centre.
           if (!centre_views.empty() &&
               cap == capgrasp::MakeCap(
-                         vbags[vi][i], centre_views[q], capgrasp::Steradians(omega), min_views))
+                         bags[i], centre_views[q], capgrasp::Steradians(omega), min_views))
             ++same_as_stored;
         });
         if (v.consensus_k > 0)
@@ -1454,9 +1322,9 @@ int RunRetrieval(const std::vector<std::string>& argv) {
         double mean_own = 0;
         for (double d : own_distance) mean_own += d / static_cast<double>(own_distance.size());
         std::string rec_note =
-            std::to_string(vcaps.size()) + " queries, " +
-            Fixed(static_cast<double>(features) / vcaps.size(), 1) + " features and " +
-            Fixed(static_cast<double>(words) / vcaps.size(), 1) + " words per query, " +
+            std::to_string(caps.size()) + " queries, " +
+            Fixed(static_cast<double>(features) / caps.size(), 1) + " features and " +
+            Fixed(static_cast<double>(words) / caps.size(), 1) + " words per query, " +
             std::to_string(empty.load()) + " empty caps, " + std::to_string(mismatches.load()) +
             " with an estimated Omega other than " + name +
             ", mean eq. 1 distance to the own model's CapSet " + Fixed(mean_own) +
@@ -1465,6 +1333,9 @@ int RunRetrieval(const std::vector<std::string>& argv) {
                  ? ""
                  : ", " + std::to_string(same_as_stored.load()) +
                        " equal to the own model's stored cap at the nearest lattice view") +
+            (parts.empty() ? ""
+                           : "; " + Fixed(parts_per_query, 2) + " query caps per query (" +
+                                 (v.multicap_mean ? "mean" : "min, eq. 2") + ")") +
             (verify_ms.empty() ? "" : VerifyNote(verify_ms, v.verify));
         records.push_back({"capset",
                            "scan",

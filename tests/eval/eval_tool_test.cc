@@ -138,8 +138,8 @@ TEST_F(EvalTool, HelpAndArgumentErrors) {
   EXPECT_EQ(RunTool(base + " --mode capset --bogus", dir, &err), 2);
   EXPECT_EQ(RunTool(base + " --mode capset --variants frob", dir, &err), 2);
   EXPECT_NE(err.find("unknown token 'frob'"), std::string::npos);
-  EXPECT_EQ(RunTool(base + " --mode capset --variants stop2", dir, &err), 2);
-  EXPECT_EQ(RunTool(base + " --mode capset --variants smooth1", dir, &err), 2);  // scan only
+  EXPECT_EQ(RunTool(base + " --mode capset --variants minf2", dir, &err), 2);
+  EXPECT_EQ(RunTool(base + " --mode capset --variants multicap0", dir, &err), 2);  // scan only
   EXPECT_NE(err.find("--mode scan"), std::string::npos);
   EXPECT_EQ(RunTool(base + " --mode scan --variants vbag1", dir, &err), 2);
   EXPECT_NE(err.find("need verifyK"), std::string::npos) << err;
@@ -216,23 +216,23 @@ TEST_F(EvalTool, CapSetModeOnSyntheticBags) {
 TEST_F(EvalTool, VariantsAreMeasuredBesideThePaper) {
   // Every view has its class's 6 words and one word of its own: a cap keeping only words seen
   // in >= 2 of its views (minv2) holds just the class words, so it retrieves perfectly at
-  // every Omega; stopwords above 1/3 of the views keep the class words too (stop0.5).
+  // every Omega.
   const auto dir = testing::ScratchDir("eval_variants");
   MakeRelease(dir, true);
   std::string err, out;
   const std::string cmd = "retrieval --db " + (dir / "r.db").string() + " --classes " +
                           (dir / "c.cla").string() +
                           " --mode capset --omega pi,4pi --baselines none --quiet"
-                          " --variants minv2,stop0.5,paper,idf --json " +
+                          " --variants minv2,paper,idf --json " +
                           (dir / "o.json").string() + " --plot " + (dir / "o.png").string();
   ASSERT_EQ(RunTool(cmd, dir, &err, &out), 0) << err;
   std::ifstream f(dir / "o.json");
   const nlohmann::json j = nlohmann::json::parse(f);
-  ASSERT_EQ(j["records"].size(), 8u);  // paper once, first
+  ASSERT_EQ(j["records"].size(), 6u);  // paper once, first
   // idf: the class words are shared by a third of the caps, each view's own word by few, so
   // class-mates still rank first under the weighted distance.
-  const char* variants[4] = {"paper", "minv2", "stop0.5", "idf"};
-  for (int i = 0; i < 8; ++i) {
+  const char* variants[3] = {"paper", "minv2", "idf"};
+  for (int i = 0; i < 6; ++i) {
     const auto& r = j["records"][i];
     EXPECT_EQ(r["variant"], variants[i / 2]);
     EXPECT_EQ(r["omega"], i % 2 ? "4pi" : "pi");
@@ -244,7 +244,7 @@ TEST_F(EvalTool, VariantsAreMeasuredBesideThePaper) {
             std::string::npos);
   EXPECT_NE(j["records"][1]["note"].get<std::string>().find("66.0 words per database cap"),
             std::string::npos);
-  EXPECT_NE(j["records"][7]["note"].get<std::string>().find("distance: idf-weighted Jaccard"),
+  EXPECT_NE(j["records"][5]["note"].get<std::string>().find("distance: idf-weighted Jaccard"),
             std::string::npos);
 }
 
@@ -257,14 +257,14 @@ TEST_F(EvalTool, ScanModeRunsEndToEnd) {
   const std::string cmd = "retrieval --db " + (dir / "r.db").string() + " --classes " +
                           (dir / "c.cla").string() +
                           " --mode scan --omega 0,pi --scan-centres 1 --baselines none --quiet"
-                          " --variants idf+tversky0.5,cons2 --jobs 2 --json " +
+                          " --variants idf,cons2,multicap0,multicap0+mcmean --jobs 2 --json " +
                           (dir / "o.json").string() + " --plot " + (dir / "o.png").string();
   ASSERT_EQ(RunTool(cmd, dir, &err, &out), 0) << err;
   std::ifstream f(dir / "o.json");
   const nlohmann::json j = nlohmann::json::parse(f);
-  ASSERT_EQ(j["records"].size(), 6u);  // per Omega: paper, then the variants
+  ASSERT_EQ(j["records"].size(), 10u);  // per Omega: paper, then the variants
   EXPECT_EQ(j["records"][0]["mode"], "scan");
-  EXPECT_EQ(j["records"][3]["omega"], "pi");
+  EXPECT_EQ(j["records"][5]["omega"], "pi");
   EXPECT_EQ(j["records"][0]["queries"], 9);
   EXPECT_EQ(j["records"][0]["precision_at_recall"].size(), 20u);
   EXPECT_EQ(j["records"][0]["query"], "scan sensor ring noise structured-light");  // the default
@@ -277,18 +277,32 @@ TEST_F(EvalTool, ScanModeRunsEndToEnd) {
     return at == std::string::npos ? std::string() : note.substr(at + key.size(), 5);
   };
   for (int omega = 0; omega < 2; ++omega) {
-    const auto& paper = j["records"][3 * omega];
-    const auto& variant = j["records"][3 * omega + 1];
-    EXPECT_EQ(j["records"][3 * omega + 2]["variant"], "cons2");
-    EXPECT_EQ(j["records"][3 * omega + 2]["queries"], 9);
+    const auto& paper = j["records"][5 * omega];
+    const auto& variant = j["records"][5 * omega + 1];
+    EXPECT_EQ(j["records"][5 * omega + 2]["variant"], "cons2");
+    EXPECT_EQ(j["records"][5 * omega + 2]["queries"], 9);
     EXPECT_EQ(paper["variant"], "paper");
-    EXPECT_EQ(variant["variant"], "idf+tversky0.5");
+    EXPECT_EQ(variant["variant"], "idf");
     EXPECT_FALSE(own_distance(paper).empty());
     EXPECT_NE(own_distance(paper), own_distance(variant)) << variant["note"];
-    EXPECT_NE(variant["note"].get<std::string>().find(
-                  "distance: idf-weighted Tversky, database-only words x 0.50"),
+    EXPECT_NE(variant["note"].get<std::string>().find("distance: idf-weighted Jaccard"),
               std::string::npos)
         << variant["note"];
+    // A query of several caps: at Omega 0 the one frame is the whole scan (one cap, the
+    // paper's ranking); on the ring of 5 the whole scan and each frame alone.
+    for (int k = 3; k < 5; ++k) {
+      const auto& multi = j["records"][5 * omega + k];
+      EXPECT_EQ(multi["variant"], k == 3 ? "multicap0" : "multicap0+mcmean");
+      const std::string note = multi["note"].get<std::string>();
+      EXPECT_NE(
+          note.find(omega == 0 ? "; 1.00 query caps per query" : "; 6.00 query caps per query"),
+          std::string::npos)
+          << note;
+      if (omega == 0) {
+        EXPECT_EQ(multi["nn"], paper["nn"]);
+        EXPECT_EQ(multi["first_tier"], paper["first_tier"]);
+      }
+    }
   }
 }
 
@@ -365,7 +379,7 @@ TEST_F(EvalTool, ScanLadderDiagnosticsAreRecordedAsSuch) {
   ASSERT_EQ(
       RunTool(base +
                   " --mode scan --scan-centres 1 --scan-camera database --scan-cameras lattice"
-                  " --scan-noise off --variants smooth1,smooth1+idf --scan-pictures " +
+                  " --scan-noise off --variants idf,multicap30 --scan-pictures " +
                   dir.string(),
               dir,
               &err,
@@ -377,19 +391,26 @@ TEST_F(EvalTool, ScanLadderDiagnosticsAreRecordedAsSuch) {
     const nlohmann::json j = nlohmann::json::parse(f);
     ASSERT_EQ(j["records"].size(), 3u);
     EXPECT_EQ(j["records"][0]["variant"], "paper");
-    EXPECT_EQ(j["records"][1]["variant"], "smooth1");
-    EXPECT_EQ(j["records"][2]["variant"], "smooth1+idf");
+    EXPECT_EQ(j["records"][1]["variant"], "idf");
+    EXPECT_EQ(j["records"][2]["variant"], "multicap30");
     for (const auto& r : j["records"]) {
       EXPECT_EQ(r["mode"], "scan");
       EXPECT_EQ(r["query"], "scan database lattice noise off");
       EXPECT_EQ(r["queries"], 9);
     }
-    // The pictures: model 0's canonical views, one file per query option set and view.
-    EXPECT_TRUE(fs::exists(dir / "m0_pi_3_paper_v0.png"));
-    EXPECT_TRUE(fs::exists(dir / "m0_pi_3_smooth1_v0.png"));
+    // The pictures: model 0's canonical views, one file per view.
+    EXPECT_TRUE(fs::exists(dir / "m0_pi_3_v0.png"));
   }
   // The query options that lost are gone (docs/results.md keeps what they measured).
-  for (const char* gone : {"tsdf", "tsdf48", "rerender", "median5"}) {
+  for (const char* gone : {"tsdf",
+                           "tsdf48",
+                           "rerender",
+                           "median5",
+                           "smooth1",
+                           "ma2",
+                           "sift24",
+                           "stop0.1",
+                           "tversky0.5"}) {
     EXPECT_EQ(RunTool(base + " --mode scan --variants " + gone, dir, &err), 2) << gone;
     EXPECT_NE(err.find("unknown token"), std::string::npos) << err;
   }
@@ -397,17 +418,22 @@ TEST_F(EvalTool, ScanLadderDiagnosticsAreRecordedAsSuch) {
   EXPECT_NE(err.find("F in (0, 1]"), std::string::npos) << err;
   EXPECT_EQ(RunTool(base + " --mode capset --variants dbomega0.5", dir, &err), 2);
   EXPECT_NE(err.find("dbomegaF is for --mode scan"), std::string::npos) << err;
-  EXPECT_EQ(RunTool(base + " --mode capset --variants tversky1.5", dir, &err), 2);
-  EXPECT_NE(err.find("B in (0, 1]"), std::string::npos) << err;
+  EXPECT_EQ(RunTool(base + " --mode scan --variants multicap200", dir, &err), 2);
+  EXPECT_NE(err.find("D in [0, 180]"), std::string::npos) << err;
+  EXPECT_EQ(RunTool(base + " --mode scan --variants mcmean", dir, &err), 2);
+  EXPECT_NE(err.find("mcmean needs multicapD"), std::string::npos) << err;
+  EXPECT_EQ(RunTool(base + " --mode scan --variants multicap0+minv2", dir, &err), 2);
+  EXPECT_NE(err.find("its own Omega"), std::string::npos) << err;
   EXPECT_EQ(RunTool(base + " --mode capset --variants cons3", dir, &err), 2);
   EXPECT_NE(err.find("consK is for --mode scan"), std::string::npos) << err;
   EXPECT_EQ(RunTool(base + " --mode scan --keep-own-model --variants cons3", dir, &err), 2);
   EXPECT_NE(err.find("not with --keep-own-model"), std::string::npos) << err;
-  EXPECT_EQ(RunTool(base + " --mode capset --variants ma0", dir, &err), 2);
-  EXPECT_NE(err.find("K in [1, 16]"), std::string::npos) << err;
   EXPECT_EQ(RunTool(base + " --mode capset --scan-pictures " + dir.string(), dir, &err), 2);
   EXPECT_EQ(
-      RunTool(base + " --mode scan --scan-camera builder-views --variants smooth1", dir, &err), 2);
+      RunTool(base + " --mode scan --scan-camera builder-views --scan-pictures " + dir.string(),
+              dir,
+              &err),
+      2);
   EXPECT_NE(err.find("needs frames"), std::string::npos) << err;
   EXPECT_EQ(RunTool(base + " --mode scan --query single-cap", dir, &err), 2);
   EXPECT_EQ(RunTool(base + " --mode scan --scan-camera kinect", dir, &err), 2);
@@ -416,8 +442,8 @@ TEST_F(EvalTool, ScanLadderDiagnosticsAreRecordedAsSuch) {
   EXPECT_NE(err.find("--scan-noise: 'kinect' is not a sensor model"), std::string::npos) << err;
   EXPECT_EQ(RunTool(base + " --mode scan --scan-radius-m 0", dir, &err), 2);
   EXPECT_NE(err.find("--scan-radius-m"), std::string::npos) << err;
-  EXPECT_EQ(RunTool(base + " --mode capset --variants smooth1", dir, &err), 2);
-  EXPECT_NE(err.find("smoothS is for --mode scan"), std::string::npos) << err;
+  EXPECT_EQ(RunTool(base + " --mode capset --variants multicap0", dir, &err), 2);
+  EXPECT_NE(err.find("multicapD is for --mode scan"), std::string::npos) << err;
 }
 
 }  // namespace

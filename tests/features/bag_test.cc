@@ -110,17 +110,6 @@ TEST(Bag, WordsInAtLeastCountsPresenceAcrossBags) {
   EXPECT_THROW(a &= Bag(71), Error);
 }
 
-TEST(Bag, StopwordFreeMaskDropsWordsOfMostBags) {
-  // Word 0 in 4 of 4 bags, word 1 in 2, word 2 in 1, word 3 in none.
-  const std::vector<Bag> bags = {
-      BagOf(4, {0, 1}), BagOf(4, {0, 1}), BagOf(4, {0, 2}), BagOf(4, {0})};
-  EXPECT_EQ(StopwordFreeMask(bags, 0.5), BagOf(4, {1, 2, 3}));  // at most 2 of 4
-  EXPECT_EQ(StopwordFreeMask(bags, 0.25), BagOf(4, {2, 3}));
-  EXPECT_EQ(StopwordFreeMask(bags, 1.0), BagOf(4, {0, 1, 2, 3}));
-  EXPECT_THROW(StopwordFreeMask(bags, 0.0), Error);
-  EXPECT_THROW(StopwordFreeMask(bags, 1.5), Error);
-}
-
 TEST(Cap, MinViewsKeepsWordsSeenInSeveralMembers) {
   // Every view has word 0; view v also has word 1 + v % 2 and its own word 3 + v.
   std::vector<Bag> bags;

@@ -74,35 +74,6 @@ TEST(Codebook, QuantiseIsTheExactNearestWord) {
   EXPECT_TRUE(Quantise(cb, {}, 1).empty());
 }
 
-TEST(Codebook, NearestWordsAreTheKNearestInOrder) {
-  std::mt19937_64 rng(5);
-  Codebook cb;
-  cb.words = FloatRows(50, 128);
-  for (float& v : cb.words.data) v = static_cast<float>(rng() % 200);
-  std::vector<std::uint8_t> desc(20 * 128);
-  for (auto& b : desc) b = static_cast<std::uint8_t>(rng() % 200);
-  const Quantiser q(cb);
-  const auto three = q.NearestWords(desc, 3);
-  ASSERT_EQ(three.size(), 60u);
-  for (int i = 0; i < 20; ++i) {
-    std::vector<std::pair<double, int>> d;
-    for (int w = 0; w < 50; ++w) {
-      double s = 0;
-      for (int k = 0; k < 128; ++k)
-        s += std::pow(double(desc[i * 128 + k]) - cb.words.row(w)[k], 2);
-      d.push_back({s, w});
-    }
-    std::sort(d.begin(), d.end());
-    for (int j = 0; j < 3; ++j)
-      EXPECT_EQ(three[i * 3 + j], d[j].second) << "feature " << i << " rank " << j;
-  }
-  // The brute force's first word is the packed kernel's nearest.
-  const auto nearest = q.Nearest(desc);
-  for (int i = 0; i < 20; ++i) EXPECT_EQ(three[i * 3], nearest[i]) << "feature " << i;
-  EXPECT_THROW(q.NearestWords(desc, 0), Error);
-  EXPECT_THROW(q.NearestWords(desc, 51), Error);
-}
-
 TEST(Codebook, KMeansFindsSeparatedClusters) {
   const auto desc = SiftLike(6, 30, 3.0, 2);
   const FloatRows pts = FloatRows::FromBytes(desc, 128);

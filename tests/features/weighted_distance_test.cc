@@ -22,15 +22,10 @@ TEST(WeightedDistance, DefaultsAreTheJaccardDistance) {
   EXPECT_DOUBLE_EQ(CapDistance(Bag(100), Bag(100), jaccard), 1.0);  // eq. 3's empty case
 }
 
-TEST(WeightedDistance, TverskyAndWeightsAgainstHandComputedValues) {
-  // A = {1, 2, 3, 70}, B = {2, 3, 4}: I = 2, a = 2 (1, 70), b = 1 (4).
+TEST(WeightedDistance, WeightsAgainstHandComputedValues) {
+  // A = {1, 2, 3, 70}, B = {2, 3, 4}.
   const Bag a = BagOf(100, {1, 2, 3, 70});
   const Bag b = BagOf(100, {2, 3, 4});
-  CapDistanceOptions t;
-  t.beta = 0.5;  // D = 1 - 2 / (2 + 2 + 0.5)
-  EXPECT_NEAR(CapDistance(a, b, t), 1.0 - 2.0 / 4.5, 1e-15);
-  // Swapping the roles changes the answer: Tversky is asymmetric.
-  EXPECT_NEAR(CapDistance(b, a, t), 1.0 - 2.0 / 4.0, 1e-15);
   CapDistanceOptions w;
   w.weights.assign(100, 1.0);
   w.weights[2] = 3;   // shared
@@ -120,10 +115,6 @@ TEST(WeightedDistance, IndexGivesEquationsOneAndTwo) {
   EXPECT_THROW(sized.Add(CapSet{.omega_sr = 1, .caps = {Bag(bits + 64)}}), Error);
   EXPECT_THROW(sized.DistancesTo(Bag(bits + 64)), Error);
   EXPECT_THROW(CapDistance(Bag(bits + 64), Bag(bits + 64), fits), Error);
-  bad.weights.clear();
-  bad.beta = 0;
-  WeightedCapIndex wrong_beta(bad);
-  EXPECT_THROW(wrong_beta.Add(m0), Error);
 }
 
 }  // namespace

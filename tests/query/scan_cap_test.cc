@@ -2,6 +2,8 @@
 
 #include <gtest/gtest.h>
 
+#include <cmath>
+#include <numbers>
 #include <random>
 
 #include "capgrasp/geometry/mesh.h"
@@ -37,44 +39,77 @@ TEST(BuildQueryCap, TheCapIsTheOrOfItsFramesBags) {
     frames.push_back({RenderSensorView(scene, k, pose, noise, 1), k, pose});
   }
   const Quantiser q = RandomQuantiser();
-  for (double smooth : {0.0, 1.5}) {
+  for (Framing framing : {Framing::kSphere, Framing::kSilhouette}) {
     QueryCapOptions o;
-    o.framing = Framing::kSphere;
-    o.depth_smooth_px = smooth;
+    o.framing = framing;
     const QueryCap cap = BuildQueryCap(frames, q, o);
     ASSERT_EQ(cap.frame_bags.size(), 2u);
     Bag both = cap.frame_bags[0];
     both |= cap.frame_bags[1];
     EXPECT_EQ(cap.cap, both);
-    EXPECT_GT(cap.features, 0) << "smoothing " << smooth;
+    EXPECT_GT(cap.features, 0);
     EXPECT_FALSE(cap.frame_bags[0].Empty());
+    // Each frame's direction: from the centroid toward its camera.
+    ASSERT_EQ(cap.frame_directions.size(), 2u);
+    for (std::size_t f = 0; f < 2; ++f) {
+      const Eigen::Vector3d expected =
+          (frames[f].camera_to_world.translation() - cap.centroid).normalized();
+      EXPECT_NEAR((cap.frame_directions[f] - expected).norm(), 0, 1e-12);
+    }
   }
 }
 
-TEST(BuildQueryCap, MoreWordsPerFeatureKeepTheNearestWords) {
-  const Mesh box = MakeBox({0.2, 0.12, 0.08});
-  const EmbreeDevice device("threads=1");
-  const EmbreeScene scene(device, box);
-  const PinholeIntrinsics k;
-  const Eigen::Isometry3d pose = LookAt(Eigen::Vector3d(0.5, 0.3, 0.4), Eigen::Vector3d::Zero());
-  const std::vector<DepthFrame> frames = {
-      {RenderSensorView(scene, k, pose, SensorNoise{}, 1), k, pose}};
-  const Quantiser q = RandomQuantiser();
-  QueryCapOptions o;
-  o.framing = Framing::kSphere;
-  const QueryCap one = BuildQueryCap(frames, q, o);
-  o.words_per_feature = 2;
-  const QueryCap two = BuildQueryCap(frames, q, o);
-  ASSERT_GT(one.features, 0);
-  EXPECT_EQ(one.features, two.features);  // the same SIFT features, more words each
-  Bag both = one.cap;
-  both &= two.cap;
-  EXPECT_EQ(both, one.cap);  // every nearest word is still there
-  EXPECT_GT(two.cap.Count(), one.cap.Count());
-  for (int bad : {0, 17}) {
-    o.words_per_feature = bad;
-    EXPECT_THROW(o.Validate(), Error) << bad;
+// A ring of 5 (the centre and 4 at 60 degrees, 75.5 degrees apart from each other): with no
+// angle each frame is a cap of its own, at Omega 0; at 65 degrees each ring frame's cap holds it
+// and the centre (the centre's own cap is the whole scan's, kept once); the whole scan first.
+TEST(QueryCapParts, CapsAroundEachFrameOfTheFramesNearIt) {
+  QueryCap q;
+  q.cap = Bag(16);
+  for (const Eigen::Vector3d& d : RingCameraDirections(Eigen::Vector3d::UnitZ(), SolidAngle::kPi)) {
+    q.frame_directions.push_back(d);
+    q.frame_bags.emplace_back(16);
+    q.frame_bags.back().Set(static_cast<int>(q.frame_bags.size()) - 1);
+    q.frame_bags.back().Set(10);  // a word every frame sees
+    q.cap |= q.frame_bags.back();
   }
+  q.omega = SolidAngle::kPi;
+  auto words = [](const Bag& b) {
+    std::vector<int> w;
+    for (int i = 0; i < b.num_bits(); ++i)
+      if (b.Test(i)) w.push_back(i);
+    return w;
+  };
+
+  const std::vector<QueryCapPart> singles = QueryCapParts(q, 0);
+  ASSERT_EQ(singles.size(), 6u);
+  EXPECT_EQ(singles[0].cap, q.cap);
+  EXPECT_EQ(singles[0].omega, SolidAngle::kPi);
+  EXPECT_EQ(singles[0].frames, 5);
+  for (int f = 0; f < 5; ++f) {
+    const QueryCapPart& p = singles[static_cast<std::size_t>(f) + 1];
+    EXPECT_EQ(p.centre_frame, f);
+    EXPECT_EQ(p.frames, 1);
+    EXPECT_EQ(p.omega, SolidAngle::k0);
+    EXPECT_EQ(words(p.cap), (std::vector<int>{f, 10}));
+  }
+
+  const std::vector<QueryCapPart> pairs = QueryCapParts(q, 65 * std::numbers::pi / 180);
+  ASSERT_EQ(pairs.size(), 5u);  // the whole scan, then the 4 ring frames with the centre
+  EXPECT_EQ(pairs[0].cap, q.cap);
+  for (int f = 1; f < 5; ++f) {
+    const QueryCapPart& p = pairs[static_cast<std::size_t>(f)];
+    EXPECT_EQ(p.centre_frame, f);
+    EXPECT_EQ(p.frames, 2);
+    EXPECT_EQ(p.omega, SolidAngle::kPi);  // the nearest standard Omega to a 60 degree spread
+    EXPECT_EQ(words(p.cap), (std::vector<int>{0, f, 10}));
+  }
+  // Every frame within the angle: the whole scan alone.
+  EXPECT_EQ(QueryCapParts(q, std::numbers::pi).size(), 1u);
+
+  EXPECT_THROW(QueryCapParts(q, -0.1), Error);
+  EXPECT_THROW(QueryCapParts(q, std::nan("")), Error);
+  q.frame_directions.pop_back();
+  EXPECT_THROW(QueryCapParts(q, 0), Error);
 }
 
 TEST(ObjectMask, KeepsAnObjectCutByASensorsBandAndDropsADistantSpeck) {
@@ -96,46 +131,15 @@ TEST(ObjectMask, KeepsAnObjectCutByASensorsBandAndDropsADistantSpeck) {
   EXPECT_EQ(mask.at<std::uint8_t>(20, 45), 255);
   EXPECT_EQ(mask.at<std::uint8_t>(20, 29), 0);
   EXPECT_EQ(mask.at<std::uint8_t>(21, 71), 0);
-  EXPECT_EQ(cv::countNonZero(ObjectMask(
-                DepthImage{.width = 4, .height = 4, .depth = std::vector<float>(16, 0.0f)})),
-            0);
-}
-
-TEST(SmoothDepth, AveragesNoiseAndStepsButKeepsJumpsAndTheSilhouette) {
-  // Left half a plane at 0.70 m with 1 mm steps of noise, right half a plane 5 cm nearer,
-  // background around: smoothing shrinks the noise, keeps both levels up to the jump and
-  // leaves the background empty.
-  const PinholeIntrinsics k;
-  DepthImage d;
-  d.width = k.width;
-  d.height = k.height;
-  d.depth.assign(static_cast<std::size_t>(d.width) * d.height, 0.0f);
-  std::mt19937 rng(5);
-  std::normal_distribution<double> noise(0.0, 0.0011);
-  for (int v = 100; v < 300; ++v)
-    for (int u = 100; u < 400; ++u)
-      d.depth[v * d.width + u] =
-          static_cast<float>(std::round(((u < 250 ? 0.70 : 0.65) + noise(rng)) * 1000) / 1000);
-  const DepthImage s = SmoothDepth(d, 2.0, 8.0, k);
-  auto spread = [&](const DepthImage& img) {
-    double sum = 0, sq = 0;
-    int n = 0;
-    for (int v = 120; v < 280; ++v)
-      for (int u = 120; u < 230; ++u) sum += img.at(u, v), sq += img.at(u, v) * img.at(u, v), ++n;
-    return std::sqrt(sq / n - (sum / n) * (sum / n));
-  };
-  EXPECT_GT(spread(d), 0.0009);
-  EXPECT_LT(spread(s), 0.0004);
-  EXPECT_NEAR(s.at(249, 200), 0.70, 0.002);  // next to the jump: not pulled toward 0.65
-  EXPECT_NEAR(s.at(250, 200), 0.65, 0.002);
-  EXPECT_EQ(s.at(99, 200), 0.0f);
-  EXPECT_EQ(s.CountHits(), d.CountHits());
-  EXPECT_THROW(SmoothDepth(d, 0, 8, k), Error);
+  DepthImage empty;
+  empty.width = empty.height = 4;
+  empty.depth.assign(16, 0.0f);
+  EXPECT_EQ(cv::countNonZero(ObjectMask(empty)), 0);
 }
 
 // Frames prepared once, on a pool of 2 or on this thread, give the query cap the per-call path
-// gives, for each way a cap is made (sphere and silhouette framing, with the smoothing); the
-// debug payloads only when asked.
+// gives, for each way a cap is made (sphere and silhouette framing); the debug payloads only
+// when asked.
 TEST(BuildQueryCap, PreparedFramesOnAnyPoolGiveTheSameCapDebugOnlyWhenAsked) {
   const Mesh box = MakeBox({0.12, 0.09, 0.06});
   const EmbreeDevice device("threads=1");
@@ -163,8 +167,7 @@ TEST(BuildQueryCap, PreparedFramesOnAnyPoolGiveTheSameCapDebugOnlyWhenAsked) {
   std::vector<QueryCapOptions> variants(3);
   variants[0].framing = Framing::kSphere;
   variants[1].framing = Framing::kSphere;
-  variants[1].depth_smooth_px = 1.5;
-  variants[2].depth_smooth_px = 1.5;  // silhouette
+  variants[2].framing = Framing::kSilhouette;
   ThreadPool pool(2);
   for (std::size_t v = 0; v < variants.size(); ++v) {
     QueryCapOptions o = variants[v];
@@ -178,6 +181,7 @@ TEST(BuildQueryCap, PreparedFramesOnAnyPoolGiveTheSameCapDebugOnlyWhenAsked) {
     EXPECT_EQ(lean.features, full.features) << v;
     EXPECT_EQ(lean.centroid, full.centroid) << v;
     EXPECT_EQ(lean.center_direction, full.center_direction) << v;
+    EXPECT_EQ(lean.frame_directions, full.frame_directions) << v;
     EXPECT_EQ(lean.omega, full.omega) << v;
     EXPECT_TRUE(lean.canonical_views.empty() && lean.points.empty()) << v;
     EXPECT_EQ(full.canonical_views.size(), full.frame_bags.size()) << v;

@@ -157,17 +157,6 @@ Bag WordsInAtLeast(std::span<const Bag> bags, int min_count) {
   return out;
 }
 
-Bag StopwordFreeMask(std::span<const Bag> bags, double max_fraction) {
-  if (!(max_fraction > 0 && max_fraction <= 1))
-    ThrowInvalid("StopwordFreeMask: max_fraction must be in (0, 1]");
-  const std::vector<int> counts = WordCounts(bags, "StopwordFreeMask");
-  Bag keep(bags[0].num_bits());
-  const double limit = max_fraction * static_cast<double>(bags.size());
-  for (std::size_t w = 0; w < counts.size(); ++w)
-    if (counts[w] <= limit) keep.Set(static_cast<int>(w));
-  return keep;
-}
-
 Bag MakeCap(std::span<const Bag> view_bags, int center_view, double omega_sr, int min_views) {
   if (view_bags.size() != static_cast<std::size_t>(kNumViews))
     ThrowInvalid("MakeCap: need the bags of all " + std::to_string(kNumViews) + " views, got " +

@@ -12,10 +12,9 @@
 // of AND + popcount over all caps (|A u B| = |A| + |B| - |A n B|), O(caps x words), using the
 // popcnt instruction when the CPU has it (runtime check; the library is built for baseline
 // x86-64). Bags, CapSets and a built CapIndex are values; concurrent const calls are safe.
-// Options beyond the paper (measured against it, never the default): stopwords (words present
-// in more than a given share of the database's views carry little information and are masked
-// out of the bags of both sides, as text retrieval does) and caps that keep only the words seen
-// in at least `min_views` of their member views (a 4pi cap ORs 60 views and saturates).
+// An option beyond the paper (measured against it, never the default): caps that keep only the
+// words seen in at least `min_views` of their member views (a 4pi cap ORs 60 views and
+// saturates).
 #pragma once
 
 #include <cstdint>
@@ -66,10 +65,6 @@ Bag WordsInAtLeast(std::span<const Bag> bags, int min_count);
 // Per word, in how many of `bags` it is present. Throws (naming `what`) for no bags or bags of
 // different sizes.
 std::vector<int> WordCounts(std::span<const Bag> bags, const char* what);
-
-// Keep-mask without stopwords: the words present in at most `max_fraction` of `bags` (the
-// database's view bags). max_fraction in (0, 1]; 1 keeps every word.
-Bag StopwordFreeMask(std::span<const Bag> bags, double max_fraction);
 
 // The words of view_bags[m] for m in CapMembers(center, omega_sr) present in at least
 // min(min_views, members) of them (1: the paper's OR). view_bags: the 60 views' bags.

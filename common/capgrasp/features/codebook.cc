@@ -384,35 +384,6 @@ std::vector<int> Quantiser::Nearest(std::span<const std::uint8_t> descriptors, i
   return out;
 }
 
-std::vector<int> Quantiser::NearestWords(std::span<const std::uint8_t> descriptors, int k) const {
-  if (k == 1) return Nearest(descriptors);
-  const FloatRows& c = packed_.centres();
-  const int d = c.cols;
-  if (k < 1 || static_cast<std::size_t>(k) > c.rows)
-    ThrowInvalid("Quantiser::NearestWords: k = " + std::to_string(k) + " not in [1, " +
-                 std::to_string(c.rows) + "]");
-  if (descriptors.size() % static_cast<std::size_t>(d) != 0)
-    ThrowInvalid("Quantiser::NearestWords: " + std::to_string(descriptors.size()) +
-                 " bytes is not a whole number of " + std::to_string(d) + "-byte descriptors");
-  const std::size_t n = descriptors.size() / static_cast<std::size_t>(d);
-  std::vector<int> out;
-  out.reserve(n * static_cast<std::size_t>(k));
-  std::vector<std::pair<float, int>> dist(c.rows);
-  std::vector<float> q(static_cast<std::size_t>(d));
-  for (std::size_t i = 0; i < n; ++i) {
-    for (int j = 0; j < d; ++j) q[j] = descriptors[i * d + j];
-    for (std::size_t w = 0; w < c.rows; ++w) {
-      const float* row = c.row(w);
-      float sum = 0;
-      for (int j = 0; j < d; ++j) sum += (q[j] - row[j]) * (q[j] - row[j]);
-      dist[w] = {sum, static_cast<int>(w)};
-    }
-    std::partial_sort(dist.begin(), dist.begin() + k, dist.end());
-    for (int j = 0; j < k; ++j) out.push_back(dist[j].second);
-  }
-  return out;
-}
-
 std::vector<int> Quantise(const Codebook& codebook,
                           std::span<const std::uint8_t> descriptors,
                           int jobs) {

@@ -156,10 +156,6 @@ class Quantiser {
   int size() const { return static_cast<int>(packed_.centres().rows); }
   // descriptors: n x dims uint8. Returns n word indices.
   std::vector<int> Nearest(std::span<const std::uint8_t> descriptors, int jobs = 1) const;
-  // Beyond the paper (multiple assignment, as bag-of-features retrieval does against
-  // quantisation noise): the words of each feature's `k` nearest codewords (1 = Nearest),
-  // concatenated feature by feature, nearest first. Exact, by brute force; k in [1, size()].
-  std::vector<int> NearestWords(std::span<const std::uint8_t> descriptors, int k) const;
 
  private:
   PackedCentres packed_;

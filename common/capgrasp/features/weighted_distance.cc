@@ -19,12 +19,6 @@ void CapDistanceOptions::Validate(int num_bits) const {
       throw Error(
           ErrorKind::kInvalidInput,
           "cap distance: weight of word " + std::to_string(j) + " is not a finite value >= 0");
-  if (!(alpha > 0 && std::isfinite(alpha)))
-    throw Error(ErrorKind::kInvalidInput,
-                "cap distance: alpha = " + std::to_string(alpha) + ": must be > 0");
-  if (!(beta > 0 && std::isfinite(beta)))
-    throw Error(ErrorKind::kInvalidInput,
-                "cap distance: beta = " + std::to_string(beta) + ": must be > 0");
 }
 
 std::vector<double> IdfWeights(std::span<const Bag> caps) {
@@ -76,8 +70,7 @@ double CapDistance(const Bag& query,
                     std::to_string(cap.num_bits()) + " bits");
   CheckFits(query, options.weights);
   const double i = WeightedIntersection(query, cap, options.weights);
-  const double denominator =
-      i + options.alpha * (query_weight - i) + options.beta * (cap_weight - i);
+  const double denominator = query_weight + cap_weight - i;
   // Empty bags (or only zero-weight words on both sides): no evidence of similarity.
   if (!(denominator > 0)) return 1.0;
   return std::clamp(1.0 - i / denominator, 0.0, 1.0);

@@ -1,15 +1,11 @@
-// Cap distances beyond the paper's Jaccard (eq. 3), measured against it and never the default.
-//
-// Two generalisations, both reducing to eq. 3 at their defaults:
-// - word weights: each codeword counts w_j instead of 1 (IdfWeights: w_j = log(N / n_j) over N
-//   caps of which n_j hold word j, as text retrieval weighs terms; a word in every cap weighs 0,
-//   so saturated words stop deciding the ranking; a word in none weighs 0 too: it can match
-//   nothing, and a weight would only add the same amount to every model's denominator);
-// - Tversky's asymmetric ratio: with I = w(A n B), a = w(A \ B), b = w(B \ A) for a query cap
-//   A and a database cap B, D = 1 - I / (I + alpha a + beta b). alpha = beta = 1 is Jaccard;
-//   beta < 1 forgives database words the query did not see (a scan's few frames against a cap
-//   of every lattice view within Omega).
-// D(empty, empty) = 1 as in eq. 3. Values; thread-safe.
+// A cap distance beyond the paper's Jaccard (eq. 3), measured against it and never the default:
+// word weights, each codeword counting w_j instead of 1 (IdfWeights: w_j = log(N / n_j) over N
+// caps of which n_j hold word j, as text retrieval weighs terms; a word in every cap weighs 0,
+// so saturated words stop deciding the ranking; a word in none weighs 0 too: it can match
+// nothing, and a weight would only add the same amount to every model's denominator). With
+// I = w(A n B) for a query cap A and a database cap B, D = 1 - I / (w(A) + w(B) - I): eq. 3
+// when every word weighs 1. D(empty, empty) = 1 as in eq. 3. (Tversky's asymmetric ratio was
+// measured here and lost: docs/results.md, "What we tried".) Values; thread-safe.
 #pragma once
 
 #include <span>
@@ -22,9 +18,7 @@ namespace capgrasp {
 
 struct CapDistanceOptions {
   std::vector<double> weights;  // per codeword, >= 0; empty: every word weighs 1
-  double alpha = 1;             // weight of query-only words, > 0
-  double beta = 1;              // weight of database-only words, > 0
-  bool IsJaccard() const { return weights.empty() && alpha == 1 && beta == 1; }
+  bool IsJaccard() const { return weights.empty(); }
   // Throws Error(kInvalidInput) naming the bad field (weights of the wrong length or negative).
   void Validate(int num_bits) const;
 };

@@ -34,12 +34,36 @@ void QueryCapOptions::Validate() const {
   sift.Validate();
   if (!(sphere_distance_factor > 1))
     ThrowInvalid("QueryCapOptions.sphere_distance_factor must be > 1");
-  if (!(max_jump_px > 0)) ThrowInvalid("QueryCapOptions.max_jump_px must be > 0");
-  if (words_per_feature < 1 || words_per_feature > 16)
-    ThrowInvalid("QueryCapOptions.words_per_feature = " + std::to_string(words_per_feature) +
-                 ": must be in [1, 16]");
-  if (!(depth_smooth_px >= 0 && depth_smooth_px <= 10))
-    ThrowInvalid("QueryCapOptions.depth_smooth_px must be in [0, 10] (0: off)");
+}
+
+std::vector<QueryCapPart> QueryCapParts(const QueryCap& q, double half_angle_rad) {
+  if (!(half_angle_rad >= 0) || !std::isfinite(half_angle_rad))
+    ThrowInvalid("QueryCapParts: half-angle must be finite and >= 0");
+  const std::size_t n = q.frame_bags.size();
+  if (q.frame_directions.size() != n)
+    ThrowInvalid("QueryCapParts: " + std::to_string(q.frame_directions.size()) +
+                 " frame directions for " + std::to_string(n) + " frame bags");
+  std::vector<QueryCapPart> parts = {{q.cap, q.omega, q.central_frame, static_cast<int>(n)}};
+  std::vector<std::vector<bool>> seen = {std::vector<bool>(n, true)};
+  const double cos_limit = std::cos(half_angle_rad) - 1e-12;
+  for (std::size_t c = 0; c < n; ++c) {
+    std::vector<bool> members(n, false);
+    QueryCapPart part{Bag(q.cap.num_bits()), SolidAngle::k0, static_cast<int>(c), 0};
+    double spread = 0;
+    for (std::size_t f = 0; f < n; ++f) {
+      const double cos_cf = q.frame_directions[c].dot(q.frame_directions[f]);
+      if (cos_cf < cos_limit) continue;
+      members[f] = true;
+      part.cap |= q.frame_bags[f];
+      ++part.frames;
+      spread = std::max(spread, std::acos(std::clamp(cos_cf, -1.0, 1.0)));
+    }
+    if (std::find(seen.begin(), seen.end(), members) != seen.end()) continue;
+    seen.push_back(members);
+    part.omega = NearestStandardSolidAngle(spread);
+    parts.push_back(std::move(part));
+  }
+  return parts;
 }
 
 SolidAngle NearestStandardSolidAngle(double half_angle_rad) {
@@ -115,50 +139,11 @@ ScanFrames PrepareScanFrames(std::span<const DepthFrame> frames) {
 Bag CanonicalViewBag(const cv::Mat& image8,
                      const Quantiser& quantiser,
                      const SiftOptions& sift,
-                     int* features,
-                     int words_per_feature) {
+                     int* features) {
   const ViewFeatures f = ExtractSift(image8, sift);
   *features += f.count();
   if (f.count() == 0) return Bag(quantiser.size());
-  return Bag::FromCodewords(quantiser.size(),
-                            quantiser.NearestWords(f.descriptors, words_per_feature));
-}
-
-DepthImage SmoothDepth(const DepthImage& depth,
-                       double sigma_px,
-                       double max_jump_px,
-                       const PinholeIntrinsics& intrinsics) {
-  if (!(sigma_px > 0) || !(max_jump_px > 0))
-    ThrowInvalid("SmoothDepth: sigma_px and max_jump_px must be > 0");
-  const int h = static_cast<int>(std::ceil(2.5 * sigma_px));
-  std::vector<double> kernel(2 * h + 1);
-  for (int d = -h; d <= h; ++d) kernel[d + h] = std::exp(-0.5 * d * d / (sigma_px * sigma_px));
-  const double focal = 0.5 * (intrinsics.fx + intrinsics.fy);
-  DepthImage out = depth;
-  out.cos_incidence.clear();
-  for (int v = 0; v < depth.height; ++v) {
-    for (int u = 0; u < depth.width; ++u) {
-      const double z = depth.at(u, v);
-      if (!(z > 0)) continue;
-      const double gate = max_jump_px * z / focal;
-      double sum = 0, weight = 0;
-      for (int dv = -h; dv <= h; ++dv) {
-        const int y = v + dv;
-        if (y < 0 || y >= depth.height) continue;
-        for (int du = -h; du <= h; ++du) {
-          const int x = u + du;
-          if (x < 0 || x >= depth.width) continue;
-          const double zn = depth.at(x, y);
-          if (!(zn > 0) || std::abs(zn - z) > gate) continue;
-          const double w = kernel[dv + h] * kernel[du + h];
-          sum += w * zn;
-          weight += w;
-        }
-      }
-      out.depth[static_cast<std::size_t>(v) * depth.width + u] = static_cast<float>(sum / weight);
-    }
-  }
-  return out;
+  return Bag::FromCodewords(quantiser.size(), quantiser.Nearest(f.descriptors));
 }
 
 QueryCap BuildQueryCap(std::span<const DepthFrame> frames,
@@ -201,6 +186,7 @@ QueryCap BuildQueryCap(const ScanFrames& scan,
       best_cos = dirs[i].dot(mean), q.central_frame = static_cast<int>(i);
   }
   q.center_direction = dirs[q.central_frame];
+  q.frame_directions = dirs;
   for (const auto& d : dirs)
     q.half_angle_rad =
         std::max(q.half_angle_rad, std::acos(std::clamp(d.dot(q.center_direction), -1.0, 1.0)));
@@ -219,12 +205,7 @@ QueryCap BuildQueryCap(const ScanFrames& scan,
   std::vector<int> features(frames.size(), 0);
   q.frame_bags.assign(frames.size(), Bag(quantiser.size()));
   auto frame_bag = [&](std::size_t i) {
-    const DepthImage smoothed =
-        options.depth_smooth_px > 0
-            ? SmoothDepth(
-                  scan.depth[i], options.depth_smooth_px, options.max_jump_px, frames[i].intrinsics)
-            : DepthImage{};
-    const DepthImage& depth = options.depth_smooth_px > 0 ? smoothed : scan.depth[i];
+    const DepthImage& depth = scan.depth[i];
     CanonicalView view;
     if (options.framing == Framing::kSilhouette) {
       view = MakeSilhouetteView(depth, frames[i].intrinsics, options.canonical);
@@ -239,8 +220,7 @@ QueryCap BuildQueryCap(const ScanFrames& scan,
     }
     if (options.keep_debug) views[i] = view.image8;
     if (view.pixels == 0) return;
-    q.frame_bags[i] = CanonicalViewBag(
-        view.image8, quantiser, options.sift, &features[i], options.words_per_feature);
+    q.frame_bags[i] = CanonicalViewBag(view.image8, quantiser, options.sift, &features[i]);
   };
   if (pool && frames.size() > 1)
     pool->ParallelFor(frames.size(), frame_bag);

@@ -6,10 +6,9 @@
 // the object's centroid (biased toward the sensors: it is of the visible surface), the centre
 // view direction v (object -> most central camera) and the solid angle Omega the cameras span.
 // The builder's views and these scans go through the same canonical function.
-// Options beyond the paper, measured against it and off by default: a Gaussian over the sensor
-// depth, and more than one codeword per feature. (What lost and was removed, a median over the
-// depth, re-rendering the scan at the database cap's views and TSDF fusion, is in
-// docs/results.md, "What we tried".)
+// The scan's pixels go to SIFT as the sensor gave them: what was tried on them and lost (a
+// Gaussian or a median over the depth, several codewords per feature, re-rendering the scan at
+// the database cap's views, TSDF fusion) is in docs/results.md, "What we tried".
 // A scan's frames are prepared once (PrepareScanFrames: each frame's metric depth, object mask
 // and points) and shared by the query cap, the alignment's scan source and the plan; the frames'
 // canonical views and SIFT run on the caller's pool when given one (the same cap with any pool or
@@ -50,17 +49,6 @@ struct QueryCapOptions {
   double sphere_distance_factor = 3.0;
   // Must equal the release's SIFT options.
   SiftOptions sift;
-  // Beyond the paper (0 = off): a Gaussian of this sigma (pixels) over each frame's metric
-  // depth, over valid pixels whose depth is within max_jump_px pixel footprints of the centre
-  // pixel's (so edges and depth jumps are kept); in metres, so it also removes the sensor's 1 mm
-  // steps.
-  double depth_smooth_px = 0;
-  // Beyond the paper (1 = the paper's): each feature adds the words of its this many nearest
-  // codewords (Quantiser::NearestWords); the database's view bags must be made alike.
-  int words_per_feature = 1;
-  // The smoothing's gate: neighbouring depths that differ by more than this many pixel
-  // footprints (z / f) are a jump (steeper than about 83 degrees).
-  double max_jump_px = 8.0;
   // Keep QueryCap::canonical_views and points (pictures, debugging); off, the
   // query carries only what the search and the alignment use.
   bool keep_debug = false;
@@ -78,6 +66,7 @@ struct QueryCap {
   SolidAngle omega = SolidAngle::k0;  // the standard solid angle whose cap half-angle is nearest
   int features = 0;                   // SIFT features over all frames
   std::vector<Bag> frame_bags;        // per canonical view (empty bag for one without features)
+  std::vector<Eigen::Vector3d> frame_directions;  // per frame, unit, centroid -> its camera
   // Only with QueryCapOptions::keep_debug (empty otherwise):
   std::vector<cv::Mat> canonical_views;  // CV_8UC1 per frame (pictures and debugging)
   std::vector<Eigen::Vector3d> points;   // object points (world, metres), every 2nd pixel
@@ -99,25 +88,18 @@ struct ScanFrames {
 // Throws Error(kInvalidInput) as BuildQueryCap does for bad frames.
 ScanFrames PrepareScanFrames(std::span<const DepthFrame> frames);
 
-// The bag of one canonical 8-bit view: its SIFT features (`sift`) quantised on `quantiser`
-// (each to its words_per_feature nearest codewords);
-// adds the feature count to *features. An empty bag for a view without features.
+// The bag of one canonical 8-bit view: its SIFT features (`sift`), each to its nearest codeword
+// on `quantiser` (as the builder's bags); adds the feature count to *features. An empty bag for
+// a view without features.
 Bag CanonicalViewBag(const cv::Mat& image8,
                      const Quantiser& quantiser,
                      const SiftOptions& sift,
-                     int* features,
-                     int words_per_feature = 1);
+                     int* features);
 
 // The object's pixels: CV_8UC1, 255 on the valid depth of the largest 8-connected component of
 // the valid pixels grown by 2 px (so bands of 1-2 px a sensor loses along depth jumps do not
 // split the object), 0 elsewhere (all 0 when no pixel is valid).
 cv::Mat ObjectMask(const DepthImage& depth);
-
-// The smoothing of QueryCapOptions::depth_smooth_px on a metric depth image (0 = none stays 0).
-DepthImage SmoothDepth(const DepthImage& depth,
-                       double sigma_px,
-                       double max_jump_px,
-                       const PinholeIntrinsics& intrinsics);
 
 // Back-projects the object pixels (largest connected component) of a frame to world points.
 std::vector<Eigen::Vector3d> BackProject(const DepthFrame& frame, int stride = 1);
@@ -133,6 +115,23 @@ QueryCap BuildQueryCap(const ScanFrames& scan,
                        const Quantiser& quantiser,
                        const QueryCapOptions& options,
                        ThreadPool* pool = nullptr);
+
+// One cap of a query of several caps: the OR of the bags of the frames within a half-angle of
+// its centre frame's direction, searched against the database's caps of `omega` (the standard
+// solid angle nearest the spread of its frames around that centre).
+struct QueryCapPart {
+  Bag cap;
+  SolidAngle omega = SolidAngle::k0;
+  int centre_frame = 0;
+  int frames = 0;  // frames ORed
+};
+
+// A scan's query as several caps: the whole scan's cap (QueryCap::cap at QueryCap::omega) first,
+// then around each frame's direction the cap of the frames within `half_angle_rad` of it, each
+// kept once (a cap of the same frames as one before is dropped). Words stay per centre; the
+// caps are searched together by eq. 2 (the best pair decides). Throws Error(kInvalidInput) for a
+// negative or non-finite angle or a QueryCap without its frames' directions.
+std::vector<QueryCapPart> QueryCapParts(const QueryCap& q, double half_angle_rad);
 
 // The standard solid angle whose cap half-angle is nearest `half_angle_rad`.
 SolidAngle NearestStandardSolidAngle(double half_angle_rad);
