@@ -152,11 +152,7 @@ the queries (macro in the JSON too). Classes of 2 or fewer members give no queri
                 minvM / minfF; features/weighted_distance.h), consK (scan mode: each query's
                 K nearest models, its own left out, vote on the others by their eq. 2
                 distance: D' = (D + mean vote) / 2, query expansion on the database's own
-                structure), multicapD (scan mode: a query of several caps, the whole scan's
-                and around each frame's direction the OR of the frames within D degrees of
-                it, query/scan_cap.h QueryCapParts, each against the database caps of the
-                standard Omega nearest its frames' spread; a model's distance the min over
-                the caps, eq. 2, or their mean with mcmean), verifyK (scan mode: the bag's
+                structure), verifyK (scan mode: the bag's
                 top K, the own model left out, re-ranked by the scan's fit to each after a
                 quick alignment, align/verify.h, its defaults: the fit of both directions at
                 16 px plus the bag distance; vbagW the bag distance's weight (default 1),
@@ -164,7 +160,7 @@ the queries (macro in the JSON too). Classes of 2 or fewer members give no queri
                 principal-frame turns of each start (0, 1, 4, 24), vfitN the fit points,
                 vviewsN the rough stage's views, vrefineN the short ICP's iterations; the
                 note gives the re-rank's CPU time per query).
-                Example: idf,minf0.05+idf,verify20,verify20+multicap0
+                Example: idf,minf0.05+idf,verify20,verify40+vvis32
   --framing     scan mode: canonical framing of the release's views, when its parameters do
                 not record it (default: from the release, else silhouette)
   --distances   also write each record's distance matrix in the Princeton Shape Benchmark's
@@ -281,11 +277,6 @@ struct Variant {
   // vfitN, vviewsN, vrefineN set its other options.
   capgrasp::align::VerifyOptions verify;
   bool verify_on = false;
-  // multicapD (scan mode): the query of several caps (QueryCapParts, frames within D degrees of
-  // each frame's direction), each against the database caps of its own Omega; a model's distance
-  // the min over the caps (eq. 2), or their mean with mcmean.
-  double multicap_deg = -1;  // < 0: one query cap (the paper's)
-  bool multicap_mean = false;
   bool PaperDistance() const { return !idf; }
   // For record notes: the distance when it is not the paper's Jaccard.
   std::string DistanceNote() const { return idf ? "; distance: idf-weighted Jaccard" : ""; }
@@ -363,22 +354,14 @@ Variant ParseVariant(const std::string& text) {
     } else if (tok.rfind("vrefine", 0) == 0) {
       tuned = true;
       v.verify.refine_iterations = static_cast<int>(number(tok, 7));
-    } else if (tok.rfind("multicap", 0) == 0) {
-      v.multicap_deg = number(tok, 8);
-      if (!(v.multicap_deg >= 0 && v.multicap_deg <= 180))
-        throw UsageError{"--variants: " + tok + ": D in [0, 180] degrees"};
-    } else if (tok == "mcmean") {
-      v.multicap_mean = true;
     } else if (tok == "idf") {
       v.idf = true;
     } else {
       throw UsageError{"--variants: unknown token '" + tok +
-                       "' (paper, minvM, minfF, dbomegaF, idf, consK, multicapD, mcmean, verifyK, "
+                       "' (paper, minvM, minfF, dbomegaF, idf, consK, verifyK, "
                        "vbagW, vturnsN, vfitN, vviewsN, vrefineN, vvisP)"};
     }
   }
-  if (v.multicap_mean && v.multicap_deg < 0)
-    throw UsageError{"--variants: " + text + ": mcmean needs multicapD"};
   if (tuned && !v.verify_on)
     throw UsageError{"--variants: " + text + ": vbagW, vturnsN, ... need verifyK"};
   try {
@@ -477,14 +460,6 @@ std::vector<double> Distances(const capgrasp::CapIndex& index,
   for (const auto& m : index.MatchAll(query)) d.push_back(m.distance);  // model order
   return d;
 }
-
-// One Omega's database caps searched by a variant (multicapD: one per Omega its caps ask for).
-struct OmegaIndex {
-  OmegaIndex(const std::vector<capgrasp::CapSet>& sets, const Variant& v)
-      : index(MakeIndex(sets)), weighted(WeightedFor(v, sets)) {}
-  capgrasp::CapIndex index;
-  std::optional<capgrasp::WeightedCapIndex> weighted;
-};
 
 void RankAll(const capgrasp::CapIndex& index,
              const std::optional<capgrasp::WeightedCapIndex>& weighted,
@@ -758,7 +733,6 @@ std::vector<capgrasp::QueryCap> ScanQueries(
                                      : capgrasp::MakeSilhouetteView(
                                            v.depth, v.frame.intrinsics, query_options.canonical)
                                            .image8;
-          q.frame_directions.push_back(d.normalized());
           q.frame_bags.push_back(
               capgrasp::CanonicalViewBag(image8, quantiser, query_options.sift, &q.features));
           q.cap |= q.frame_bags.back();
@@ -811,7 +785,6 @@ std::vector<capgrasp::QueryCap> ScanQueries(
         if (e.kind() != capgrasp::ErrorKind::kInvalidInput) throw;
         q.cap = capgrasp::Bag(quantiser.size());
         q.frame_bags.assign(1, q.cap);
-        q.frame_directions.assign(1, Eigen::Vector3d::UnitZ());
         q.omega = omega;
       }
       if (q.omega != omega) ++*omega_mismatches;
@@ -1067,13 +1040,6 @@ int RunRetrieval(const std::vector<std::string>& argv) {
                          ": consK leaves the query's own model out; not with --keep-own-model"};
       if (v.db_omega_scale != 1 && mode != "scan")
         throw UsageError{"--variants: " + item + ": dbomegaF is for --mode scan"};
-      if (v.multicap_deg >= 0 && mode != "scan")
-        throw UsageError{"--variants: " + item + ": multicapD is for --mode scan"};
-      if (v.multicap_deg >= 0 &&
-          (v.db_omega_scale != 1 || v.min_views > 1 || v.min_view_fraction > 0))
-        throw UsageError{"--variants: " + item +
-                         ": multicapD searches each cap at its own Omega (not with dbomegaF, "
-                         "minvM, minfF)"};
       if (item != "paper") variants.push_back(v);
     }
   }
@@ -1269,21 +1235,6 @@ int RunRetrieval(const std::vector<std::string>& argv) {
         std::atomic<long long> features{0}, empty{0}, words{0}, same_as_stored{0};
         std::vector<double> own_distance(caps.size(), 1.0);
         const int min_views = v.MinViews(capgrasp::CapMembers(0, omega).size());
-        // multicapD: each query's caps, and the database's caps at each Omega they ask for.
-        std::vector<std::vector<capgrasp::QueryCapPart>> parts;
-        std::map<SolidAngle, OmegaIndex> part_indexes;
-        double parts_per_query = 0;
-        if (v.multicap_deg >= 0) {
-          for (const capgrasp::QueryCap& qc : caps) {
-            parts.push_back(capgrasp::QueryCapParts(qc, v.multicap_deg * std::numbers::pi / 180));
-            parts_per_query += static_cast<double>(parts.back().size()) / caps.size();
-            for (const auto& p : parts.back()) {
-              if (part_indexes.count(p.omega)) continue;
-              std::vector<capgrasp::CapSet> sets = MakeCapSets(bags, p.omega, jobs);
-              part_indexes.emplace(p.omega, OmegaIndex(sets, v));
-            }
-          }
-        }
         capgrasp::ParallelFor(caps.size(), jobs, [&](std::size_t q) {
           capgrasp::Bag cap =
               capgrasp::WordsInAtLeast(caps[q].frame_bags, v.MinViews(caps[q].frame_bags.size()));
@@ -1292,21 +1243,7 @@ int RunRetrieval(const std::vector<std::string>& argv) {
           if (cap.Empty()) ++empty;
           const std::size_t i = q / scan.centres;
           rankings[q].query_item = static_cast<int>(i);
-          if (parts.empty()) {
-            RankAll(index, weighted, cap, &rankings[q]);
-          } else {
-            std::vector<double> d;
-            for (const capgrasp::QueryCapPart& p : parts[q]) {
-              const OmegaIndex& oi = part_indexes.at(p.omega);
-              const std::vector<double> dp = Distances(oi.index, oi.weighted, p.cap);
-              if (d.empty()) d.assign(dp.size(), v.multicap_mean ? 0.0 : 1.0);
-              for (std::size_t m = 0; m < dp.size(); ++m)
-                d[m] = v.multicap_mean ? d[m] + dp[m] / static_cast<double>(parts[q].size())
-                                       : std::min(d[m], dp[m]);
-            }
-            for (std::size_t m = 0; m < d.size(); ++m)
-              rankings[q].results.push_back({static_cast<int>(m), d[m]});
-          }
+          RankAll(index, weighted, cap, &rankings[q]);
           own_distance[q] = rankings[q].results[i].distance;
           // The query's model's stored cap at the lattice view nearest the scan's centre.
           if (!centre_views.empty() &&
@@ -1333,9 +1270,6 @@ int RunRetrieval(const std::vector<std::string>& argv) {
                  ? ""
                  : ", " + std::to_string(same_as_stored.load()) +
                        " equal to the own model's stored cap at the nearest lattice view") +
-            (parts.empty() ? ""
-                           : "; " + Fixed(parts_per_query, 2) + " query caps per query (" +
-                                 (v.multicap_mean ? "mean" : "min, eq. 2") + ")") +
             (verify_ms.empty() ? "" : VerifyNote(verify_ms, v.verify));
         records.push_back({"capset",
                            "scan",

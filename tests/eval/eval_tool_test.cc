@@ -139,7 +139,7 @@ TEST_F(EvalTool, HelpAndArgumentErrors) {
   EXPECT_EQ(RunTool(base + " --mode capset --variants frob", dir, &err), 2);
   EXPECT_NE(err.find("unknown token 'frob'"), std::string::npos);
   EXPECT_EQ(RunTool(base + " --mode capset --variants minf2", dir, &err), 2);
-  EXPECT_EQ(RunTool(base + " --mode capset --variants multicap0", dir, &err), 2);  // scan only
+  EXPECT_EQ(RunTool(base + " --mode capset --variants cons2", dir, &err), 2);  // scan only
   EXPECT_NE(err.find("--mode scan"), std::string::npos);
   EXPECT_EQ(RunTool(base + " --mode scan --variants vbag1", dir, &err), 2);
   EXPECT_NE(err.find("need verifyK"), std::string::npos) << err;
@@ -257,14 +257,14 @@ TEST_F(EvalTool, ScanModeRunsEndToEnd) {
   const std::string cmd = "retrieval --db " + (dir / "r.db").string() + " --classes " +
                           (dir / "c.cla").string() +
                           " --mode scan --omega 0,pi --scan-centres 1 --baselines none --quiet"
-                          " --variants idf,cons2,multicap0,multicap0+mcmean --jobs 2 --json " +
+                          " --variants idf,cons2 --jobs 2 --json " +
                           (dir / "o.json").string() + " --plot " + (dir / "o.png").string();
   ASSERT_EQ(RunTool(cmd, dir, &err, &out), 0) << err;
   std::ifstream f(dir / "o.json");
   const nlohmann::json j = nlohmann::json::parse(f);
-  ASSERT_EQ(j["records"].size(), 10u);  // per Omega: paper, then the variants
+  ASSERT_EQ(j["records"].size(), 6u);  // per Omega: paper, then the variants
   EXPECT_EQ(j["records"][0]["mode"], "scan");
-  EXPECT_EQ(j["records"][5]["omega"], "pi");
+  EXPECT_EQ(j["records"][3]["omega"], "pi");
   EXPECT_EQ(j["records"][0]["queries"], 9);
   EXPECT_EQ(j["records"][0]["precision_at_recall"].size(), 20u);
   EXPECT_EQ(j["records"][0]["query"], "scan sensor ring noise structured-light");  // the default
@@ -277,10 +277,10 @@ TEST_F(EvalTool, ScanModeRunsEndToEnd) {
     return at == std::string::npos ? std::string() : note.substr(at + key.size(), 5);
   };
   for (int omega = 0; omega < 2; ++omega) {
-    const auto& paper = j["records"][5 * omega];
-    const auto& variant = j["records"][5 * omega + 1];
-    EXPECT_EQ(j["records"][5 * omega + 2]["variant"], "cons2");
-    EXPECT_EQ(j["records"][5 * omega + 2]["queries"], 9);
+    const auto& paper = j["records"][3 * omega];
+    const auto& variant = j["records"][3 * omega + 1];
+    EXPECT_EQ(j["records"][3 * omega + 2]["variant"], "cons2");
+    EXPECT_EQ(j["records"][3 * omega + 2]["queries"], 9);
     EXPECT_EQ(paper["variant"], "paper");
     EXPECT_EQ(variant["variant"], "idf");
     EXPECT_FALSE(own_distance(paper).empty());
@@ -288,21 +288,6 @@ TEST_F(EvalTool, ScanModeRunsEndToEnd) {
     EXPECT_NE(variant["note"].get<std::string>().find("distance: idf-weighted Jaccard"),
               std::string::npos)
         << variant["note"];
-    // A query of several caps: at Omega 0 the one frame is the whole scan (one cap, the
-    // paper's ranking); on the ring of 5 the whole scan and each frame alone.
-    for (int k = 3; k < 5; ++k) {
-      const auto& multi = j["records"][5 * omega + k];
-      EXPECT_EQ(multi["variant"], k == 3 ? "multicap0" : "multicap0+mcmean");
-      const std::string note = multi["note"].get<std::string>();
-      EXPECT_NE(
-          note.find(omega == 0 ? "; 1.00 query caps per query" : "; 6.00 query caps per query"),
-          std::string::npos)
-          << note;
-      if (omega == 0) {
-        EXPECT_EQ(multi["nn"], paper["nn"]);
-        EXPECT_EQ(multi["first_tier"], paper["first_tier"]);
-      }
-    }
   }
 }
 
@@ -379,7 +364,7 @@ TEST_F(EvalTool, ScanLadderDiagnosticsAreRecordedAsSuch) {
   ASSERT_EQ(
       RunTool(base +
                   " --mode scan --scan-centres 1 --scan-camera database --scan-cameras lattice"
-                  " --scan-noise off --variants idf,multicap30 --scan-pictures " +
+                  " --scan-noise off --variants idf,dbomega0.5 --scan-pictures " +
                   dir.string(),
               dir,
               &err,
@@ -392,7 +377,7 @@ TEST_F(EvalTool, ScanLadderDiagnosticsAreRecordedAsSuch) {
     ASSERT_EQ(j["records"].size(), 3u);
     EXPECT_EQ(j["records"][0]["variant"], "paper");
     EXPECT_EQ(j["records"][1]["variant"], "idf");
-    EXPECT_EQ(j["records"][2]["variant"], "multicap30");
+    EXPECT_EQ(j["records"][2]["variant"], "dbomega0.5");
     for (const auto& r : j["records"]) {
       EXPECT_EQ(r["mode"], "scan");
       EXPECT_EQ(r["query"], "scan database lattice noise off");
@@ -410,7 +395,8 @@ TEST_F(EvalTool, ScanLadderDiagnosticsAreRecordedAsSuch) {
                            "ma2",
                            "sift24",
                            "stop0.1",
-                           "tversky0.5"}) {
+                           "tversky0.5",
+                           "multicap0"}) {
     EXPECT_EQ(RunTool(base + " --mode scan --variants " + gone, dir, &err), 2) << gone;
     EXPECT_NE(err.find("unknown token"), std::string::npos) << err;
   }
@@ -418,12 +404,6 @@ TEST_F(EvalTool, ScanLadderDiagnosticsAreRecordedAsSuch) {
   EXPECT_NE(err.find("F in (0, 1]"), std::string::npos) << err;
   EXPECT_EQ(RunTool(base + " --mode capset --variants dbomega0.5", dir, &err), 2);
   EXPECT_NE(err.find("dbomegaF is for --mode scan"), std::string::npos) << err;
-  EXPECT_EQ(RunTool(base + " --mode scan --variants multicap200", dir, &err), 2);
-  EXPECT_NE(err.find("D in [0, 180]"), std::string::npos) << err;
-  EXPECT_EQ(RunTool(base + " --mode scan --variants mcmean", dir, &err), 2);
-  EXPECT_NE(err.find("mcmean needs multicapD"), std::string::npos) << err;
-  EXPECT_EQ(RunTool(base + " --mode scan --variants multicap0+minv2", dir, &err), 2);
-  EXPECT_NE(err.find("its own Omega"), std::string::npos) << err;
   EXPECT_EQ(RunTool(base + " --mode capset --variants cons3", dir, &err), 2);
   EXPECT_NE(err.find("consK is for --mode scan"), std::string::npos) << err;
   EXPECT_EQ(RunTool(base + " --mode scan --keep-own-model --variants cons3", dir, &err), 2);
@@ -442,8 +422,6 @@ TEST_F(EvalTool, ScanLadderDiagnosticsAreRecordedAsSuch) {
   EXPECT_NE(err.find("--scan-noise: 'kinect' is not a sensor model"), std::string::npos) << err;
   EXPECT_EQ(RunTool(base + " --mode scan --scan-radius-m 0", dir, &err), 2);
   EXPECT_NE(err.find("--scan-radius-m"), std::string::npos) << err;
-  EXPECT_EQ(RunTool(base + " --mode capset --variants multicap0", dir, &err), 2);
-  EXPECT_NE(err.find("multicapD is for --mode scan"), std::string::npos) << err;
 }
 
 }  // namespace

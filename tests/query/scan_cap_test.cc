@@ -2,8 +2,6 @@
 
 #include <gtest/gtest.h>
 
-#include <cmath>
-#include <numbers>
 #include <random>
 
 #include "capgrasp/geometry/mesh.h"
@@ -49,67 +47,7 @@ TEST(BuildQueryCap, TheCapIsTheOrOfItsFramesBags) {
     EXPECT_EQ(cap.cap, both);
     EXPECT_GT(cap.features, 0);
     EXPECT_FALSE(cap.frame_bags[0].Empty());
-    // Each frame's direction: from the centroid toward its camera.
-    ASSERT_EQ(cap.frame_directions.size(), 2u);
-    for (std::size_t f = 0; f < 2; ++f) {
-      const Eigen::Vector3d expected =
-          (frames[f].camera_to_world.translation() - cap.centroid).normalized();
-      EXPECT_NEAR((cap.frame_directions[f] - expected).norm(), 0, 1e-12);
-    }
   }
-}
-
-// A ring of 5 (the centre and 4 at 60 degrees, 75.5 degrees apart from each other): with no
-// angle each frame is a cap of its own, at Omega 0; at 65 degrees each ring frame's cap holds it
-// and the centre (the centre's own cap is the whole scan's, kept once); the whole scan first.
-TEST(QueryCapParts, CapsAroundEachFrameOfTheFramesNearIt) {
-  QueryCap q;
-  q.cap = Bag(16);
-  for (const Eigen::Vector3d& d : RingCameraDirections(Eigen::Vector3d::UnitZ(), SolidAngle::kPi)) {
-    q.frame_directions.push_back(d);
-    q.frame_bags.emplace_back(16);
-    q.frame_bags.back().Set(static_cast<int>(q.frame_bags.size()) - 1);
-    q.frame_bags.back().Set(10);  // a word every frame sees
-    q.cap |= q.frame_bags.back();
-  }
-  q.omega = SolidAngle::kPi;
-  auto words = [](const Bag& b) {
-    std::vector<int> w;
-    for (int i = 0; i < b.num_bits(); ++i)
-      if (b.Test(i)) w.push_back(i);
-    return w;
-  };
-
-  const std::vector<QueryCapPart> singles = QueryCapParts(q, 0);
-  ASSERT_EQ(singles.size(), 6u);
-  EXPECT_EQ(singles[0].cap, q.cap);
-  EXPECT_EQ(singles[0].omega, SolidAngle::kPi);
-  EXPECT_EQ(singles[0].frames, 5);
-  for (int f = 0; f < 5; ++f) {
-    const QueryCapPart& p = singles[static_cast<std::size_t>(f) + 1];
-    EXPECT_EQ(p.centre_frame, f);
-    EXPECT_EQ(p.frames, 1);
-    EXPECT_EQ(p.omega, SolidAngle::k0);
-    EXPECT_EQ(words(p.cap), (std::vector<int>{f, 10}));
-  }
-
-  const std::vector<QueryCapPart> pairs = QueryCapParts(q, 65 * std::numbers::pi / 180);
-  ASSERT_EQ(pairs.size(), 5u);  // the whole scan, then the 4 ring frames with the centre
-  EXPECT_EQ(pairs[0].cap, q.cap);
-  for (int f = 1; f < 5; ++f) {
-    const QueryCapPart& p = pairs[static_cast<std::size_t>(f)];
-    EXPECT_EQ(p.centre_frame, f);
-    EXPECT_EQ(p.frames, 2);
-    EXPECT_EQ(p.omega, SolidAngle::kPi);  // the nearest standard Omega to a 60 degree spread
-    EXPECT_EQ(words(p.cap), (std::vector<int>{0, f, 10}));
-  }
-  // Every frame within the angle: the whole scan alone.
-  EXPECT_EQ(QueryCapParts(q, std::numbers::pi).size(), 1u);
-
-  EXPECT_THROW(QueryCapParts(q, -0.1), Error);
-  EXPECT_THROW(QueryCapParts(q, std::nan("")), Error);
-  q.frame_directions.pop_back();
-  EXPECT_THROW(QueryCapParts(q, 0), Error);
 }
 
 TEST(ObjectMask, KeepsAnObjectCutByASensorsBandAndDropsADistantSpeck) {
@@ -181,7 +119,6 @@ TEST(BuildQueryCap, PreparedFramesOnAnyPoolGiveTheSameCapDebugOnlyWhenAsked) {
     EXPECT_EQ(lean.features, full.features) << v;
     EXPECT_EQ(lean.centroid, full.centroid) << v;
     EXPECT_EQ(lean.center_direction, full.center_direction) << v;
-    EXPECT_EQ(lean.frame_directions, full.frame_directions) << v;
     EXPECT_EQ(lean.omega, full.omega) << v;
     EXPECT_TRUE(lean.canonical_views.empty() && lean.points.empty()) << v;
     EXPECT_EQ(full.canonical_views.size(), full.frame_bags.size()) << v;

@@ -36,36 +36,6 @@ void QueryCapOptions::Validate() const {
     ThrowInvalid("QueryCapOptions.sphere_distance_factor must be > 1");
 }
 
-std::vector<QueryCapPart> QueryCapParts(const QueryCap& q, double half_angle_rad) {
-  if (!(half_angle_rad >= 0) || !std::isfinite(half_angle_rad))
-    ThrowInvalid("QueryCapParts: half-angle must be finite and >= 0");
-  const std::size_t n = q.frame_bags.size();
-  if (q.frame_directions.size() != n)
-    ThrowInvalid("QueryCapParts: " + std::to_string(q.frame_directions.size()) +
-                 " frame directions for " + std::to_string(n) + " frame bags");
-  std::vector<QueryCapPart> parts = {{q.cap, q.omega, q.central_frame, static_cast<int>(n)}};
-  std::vector<std::vector<bool>> seen = {std::vector<bool>(n, true)};
-  const double cos_limit = std::cos(half_angle_rad) - 1e-12;
-  for (std::size_t c = 0; c < n; ++c) {
-    std::vector<bool> members(n, false);
-    QueryCapPart part{Bag(q.cap.num_bits()), SolidAngle::k0, static_cast<int>(c), 0};
-    double spread = 0;
-    for (std::size_t f = 0; f < n; ++f) {
-      const double cos_cf = q.frame_directions[c].dot(q.frame_directions[f]);
-      if (cos_cf < cos_limit) continue;
-      members[f] = true;
-      part.cap |= q.frame_bags[f];
-      ++part.frames;
-      spread = std::max(spread, std::acos(std::clamp(cos_cf, -1.0, 1.0)));
-    }
-    if (std::find(seen.begin(), seen.end(), members) != seen.end()) continue;
-    seen.push_back(members);
-    part.omega = NearestStandardSolidAngle(spread);
-    parts.push_back(std::move(part));
-  }
-  return parts;
-}
-
 SolidAngle NearestStandardSolidAngle(double half_angle_rad) {
   SolidAngle best = SolidAngle::k0;
   double best_diff = 1e9;
@@ -186,7 +156,6 @@ QueryCap BuildQueryCap(const ScanFrames& scan,
       best_cos = dirs[i].dot(mean), q.central_frame = static_cast<int>(i);
   }
   q.center_direction = dirs[q.central_frame];
-  q.frame_directions = dirs;
   for (const auto& d : dirs)
     q.half_angle_rad =
         std::max(q.half_angle_rad, std::acos(std::clamp(d.dot(q.center_direction), -1.0, 1.0)));

@@ -8,7 +8,8 @@
 // The builder's views and these scans go through the same canonical function.
 // The scan's pixels go to SIFT as the sensor gave them: what was tried on them and lost (a
 // Gaussian or a median over the depth, several codewords per feature, re-rendering the scan at
-// the database cap's views, TSDF fusion) is in docs/results.md, "What we tried".
+// the database cap's views, TSDF fusion) and a query of several caps (the words kept per frame
+// direction, searched by eq. 2) are in docs/results.md, "What we tried".
 // A scan's frames are prepared once (PrepareScanFrames: each frame's metric depth, object mask
 // and points) and shared by the query cap, the alignment's scan source and the plan; the frames'
 // canonical views and SIFT run on the caller's pool when given one (the same cap with any pool or
@@ -66,7 +67,6 @@ struct QueryCap {
   SolidAngle omega = SolidAngle::k0;  // the standard solid angle whose cap half-angle is nearest
   int features = 0;                   // SIFT features over all frames
   std::vector<Bag> frame_bags;        // per canonical view (empty bag for one without features)
-  std::vector<Eigen::Vector3d> frame_directions;  // per frame, unit, centroid -> its camera
   // Only with QueryCapOptions::keep_debug (empty otherwise):
   std::vector<cv::Mat> canonical_views;  // CV_8UC1 per frame (pictures and debugging)
   std::vector<Eigen::Vector3d> points;   // object points (world, metres), every 2nd pixel
@@ -115,23 +115,6 @@ QueryCap BuildQueryCap(const ScanFrames& scan,
                        const Quantiser& quantiser,
                        const QueryCapOptions& options,
                        ThreadPool* pool = nullptr);
-
-// One cap of a query of several caps: the OR of the bags of the frames within a half-angle of
-// its centre frame's direction, searched against the database's caps of `omega` (the standard
-// solid angle nearest the spread of its frames around that centre).
-struct QueryCapPart {
-  Bag cap;
-  SolidAngle omega = SolidAngle::k0;
-  int centre_frame = 0;
-  int frames = 0;  // frames ORed
-};
-
-// A scan's query as several caps: the whole scan's cap (QueryCap::cap at QueryCap::omega) first,
-// then around each frame's direction the cap of the frames within `half_angle_rad` of it, each
-// kept once (a cap of the same frames as one before is dropped). Words stay per centre; the
-// caps are searched together by eq. 2 (the best pair decides). Throws Error(kInvalidInput) for a
-// negative or non-finite angle or a QueryCap without its frames' directions.
-std::vector<QueryCapPart> QueryCapParts(const QueryCap& q, double half_angle_rad);
 
 // The standard solid angle whose cap half-angle is nearest `half_angle_rad`.
 SolidAngle NearestStandardSolidAngle(double half_angle_rad);
