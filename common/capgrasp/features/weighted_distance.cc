@@ -70,7 +70,9 @@ double CapDistance(const Bag& query,
                     std::to_string(cap.num_bits()) + " bits");
   CheckFits(query, options.weights);
   const double i = WeightedIntersection(query, cap, options.weights);
-  const double denominator = query_weight + cap_weight - i;
+  // |A u B| as the sum of its three parts (the order of the additions fixes the rounding the
+  // release's neighbour stage has always had).
+  const double denominator = i + (query_weight - i) + (cap_weight - i);
   // Empty bags (or only zero-weight words on both sides): no evidence of similarity.
   if (!(denominator > 0)) return 1.0;
   return std::clamp(1.0 - i / denominator, 0.0, 1.0);
