@@ -152,14 +152,14 @@ the queries (macro in the JSON too). Classes of 2 or fewer members give no queri
                 minvM / minfF; features/weighted_distance.h), consK (scan mode: each query's
                 K nearest models, its own left out, vote on the others by their eq. 2
                 distance: D' = (D + mean vote) / 2, query expansion on the database's own
-                structure), verifyK (scan mode: the bag's
-                top K, the own model left out, re-ranked by the scan's fit to each after a
-                quick alignment, align/verify.h, its defaults: the fit of both directions at
-                16 px plus the bag distance; vbagW the bag distance's weight (default 1),
-                vvisP the reverse fit's pixels (0: scan to model only), vturnsN the
-                principal-frame turns of each start (0, 1, 4, 24), vfitN the fit points,
-                vviewsN the rough stage's views, vrefineN the short ICP's iterations; the
-                note gives the re-rank's CPU time per query).
+                structure), verifyK (scan mode: the bag's top K, the own model left out,
+                re-ranked by the scan's fit to each after a quick alignment, align/verify.h,
+                its defaults: the fit of both directions at 16 px plus the bag distance;
+                vbagW the bag distance's weight (default 1), vvisP the reverse fit's pixels
+                (0: scan to model only), vturnsN the principal-frame turns of each start (0,
+                1, 4, 24), vfitN the fit points, vviewsN the rough stage's views, vrefineN
+                the short ICP's iterations; the note gives the re-rank's CPU time per query).
+                Options that lost (docs/results.md, "What we tried") are no longer tokens.
                 Example: idf,minf0.05+idf,verify20,verify40+vvis32
   --framing     scan mode: canonical framing of the release's views, when its parameters do
                 not record it (default: from the release, else silhouette)
