@@ -133,6 +133,8 @@ const plan::PlanOptions& Defaults() {
 bool Extends(const VariantSpec& v) {
   return v.extend == Toggle::kOn || (v.extend == Toggle::kDefault && Defaults().extend_k > v.k);
 }
+// How many models an extension takes: the default's, or 5 for the ablation when it is off.
+int ExtendTo() { return Defaults().extend_k > Defaults().k ? Defaults().extend_k : 5; }
 bool Demotes(const VariantSpec& v) {
   return v.demote == Toggle::kOn ||
          (v.demote == Toggle::kDefault && Defaults().scan_check == plan::ScanCheck::kDemote);
