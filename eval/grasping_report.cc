@@ -99,9 +99,8 @@ int RunGraspingReport(const std::vector<std::string>& argv) {
         "mean over the view sets ± the standard deviation between them. Each query: a "
         "model in a seeded random pose scanned at Omega = pi (ring of sensor frames, noise on), "
         "the model left out of the search, 3 nearest models at the 2 scales bracketing the "
-        "scan, grasps ranked by the release's stored cross-tests (the run's main variant: "
-        "hedged cross-test x fit; in earlier runs cross-test x fit, or the paper's closed "
-        "count), tested on the "
+        "scan, grasps ranked by the release's stored cross-tests (the run's main variant: the "
+        "pipeline's defaults of its build, named in the ablation table), tested on the "
         "model's true "
         "geometry after approach-to-contact (static: the static analysis; dynamic: the ODE "
         "test; static-direct: the static test at the returned grasp pose, no approach, the pose "
@@ -153,16 +152,19 @@ int RunGraspingReport(const std::vector<std::string>& argv) {
          << (y ? Cell(*y, 2) : "") << " | " << (y ? Cell(*y, 4) : "") << " |\n";
     }
   }
-  md << "\nVariants: hedged cross-test x fit (the default, k = 3: cross-test x fit hedged "
-        "across neighbour models, a model's chance lowered by Bayes' rule after each of its "
-        "grasps taken, plan/ranking.h), cross-test x fit (the stored cross-test share times the "
-        "source neighbour's fit to the scan), cross-test (the paper's ranking: the "
-        "closed count; the main variant of runs that have neither), own-epsilon "
-        "(ordered by the source grasp's own epsilon), random (a seeded random order), k=1 / "
-        "k=5 (nearest models), live cross-test (simulated among the chosen neighbours for the "
-        "query, by approach-to-contact), exact database cap (neighbours from the model's own "
-        "stored cap at pi: what "
-        "retrieval from the scan costs), Omega 0 / pi/3 (scans of one camera / of pi/3).\n\n";
+  md << "\nVariants: the main variant (named by the pipeline's defaults, marked (default): "
+        "cross-test x fit, the stored cross-test share times the source neighbour's fit to the "
+        "scan, plan/ranking.h; demoting: the grasps the scan check passes over follow every "
+        "clear one; k 3 -> 5 on a poor fit: extend_k, plan/pipeline.h), hedged cross-test x "
+        "fit (hedged across neighbour models, a model's chance lowered by Bayes' rule after "
+        "each of its grasps taken), cross-test x fit, cross-test (the paper's ranking: the "
+        "closed count), own-epsilon (ordered by the source grasp's own epsilon), random (a "
+        "seeded random order), k=3 extended to 5 on a poor fit, scan check drops (the grasps "
+        "it passes over lost), k=1 / k=5 (nearest models), live cross-test (simulated among the "
+        "chosen neighbours for the query, by approach-to-contact), exact database cap "
+        "(neighbours from the model's own stored cap at pi: what retrieval from the scan "
+        "costs), Omega 0 / pi/3 (scans of one camera / of pi/3). Each ablation changes one "
+        "thing of its run's main variant.\n\n";
 
   md << "## Runs\n\n";
   md << "| run | models | view sets | failed queries | no dynamics | nearest of the same class | "
