@@ -46,7 +46,7 @@ set(CMAKE_OPTIMIZE_DEPENDENCIES ON)
 capgrasp_add_module(util LIBS Threads::Threads nlohmann_json::nlohmann_json)
 # CAPGRASP_VERSION is seen by every module (the release file records it).
 target_compile_definitions(capgrasp_util PUBLIC CAPGRASP_VERSION="${PROJECT_VERSION}")
-capgrasp_add_module(geometry DEPS util LIBS Eigen3::Eigen PRIVATE_LIBS assimp::assimp)
+capgrasp_add_module(geometry DEPS util LIBS Eigen3::Eigen PRIVATE_LIBS assimp::assimp Qhull::qhull_r)
 # Export capgrasp's Assimp::aiAssertViolation from every binary so it overrides the aborting
 # one inside libassimp (see common/capgrasp/geometry/load.cc).
 target_link_options(capgrasp_geometry INTERFACE
@@ -59,7 +59,7 @@ capgrasp_add_module(views DEPS hand LIBS embree ${OpenCV_LIBS}
 capgrasp_add_module(features DEPS views LIBS ${OpenCV_LIBS}
   PRIVATE_LIBS nlohmann_json::nlohmann_json)
 capgrasp_add_module(grasp DEPS hand LIBS nlohmann_json::nlohmann_json PRIVATE_LIBS Qhull::qhull_r)
-capgrasp_add_module(dynamics DEPS grasp hand PRIVATE_LIBS PkgConfig::ODE Qhull::qhull_r)
+capgrasp_add_module(dynamics DEPS grasp hand PRIVATE_LIBS PkgConfig::ODE)
 capgrasp_add_module(query DEPS features views)
 capgrasp_add_module(store DEPS query features grasp LIBS SQLite::SQLite3
   PRIVATE_LIBS nlohmann_json::nlohmann_json

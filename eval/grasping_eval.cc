@@ -22,6 +22,7 @@
 #include <numeric>
 #include <optional>
 #include <random>
+#include <sstream>
 
 #include "capgrasp/dynamics/dynamic_grasp.h"
 #include "capgrasp/dynamics/mass_properties.h"
@@ -42,14 +43,14 @@
 namespace capgrasp::eval_cli {
 
 const char* const kGraspingUsage = R"(
-  capgrasp-eval grasping --db RELEASE --json OUT.json --plot OUT.png [--models N]
+  capgrasp-eval grasping --db RELEASE --json OUT.json --plot OUT.png [--models N] [--names LIST]
                          [--view-sets N] [--scale S] [--candidates N] [--ablations LIST]
                          [--ablation-view-sets N] [--dynamic main|all|none]
                          [--dynamic-time-step S] [--keep-own-model] [--retest-dynamic RUN.json]
                          [--verify K] [--memory-mib M] [--jobs N] [--quiet]
 
 The seed paper's grasp experiment (section IV, Figure 3). Every model of the release (the first
-N with --models), at its instance of scale S (default 1.0) as the true object, in a seeded
+N with --models; only the named ones with --names, comma-separated), at its instance of scale S (default 1.0) as the true object, in a seeded
 random pose: 6 view sets (--view-sets, 1..6), each centred on a face direction of the model's
 oriented bounding box, rendered as a sensor sees it (a camera at the centre and a ring on the
 boundary of an Omega = pi cap: 640 x 480, fx = fy = 525 px, 0.5 to 1.0 m away, noise on). Each
@@ -70,8 +71,12 @@ the pipeline's defaults (the main variant): hedged (cross-test x fit hedged acro
 models, plan/ranking.h), fit (cross-test x fit), crosstest (the paper's ranking: the stored
 cross-tests' closed count, ties by mean epsilon), own-epsilon (the candidates ordered by their
 stored grasp's own epsilon), random (a seeded random order), extend (k = 3 extended to 5 models
-when the first 3 fit the scan poorly, plan/pipeline.h extend_k; off by default), drop (the grasps the scan check passes
-over lost instead of demoted behind the clear ones), k1 and k5 (1 or 5 nearest models, never
+when the first 3 fit the scan poorly, plan/pipeline.h extend_k; off by default), drop (the
+grasps the scan check passes over lost instead of demoted behind the clear ones), scan-grasps
+(no grasps planned on the scan's own completed hull, plan/pipeline.h scan_grasps; by default
+they join the neighbours' when the 3 models' best inlier share is below 0.5),
+scan-grasps-0.25 (they join below 0.25), scan-grasps-always (whatever the fit), k1 and k5 (1
+or 5 nearest models, never
 extended), live (cross-tests simulated among the chosen neighbours for this query, by
 approach-to-contact), exact (neighbours from the model's own stored database cap at Omega = pi
 around the lattice view nearest the scan's centre, searched by eq. 1: what retrieval from the
@@ -125,6 +130,10 @@ struct VariantSpec {
   // The grasps the scan check passes over taken after every clear one (ScanCheck::kDemote) or
   // lost (kDrop).
   Toggle demote = Toggle::kDefault;
+  // Grasps planned on the scan's hull (PlanOptions::scan_grasps) when the best of the k models'
+  // inlier shares is below scan_below (0: the default's threshold).
+  Toggle scan = Toggle::kDefault;
+  double scan_below = 0;
 };
 const plan::PlanOptions& Defaults() {
   static const plan::PlanOptions o;
@@ -135,6 +144,14 @@ bool Extends(const VariantSpec& v) {
 }
 // How many models an extension takes: the default's, or 5 for the ablation when it is off.
 int ExtendTo() { return Defaults().extend_k > Defaults().k ? Defaults().extend_k : 5; }
+bool UsesScanGrasps(const VariantSpec& v) {
+  return v.scan == Toggle::kOn || (v.scan == Toggle::kDefault && Defaults().scan_grasps > 0);
+}
+double ScanBelow(const VariantSpec& v) {
+  return v.scan_below > 0 ? v.scan_below : Defaults().scan_grasps_below_inlier;
+}
+// How many scan grasps a run plans: the default's, or 5 for the ablations when it is off.
+int ScanGraspCount() { return Defaults().scan_grasps > 0 ? Defaults().scan_grasps : 5; }
 bool Demotes(const VariantSpec& v) {
   return v.demote == Toggle::kOn ||
          (v.demote == Toggle::kDefault && Defaults().scan_check == plan::ScanCheck::kDemote);
@@ -148,6 +165,11 @@ std::string DefaultName() {
   if (o.extend_k > o.k)
     name += ", k " + std::to_string(o.k) + " -> " + std::to_string(o.extend_k) + " on a poor fit";
   if (o.scan_check == plan::ScanCheck::kDemote) name += ", demoting";
+  if (o.scan_grasps > 0) {
+    std::ostringstream below;
+    below << o.scan_grasps_below_inlier;
+    name += ", scan grasps below an inlier share of " + below.str();
+  }
   return name + " (default)";
 }
 const std::vector<VariantSpec>& Variants() {
@@ -161,6 +183,35 @@ const std::vector<VariantSpec>& Variants() {
       {"random", "random", kMain, 3, Order::kRandom, false},
       {"k=3 extended to 5 on a poor fit", "extend", kMain, 3, Order::kPipeline, false, T::kOn},
       {"scan check drops", "drop", kMain, 3, Order::kPipeline, false, T::kDefault, T::kOff},
+      {Defaults().scan_grasps > 0 ? "no scan grasps" : "scan grasps on a poor fit",
+       "scan-grasps",
+       kMain,
+       3,
+       Order::kPipeline,
+       false,
+       T::kDefault,
+       T::kDefault,
+       Defaults().scan_grasps > 0 ? T::kOff : T::kOn},
+      {"scan grasps below an inlier share of 0.25",
+       "scan-grasps-0.25",
+       kMain,
+       3,
+       Order::kPipeline,
+       false,
+       T::kDefault,
+       T::kDefault,
+       T::kOn,
+       0.25},
+      {"scan grasps always",
+       "scan-grasps-always",
+       kMain,
+       3,
+       Order::kPipeline,
+       false,
+       T::kDefault,
+       T::kDefault,
+       T::kOn,
+       1e9},
       {"k=1", "k1", kMain, 1, Order::kPipeline, false, T::kOff},
       {"k=5", "k5", kMain, 5, Order::kPipeline, true, T::kOff},
       {"live cross-test", "live", kLive, 3, Order::kPipeline, true},
@@ -225,9 +276,9 @@ std::vector<int> Choose(const VariantSpec& spec,
                         const HandModel& hand,
                         const plan::PlanOptions& options) {
   plan::PlanResult& plan = run.plan;
-  std::vector<std::int64_t> models;
+  std::vector<std::int64_t> models;  // stored models (the scan hull, id -1, apart)
   for (const plan::Neighbour& n : plan.neighbours)
-    if (std::find(models.begin(), models.end(), n.model_id) == models.end())
+    if (n.model_id >= 0 && std::find(models.begin(), models.end(), n.model_id) == models.end())
       models.push_back(n.model_id);
   int k = spec.k;
   if (Extends(spec) && static_cast<int>(models.size()) > k) {
@@ -238,10 +289,19 @@ std::vector<int> Choose(const VariantSpec& spec,
     if (best < Defaults().extend_below_inlier) k = ExtendTo();
   }
   if (static_cast<int>(models.size()) > k) models.resize(k);
+  // The scan hull's grasps when the variant takes them and its k models fit poorly.
+  bool hull = false;
+  if (UsesScanGrasps(spec)) {
+    double best = 0;
+    for (const plan::Neighbour& n : plan.neighbours)
+      if (std::find(models.begin(), models.end(), n.model_id) != models.end())
+        best = std::max(best, n.inlier_fraction);
+    hull = best < ScanBelow(spec);
+  }
   std::vector<int> idx;
   for (std::size_t i = 0; i < plan.grasps.size(); ++i) {
     const std::int64_t id = plan.neighbours[plan.grasps[i].neighbour].model_id;
-    if (std::find(models.begin(), models.end(), id) != models.end())
+    if (id < 0 ? hull : std::find(models.begin(), models.end(), id) != models.end())
       idx.push_back(static_cast<int>(i));
   }
   if (spec.order == Order::kOwnEpsilon)
@@ -411,6 +471,8 @@ Json RunJson(const RunResult& r) {
   j["omega"] = std::string(SolidAngleName(p.omega));
   j["candidates"] = p.candidates;
   j["neighbours_extended"] = p.neighbours_extended;
+  j["scan_grasps"] = p.scan_grasps;
+  if (!p.scan_grasps_note.empty()) j["scan_grasps_note"] = p.scan_grasps_note;
   j["crosstest"] = std::string(plan::CrossTestSourceName(p.crosstest));
   j["plan_ms"] = p.times.total_ms;
   j["align_ms"] = p.times.align_ms;
@@ -419,6 +481,7 @@ Json RunJson(const RunResult& r) {
                    {"search", p.times.search_ms},
                    {"prepare", p.times.prepare_ms},
                    {"align", p.times.align_ms},
+                   {"scan_grasps", p.times.scan_grasps_ms},
                    {"transfer", p.times.transfer_ms},
                    {"crosstest", p.times.crosstest_ms},
                    {"scan_check", p.times.scan_check_ms}};
@@ -666,6 +729,7 @@ int RunGrasping(const std::vector<std::string>& argv) {
                                      "--json",
                                      "--plot",
                                      "--models",
+                                     "--names",
                                      "--view-sets",
                                      "--scale",
                                      "--candidates",
@@ -740,11 +804,20 @@ int RunGrasping(const std::vector<std::string>& argv) {
   for (const VariantSpec& v : Variants())
     if (enabled(v)) run_wanted[v.run] = true;
   bool run_k5 = false, run_extend = false;  // the main run with 5 neighbours, or extended
+  bool run_scan_grasps = false;             // every run plans scan grasps; the variants choose
   for (const VariantSpec& v : Variants())
     if (enabled(v)) {
       run_k5 |= v.k == 5;
       run_extend |= v.run == kMain && Extends(v);
+      run_scan_grasps |= UsesScanGrasps(v);
     }
+  std::vector<std::string> names;
+  if (auto list = args.Get("--names")) {
+    std::stringstream ss(*list);
+    for (std::string n; std::getline(ss, n, ',');)
+      if (!n.empty()) names.push_back(n);
+    if (names.empty()) throw UsageError{"--names: no model name given"};
+  }
 
   if (!fs::exists(db_path)) throw UsageError{"--db: no such file: " + db_path.string()};
   const auto t_start = Clock::now();
@@ -763,8 +836,15 @@ int RunGrasping(const std::vector<std::string>& argv) {
     return 0;
   }
 
+  for (const std::string& n : names)
+    if (std::none_of(truths.begin(), truths.end(), [&](const Truth& t) { return t.name == n; }))
+      throw UsageError{"--names: no model '" + n + "' among the models evaluated"};
   std::vector<Query> queries;
-  for (std::size_t m = 0; m < truths.size(); ++m)
+  std::size_t models_queried = 0;
+  for (std::size_t m = 0; m < truths.size(); ++m) {
+    if (!names.empty() && std::find(names.begin(), names.end(), truths[m].name) == names.end())
+      continue;
+    ++models_queried;
     for (int v = 0; v < view_sets; ++v) {
       Query q;
       q.model = m;
@@ -774,6 +854,7 @@ int RunGrasping(const std::vector<std::string>& argv) {
       q.pose = RandomPose(q.seed);
       queries.push_back(std::move(q));
     }
+  }
 
   std::atomic<int> failed_queries{0};
   {
@@ -802,6 +883,10 @@ int RunGrasping(const std::vector<std::string>& argv) {
       plan::PlanOptions base;
       base.top_n = 1000;
       base.scan_check = plan::ScanCheck::kSkip;  // checked lazily on the grasps chosen
+      if (run_scan_grasps) {  // planned whatever the fit; each variant's Choose gates them
+        base.scan_grasps = ScanGraspCount();
+        base.scan_grasps_below_inlier = 1e9;
+      }
       if (!keep_own) base.exclude_model_id = truth.model_id;
       if (verify_k > 0)
         base.verify->top_k = verify_k;
@@ -873,7 +958,7 @@ int RunGrasping(const std::vector<std::string>& argv) {
   out["release_id"] = release.summary().release_id;
   out["mu"] = mu;
   out["scale"] = scale;
-  out["models"] = truths.size();
+  out["models"] = models_queried;
   out["view_sets"] = view_sets;
   out["candidates"] = count;
   out["own_model"] = keep_own ? "kept" : "left out";

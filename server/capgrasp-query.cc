@@ -197,7 +197,8 @@ int main(int argc, char** argv) {
         auto release = capgrasp::store::ReleaseStore::OpenReadOnly(*db);
         for (const auto& n : answer["neighbours"]) {
           const std::int64_t id = n["model_id"];
-          if (!meshes.count(id))
+          // The scan hull (-1: grasps planned on the scan itself) has no stored mesh.
+          if (id >= 0 && !meshes.count(id))
             meshes[id] = std::make_shared<const capgrasp::Mesh>(release.LoadMesh(id));
         }
       }

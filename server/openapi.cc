@@ -92,6 +92,22 @@ Json Schemas() {
            "extend_below_inlier), the next models are aligned too, up to extend_k; 0: never"}}},
         {"extend_below_inlier",
          {{"type", "number"}, {"default", 0.25}, {"minimum", 0}, {"maximum", 1}}},
+        {"scan_grasps",
+         {{"type", "integer"},
+          {"default", 5},
+          {"minimum", 0},
+          {"maximum", 100},
+          {"description",
+           "grasps planned on the scan's own completed hull (the seen points mirrored, their "
+           "convex hull) when the neighbours fit poorly (best inlier share below "
+           "scan_grasps_below_inlier), ranked with the neighbours' as from one more neighbour "
+           "(model_id -1, \"scan hull\"); 0: none"}}},
+        {"scan_grasps_below_inlier",
+         {{"type", "number"},
+          {"default", 0.5},
+          {"minimum", 0},
+          {"maximum", 2},
+          {"description", "above 1: always"}}},
         {"top_n", {{"type", "integer"}, {"default", 10}, {"minimum", 1}, {"maximum", 1000}}},
         {"hand", str},
         {"verify",

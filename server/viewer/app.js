@@ -72,7 +72,10 @@ async function drawAnswer(answer) {
   queryView.scanPoints = answer.scan && answer.scan.points_m ? v.addPoints(answer.scan.points_m) : null;
   // Every neighbour instance once, fetched in parallel.
   const seen = new Map();
-  for (const n of answer.neighbours) if (!seen.has(neighbourKey(n))) seen.set(neighbourKey(n), n);
+  // The scan hull (model_id -1: grasps planned on the scan itself) has no stored mesh.
+  for (const n of answer.neighbours) {
+    if (n.model_id >= 0 && !seen.has(neighbourKey(n))) seen.set(neighbourKey(n), n);
+  }
   const placed = await Promise.all(
     [...seen.values()].map(async (n) => ({ n, geometry: await modelMesh(n.model_id) })),
   );

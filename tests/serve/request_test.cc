@@ -91,6 +91,16 @@ TEST(Request, ValidJsonRequest) {
   j.erase("scan_check");
   j.erase("extend_k");
   j.erase("extend_below_inlier");
+  // Scan grasps when the neighbours fit poorly, unless the request says otherwise.
+  EXPECT_EQ(r.options.scan_grasps, 5);
+  EXPECT_DOUBLE_EQ(r.options.scan_grasps_below_inlier, 0.5);
+  j["scan_grasps"] = 0;
+  j["scan_grasps_below_inlier"] = 2;
+  const PlanRequest none = ParseJsonRequest(j.dump(), {});
+  EXPECT_EQ(none.options.scan_grasps, 0);
+  EXPECT_DOUBLE_EQ(none.options.scan_grasps_below_inlier, 2.0);
+  j.erase("scan_grasps");
+  j.erase("scan_grasps_below_inlier");
   // Geometric verification unless the request turns it off.
   ASSERT_TRUE(r.options.verify.has_value());
   EXPECT_EQ(r.options.verify->top_k, 20);
@@ -245,6 +255,14 @@ TEST(Request, EachKindOfBadInputNamesItsField) {
   j["extend_below_inlier"] = 1.5;
   expect(j, P::kUnprocessable, "extend_below_inlier");
   j.erase("extend_below_inlier");
+  j["scan_grasps"] = 101;
+  expect(j, P::kUnprocessable, "scan_grasps");
+  j["scan_grasps"] = "five";
+  expect(j, P::kMalformed, "scan_grasps");
+  j.erase("scan_grasps");
+  j["scan_grasps_below_inlier"] = -0.1;
+  expect(j, P::kUnprocessable, "scan_grasps_below_inlier");
+  j.erase("scan_grasps_below_inlier");
   j["scan_check"] = "ignore";
   expect(j, P::kUnprocessable, "scan_check");
   j = Valid();

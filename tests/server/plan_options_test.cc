@@ -1,6 +1,6 @@
-// The pipeline's neighbour extension (PlanOptions::extend_k) and the scan check's demotion
-// (ScanCheck::kDemote), run in-process on the servers' shared release and a scan of the
-// left-out can.
+// The pipeline's neighbour extension (PlanOptions::extend_k), the scan check's demotion
+// (ScanCheck::kDemote) and the grasps planned on the scan's hull (scan_grasps), run in-process on
+// the servers' shared release and a scan of the left-out can.
 #include <gtest/gtest.h>
 
 #include <algorithm>
@@ -59,6 +59,7 @@ std::vector<plan::ScanImage> PlanOptionsTest::images_;
 TEST_F(PlanOptionsTest, APoorFitExtendsToTheNextModelsAsAskingForThemWould) {
   plan::PlanOptions o;
   o.top_n = 1000;
+  o.scan_grasps = 0;  // the stored models only
   o.extend_k = 0;
   const plan::PlanResult k3 = Query(o);
   ASSERT_EQ(Models(k3).size(), 3u);
@@ -97,6 +98,7 @@ TEST_F(PlanOptionsTest, APoorFitExtendsToTheNextModelsAsAskingForThemWould) {
 TEST_F(PlanOptionsTest, DemotedGraspsFollowEveryClearOne) {
   plan::PlanOptions o;
   o.top_n = 1000;
+  o.scan_grasps = 0;
   o.scan_check = plan::ScanCheck::kDrop;
   const plan::PlanResult dropped = Query(o);
   ASSERT_GT(dropped.dropped_by_scan_check, 0) << "the test needs grasps the check passes over";
@@ -125,6 +127,76 @@ TEST_F(PlanOptionsTest, DemotedGraspsFollowEveryClearOne) {
   EXPECT_TRUE(one_more.grasps.back().collides_with_scan);
   EXPECT_EQ(one_more.grasps.back().grasp_rank, demoted.grasps[dropped.grasps.size()].grasp_rank);
   EXPECT_EQ(one_more.grasps.back().neighbour, demoted.grasps[dropped.grasps.size()].neighbour);
+}
+
+TEST_F(PlanOptionsTest, ScanGraspsJoinAsOneMoreNeighbourWhenTheModelsFitPoorly) {
+  plan::PlanOptions o;
+  o.top_n = 1000;
+  o.scan_grasps = 0;
+  const plan::PlanResult stored = Query(o);
+  const double best = BestInlier(stored);
+  for (const plan::Neighbour& n : stored.neighbours) EXPECT_GE(n.model_id, 0);
+  EXPECT_EQ(stored.scan_grasps, 0);
+
+  // At the threshold the models fit well enough: nothing planned, the same answer.
+  o.scan_grasps = 5;
+  o.scan_grasps_below_inlier = best;
+  const plan::PlanResult at = Query(o);
+  EXPECT_EQ(at.scan_grasps, 0);
+  EXPECT_EQ(at.neighbours.size(), stored.neighbours.size());
+  EXPECT_EQ(at.grasps.size(), stored.grasps.size());
+
+  // Above it: the scan's hull is the last neighbour, up to 5 grasps planned on it, ranked with
+  // the stored models' by the same key (no cross-tests: (0 + 1) / (0 + 2) times its fit).
+  o.scan_grasps_below_inlier = std::nextafter(best, 2.0);
+  const plan::PlanResult with = Query(o);
+  ASSERT_EQ(with.neighbours.size(), stored.neighbours.size() + 1);
+  const plan::Neighbour& hull = with.neighbours.back();
+  EXPECT_EQ(hull.model_id, -1);
+  EXPECT_EQ(hull.name, "scan hull");
+  // Seen from 22 degrees above its side, the can's symmetry plane is not the mirror's (which
+  // faces the centre camera): part of the seen top lies inside the completed hull.
+  EXPECT_GT(hull.inlier_fraction, 0.2);
+  EXPECT_LT(hull.inlier_fraction, 1.0);
+  ASSERT_GT(with.scan_grasps, 0) << with.scan_grasps_note;
+  EXPECT_LE(with.scan_grasps, 5);
+  EXPECT_EQ(with.candidates, stored.candidates + with.scan_grasps);
+  int from_hull = 0;
+  for (const plan::RankedGrasp& g : with.grasps)
+    if (g.neighbour == static_cast<int>(with.neighbours.size()) - 1) {
+      ++from_hull;
+      EXPECT_EQ(g.crosstest_tested, 0);
+      EXPECT_GT(g.own_epsilon, 0.0);
+    }
+  EXPECT_EQ(from_hull, with.scan_grasps);
+  EXPECT_EQ(with.grasps.size(), stored.grasps.size() + static_cast<std::size_t>(from_hull));
+  // The order is the ranking's over every candidate, the hull's among them.
+  for (std::size_t i = 1; i < with.grasps.size(); ++i) {
+    auto key = [&](const plan::RankedGrasp& g) {
+      return plan::RankKey{g.crosstest_closed,
+                           g.crosstest_tested,
+                           with.neighbours[g.neighbour].inlier_fraction,
+                           g.mean_epsilon};
+    };
+    if (with.grasps[i].collides_with_scan != with.grasps[i - 1].collides_with_scan) continue;
+    EXPECT_FALSE(plan::RanksBefore(o.ranking, key(with.grasps[i]), key(with.grasps[i - 1]))) << i;
+  }
+}
+
+TEST(PlanOptionsValidate, RejectsBadScanGrasps) {
+  plan::PlanOptions o;
+  o.scan_grasps = -1;
+  EXPECT_THROW(o.Validate(), Error);
+  o.scan_grasps = 101;
+  EXPECT_THROW(o.Validate(), Error);
+  o.scan_grasps = 5;
+  o.scan_grasps_below_inlier = std::nan("");
+  EXPECT_THROW(o.Validate(), Error);
+  o.scan_grasps_below_inlier = 0.5;
+  o.scan_hull.offsets = 1;
+  EXPECT_THROW(o.Validate(), Error);
+  o.scan_hull.offsets = 32;
+  EXPECT_NO_THROW(o.Validate());
 }
 
 TEST(PlanOptionsValidate, RejectsABadExtension) {

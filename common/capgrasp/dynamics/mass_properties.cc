@@ -1,19 +1,12 @@
 #include "capgrasp/dynamics/mass_properties.h"
 
-#include <array>
 #include <cmath>
-#include <cstdio>
-#include <cstdlib>
-#include <memory>
 #include <string>
 #include <vector>
 
+#include "capgrasp/geometry/convex_hull.h"
 #include "capgrasp/geometry/stats.h"
 #include "capgrasp/util/error.h"
-
-extern "C" {
-#include <libqhull_r/qhull_ra.h>
-}
 
 namespace capgrasp {
 namespace {
@@ -42,62 +35,26 @@ struct Moments {
 
 // The solid convex hull of the mesh's vertices, as tetrahedra from an interior point.
 Moments HullMoments(const Mesh& mesh) {
-  std::vector<coordT> points;
-  points.reserve(3 * mesh.vertices.size());
+  std::vector<Eigen::Vector3d> points;
+  points.reserve(mesh.vertices.size());
   Eigen::Vector3d centroid = Eigen::Vector3d::Zero();
   for (const auto& v : mesh.vertices) {
-    for (int i = 0; i < 3; ++i) points.push_back(v(i));
-    centroid += v.cast<double>();
+    points.push_back(v.cast<double>());
+    centroid += points.back();
   }
-  centroid /= static_cast<double>(mesh.vertices.size());
-  char* buffer = nullptr;
-  std::size_t size = 0;
-  FILE* messages = open_memstream(&buffer, &size);
-  if (!messages) throw Error(ErrorKind::kDevice, "qhull: could not open a message stream");
-  auto qh = std::make_unique<qhT>();
-  qh_zero(qh.get(), messages);
-  std::string flags = "qhull Qt";
-  const int code = qh_new_qhull(qh.get(),
-                                3,
-                                static_cast<int>(mesh.vertices.size()),
-                                points.data(),
-                                False,
-                                flags.data(),
-                                nullptr,
-                                messages);
+  centroid /= static_cast<double>(points.size());
+  Mesh hull;
+  try {
+    hull = ConvexHullMesh(points);
+  } catch (const Error& e) {
+    ThrowInvalid(std::string("mass properties: the open mesh's convex hull failed: ") + e.what());
+  }
   Moments m;
-  if (code == 0) {
-    qhT* q = qh.get();  // FORALLfacets and FOREACHvertex_ refer to `qh`
-    {
-      qhT* qh = q;
-      facetT* facet;
-      FORALLfacets {
-        std::array<Eigen::Vector3d, 3> corner;
-        int k = 0;
-        vertexT *vertex, **vertexp;
-        FOREACHvertex_(facet->vertices) {
-          if (k < 3)
-            corner[k] = Eigen::Vector3d(vertex->point[0], vertex->point[1], vertex->point[2]);
-          ++k;
-        }
-        if (k != 3) continue;
-        const double det =
-            (corner[0] - centroid).dot((corner[1] - centroid).cross(corner[2] - centroid));
-        m.AddTetrahedron(centroid, corner[0], corner[1], corner[2], det < 0 ? -1.0 : 1.0);
-      }
-    }
-  }
-  int curlong = 0, totlong = 0;
-  qh_freeqhull(qh.get(), !qh_ALL);
-  qh_memfreeshort(qh.get(), &curlong, &totlong);
-  std::fclose(messages);
-  std::string text = buffer ? std::string(buffer, size) : std::string();
-  std::free(buffer);
-  if (code != 0) {
-    if (auto end = text.find('\n'); end != std::string::npos) text.resize(end);
-    ThrowInvalid("mass properties: the open mesh's convex hull failed (qhull code " +
-                 std::to_string(code) + "): " + text);
-  }
+  for (const Eigen::Vector3i& t : hull.triangles)  // wound outward: positive volumes
+    m.AddTetrahedron(centroid,
+                     hull.vertices[t(0)].cast<double>(),
+                     hull.vertices[t(1)].cast<double>(),
+                     hull.vertices[t(2)].cast<double>());
   return m;
 }
 

@@ -142,6 +142,14 @@ void PlanOptions::Validate() const {
     for (std::size_t j = 0; j < i; ++j)
       if (neighbour_ids[i] == neighbour_ids[j])
         bad("neighbour_ids", "repeats model " + std::to_string(neighbour_ids[i]));
+  if (scan_grasps < 0 || scan_grasps > 100)
+    bad("scan_grasps", "= " + std::to_string(scan_grasps) + ", expected 0..100");
+  if (!(scan_grasps_below_inlier >= 0) || !std::isfinite(scan_grasps_below_inlier))
+    bad("scan_grasps_below_inlier", "must be finite and >= 0");
+  if (scan_grasps > 0) {
+    scan_hull.Validate();
+    scan_planner.Validate();
+  }
   transfer.Validate();
   seat.Validate();
   if (verify) verify->Validate();
@@ -421,7 +429,47 @@ PlanResult QueryGrasps(const GraspRelease& release,
   }
   result.times.align_ms = MsSince(t);
 
-  // 6. Grasps into the world frame.
+  // 6. Grasps into the world frame; grasps planned on the scan's hull.
+  const std::size_t hull_neighbour = chosen.size();  // its index when planned
+  std::vector<store::StoredGrasp> hull_grasps;       // outlive the candidates
+  if (options.scan_grasps > 0) {
+    double best = 0;
+    for (const Neighbour& n : result.neighbours) best = std::max(best, n.inlier_fraction);
+    if (best < options.scan_grasps_below_inlier) {
+      CheckDeadline(options, "the scan grasps");
+      t = Clock::now();
+      try {
+        const ScanHull hull =
+            CompleteScan(scan, result.scan_points, q.center_direction, options.scan_hull);
+        // Planned about the hull's centroid (the planner's frame), carried back to the world.
+        Mesh local = hull.mesh;
+        local.Transform(Eigen::Affine3d(Eigen::Translation3d(-hull.centroid)));
+        const GraspObject object(local);
+        PlannerOptions po = options.scan_planner;
+        po.max_grasps = options.scan_grasps;
+        po.max_evaluations = std::max(po.max_evaluations, po.max_grasps);
+        po.autograsp.quality.mu = release.summary().mu;
+        const capgrasp::PlanResult planned = PlanGrasps(release.hand(), object, po);
+        for (std::size_t i = 0; i < planned.grasps.size(); ++i)
+          hull_grasps.push_back({-1, static_cast<int>(i), planned.grasps[i]});
+        Neighbour n;
+        n.model_id = -1;
+        n.name = "scan hull";
+        n.instance_id = -1;
+        n.distance = std::numeric_limits<double>::quiet_NaN();
+        n.instance_from_world = Eigen::Translation3d(-hull.centroid);
+        n.inlier_fraction = hull.inlier_fraction;
+        result.neighbours.push_back(n);
+        result.scan_grasps = static_cast<int>(hull_grasps.size());
+        if (hull_grasps.empty())
+          result.scan_grasps_note = "no force-closure grasp on the scan hull";
+      } catch (const Error& e) {
+        if (e.kind() != ErrorKind::kInvalidInput) throw;
+        result.scan_grasps_note = std::string("no scan hull: ") + e.what();  // e.g. a flat scan
+      }
+      result.times.scan_grasps_ms = MsSince(t);
+    }
+  }
   t = Clock::now();
   std::vector<Candidate> candidates;
   for (std::size_t c = 0; c < chosen.size(); ++c) {
@@ -440,6 +488,16 @@ PlanResult QueryGrasps(const GraspRelease& release,
       candidates.push_back(cand);
     }
   }
+  for (const store::StoredGrasp& g : hull_grasps) {
+    Candidate cand;
+    cand.neighbour = static_cast<int>(hull_neighbour);
+    cand.stored = &g;
+    cand.palm_world =
+        result.neighbours[hull_neighbour].instance_from_world.inverse() * g.grasp.palm_pose;
+    cand.epsilon_sum = g.grasp.result.quality.epsilon;
+    cand.epsilon_count = 1;
+    candidates.push_back(cand);
+  }
   result.candidates = static_cast<int>(candidates.size());
   result.times.transfer_ms = MsSince(t);
   CheckDeadline(options, "the cross-tests");
@@ -452,7 +510,9 @@ PlanResult QueryGrasps(const GraspRelease& release,
     result.crosstest = CrossTestSource::kStored;
     for (Candidate& cand : candidates)
       if (const store::GraspTransfer* tr =
-              release.Transfer(cand.stored->instance_id, cand.stored->rank)) {
+              cand.stored->instance_id < 0
+                  ? nullptr
+                  : release.Transfer(cand.stored->instance_id, cand.stored->rank)) {
         cand.tested = tr->tested;
         cand.closed = tr->closed_on;
         cand.epsilon_sum += tr->mean_epsilon * tr->closed_on;
@@ -485,6 +545,7 @@ PlanResult QueryGrasps(const GraspRelease& release,
     ForEach(pool, candidates.size(), [&](std::size_t k) {
       CheckDeadline(options, "a cross-test");
       Candidate& cand = candidates[k];
+      if (static_cast<std::size_t>(cand.neighbour) >= chosen.size()) return;  // the scan hull's
       const std::size_t own_model = chosen[cand.neighbour].model;
       for (std::size_t c = 0; c < chosen.size(); ++c) {
         if (chosen[c].model == own_model) continue;

@@ -17,7 +17,9 @@
 //     held-back models are aligned too. Each in full, or with reuse_alignment the other of a
 //     neighbour's two from the pose of the one nearest the scan's size by ICP alone, or with
 //     align_seed from the verification's pose.
-//  6. Every stored grasp of every chosen instance carried into the scan's (world) frame.
+//  6. Every stored grasp of every chosen instance carried into the scan's (world) frame; with
+//     scan_grasps, when the neighbours fit poorly, grasps planned on the scan's completed hull
+//     (scan_hull.h) beside them, as from one more neighbour.
 //  7. Cross-testing among the chosen neighbours (grasp-quality.md): each grasp from a neighbour
 //     run by the static analysis (at the carried pose, or after approach-to-contact as the
 //     release's cross-tests: live_approach) on every chosen instance of the other neighbours
@@ -49,9 +51,11 @@
 #include "capgrasp/align/aligner.h"
 #include "capgrasp/align/verify.h"
 #include "capgrasp/dynamics/grasp_analysis.h"
+#include "capgrasp/grasp/planner.h"
 #include "capgrasp/grasp/transfer.h"
 #include "capgrasp/plan/grasp_release.h"
 #include "capgrasp/plan/ranking.h"
+#include "capgrasp/plan/scan_hull.h"
 #include "capgrasp/plan/scan_seat.h"
 #include "capgrasp/query/scan_cap.h"
 #include "capgrasp/util/error.h"
@@ -146,6 +150,25 @@ struct PlanOptions {
   // kVerifyRefine: the final ICP from that pose alone.
   enum class AlignSeed { kRough, kVerifySelect, kVerifyRefine };
   AlignSeed align_seed = AlignSeed::kRough;
+  // Grasps planned on the scan itself (scan_hull.h: the seen points mirrored through a plane
+  // facing the cameras, their convex hull, planned as the builder plans a model), up to
+  // scan_grasps of them, when the best inlier share of the neighbours' alignments is below
+  // scan_grasps_below_inlier (0: never; above 1: always). They enter the ranking as one more
+  // neighbour, model_id -1, "scan hull": no cross-tests, so (0 + 1) / (0 + 2) = 0.5, times
+  // the scan's inlier share on the hull. An object no stored model resembles still gets grasps
+  // made for its own seen shape. On YCB they raised the share grasped within the first 2 / 4
+  // candidates from 0.885 / 0.955 to 0.908 / 0.979 (always: 0.917 / 0.983, at about 0.65 s
+  // more per request; docs/results/grasping.md).
+  int scan_grasps = 5;
+  double scan_grasps_below_inlier = 0.5;
+  ScanHullOptions scan_hull;
+  PlannerOptions scan_planner = [] {
+    PlannerOptions o;
+    o.max_trials = 400;
+    o.enough_candidates = 40;
+    o.max_evaluations = 30;
+    return o;
+  }();
   // Geometric verification of the search's top verify->top_k (step 3), on by default: it wins
   // retrieval and the grasp experiment (docs/results.md); none: the bag's order (the paper's).
   // Not applied to the caller's neighbour_ids.
@@ -156,7 +179,8 @@ struct PlanOptions {
 
 struct StageTimes {
   double segmentation_ms = 0, query_cap_ms = 0, search_ms = 0, verify_ms = 0, prepare_ms = 0,
-         align_ms = 0, transfer_ms = 0, crosstest_ms = 0, scan_check_ms = 0, total_ms = 0;
+         align_ms = 0, scan_grasps_ms = 0, transfer_ms = 0, crosstest_ms = 0, scan_check_ms = 0,
+         total_ms = 0;
 };
 
 struct Neighbour {
@@ -197,9 +221,11 @@ struct RankedGrasp {
 };
 
 struct PlanResult {
-  std::vector<Neighbour> neighbours;  // in the search's order (verified: by fit), then scale
-  std::vector<RankedGrasp> grasps;    // best first
-  std::string outcome;                // "ok", or why nothing graspable was found
+  // In the search's order (verified: by fit), then scale; then the scan hull (model_id -1)
+  // when scan grasps were planned.
+  std::vector<Neighbour> neighbours;
+  std::vector<RankedGrasp> grasps;  // best first
+  std::string outcome;              // "ok", or why nothing graspable was found
   Eigen::Vector3d centroid_world = Eigen::Vector3d::Zero();
   Eigen::Vector3d center_direction = Eigen::Vector3d::UnitZ();
   double omega_sr = 0;
@@ -209,6 +235,8 @@ struct PlanResult {
   int candidates = 0;                // grasps carried into the scan's frame
   int dropped_by_scan_check = 0;     // passed over by the check (kDrop: lost; kDemote: moved back)
   bool neighbours_extended = false;  // extend_k applied: the k models fitted poorly
+  int scan_grasps = 0;               // planned on the scan's hull (scan_grasps)
+  std::string scan_grasps_note;      // why none were planned when they were wanted
   CrossTestSource crosstest = CrossTestSource::kLive;  // what was used
   std::string crosstest_note;
   std::vector<Eigen::Vector3d> scan_points;  // world, every 2nd pixel (pictures, tests)

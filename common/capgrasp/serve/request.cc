@@ -394,6 +394,13 @@ PlanRequest ParseRequestObject(const Json& j, const Bytes& bytes, const Limits& 
     if (!(r.options.extend_below_inlier >= 0 && r.options.extend_below_inlier <= 1))
       Unprocessable("extend_below_inlier", "expected a share in [0, 1]");
   }
+  if (const Json* v = Optional(j, "scan_grasps"))
+    r.options.scan_grasps = Integer(*v, "scan_grasps", 0, 100);
+  if (const Json* v = Optional(j, "scan_grasps_below_inlier")) {
+    r.options.scan_grasps_below_inlier = Number(*v, "scan_grasps_below_inlier");
+    if (!(r.options.scan_grasps_below_inlier >= 0 && r.options.scan_grasps_below_inlier <= 2))
+      Unprocessable("scan_grasps_below_inlier", "expected a share in [0, 2] (above 1: always)");
+  }
   if (const Json* v = Optional(j, "top_n")) r.options.top_n = Integer(*v, "top_n", 1, 1000);
   if (const Json* v = Optional(j, "frame_id")) r.frame_id = String(*v, "frame_id");
   if (const Json* v = Optional(j, "hand")) r.hand = String(*v, "hand");

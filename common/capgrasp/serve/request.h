@@ -8,7 +8,7 @@
 // camera-to-world pose ("camera_to_world": {"position": [x,y,z], "orientation": [x,y,z,w]} or
 // {"matrix": 16 numbers row-major}; required with more than one image), an optional mask (a PNG
 // part or base64, non-zero = object) or pixel "box" {x, y, width, height}. Globally: k, extend_k,
-// extend_below_inlier, top_n, crosstest ("stored" / "live"), ranking, workspace {min_m, max_m},
+// extend_below_inlier, scan_grasps, scan_grasps_below_inlier, top_n, crosstest ("stored" / "live"), ranking, workspace {min_m, max_m},
 // scan_check ("demote" / "drop" / "flag"),
 // frame_id (echoed), hand (must be the release's), include (what a viewer wants beside the
 // grasps: "scan_points", "hand" link poses, "contacts"; see serve/plan_detail.h).

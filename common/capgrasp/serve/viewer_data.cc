@@ -123,8 +123,10 @@ void AddPlanDetail(Json& answer,
                      {"final", LinkPosesJson(hand, g.palm_world, g.final_joints)}};
     if (include.contacts) {
       const plan::Neighbour& n = r.neighbours.at(g.neighbour);
-      const auto model = cache.Get(n.model_id);
-      const store::StoredGrasp* stored = FindGrasp(*model, n.instance_id, g.grasp_rank);
+      // A grasp planned on the scan's hull (model_id -1) keeps no stored contacts.
+      const auto model = n.model_id >= 0 ? cache.Get(n.model_id) : nullptr;
+      const store::StoredGrasp* stored =
+          model ? FindGrasp(*model, n.instance_id, g.grasp_rank) : nullptr;
       out["contacts"] =
           stored ? ContactsJson(stored->grasp.result.contacts, n.instance_from_world.inverse())
                  : Json::array();
