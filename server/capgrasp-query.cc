@@ -56,13 +56,18 @@ void PrintTable(const Json& a) {
               a.value("release_id", "").c_str(),
               a.value("outcome", "").c_str(),
               a.value("crosstest", "").c_str());
-  for (const auto& n : a["neighbours"])
-    std::printf("  neighbour %-28s class %-16s scale %.2f  distance %.3f  residual %.4f m\n",
+  for (const auto& n : a["neighbours"]) {
+    // The scan hull (grasps planned on the scan itself) has no distance: null.
+    char distance[32] = "-";
+    if (n.contains("distance") && n["distance"].is_number())
+      std::snprintf(distance, sizeof distance, "%.3f", n["distance"].get<double>());
+    std::printf("  neighbour %-28s class %-16s scale %.2f  distance %-5s  residual %.4f m\n",
                 n.value("model", "").c_str(),
                 n["class"].is_string() ? n["class"].get<std::string>().c_str() : "-",
                 n.value("scale", 0.0),
-                n.value("distance", 0.0),
+                distance,
                 n.value("residual_m", 0.0));
+  }
   std::printf("%4s  %-24s %5s  %9s  %9s  %-26s  %-20s\n",
               "rank",
               "source",

@@ -83,10 +83,15 @@ TEST_F(GraspingTool, OwnModelKeptIsFoundAndGraspedLeftOutNeverAppears) {
   for (const Json& q : out["queries"])
     for (const char* run : {"main", "exact"}) {
       ASSERT_TRUE(q["runs"].contains(run)) << q["name"] << " " << run;
-      // 3 x 2 scales; 5 x 2 when none of the 3 fitted (never with the exact cap's neighbours)
+      // 3 x 2 scales; 5 x 2 when none of the 3 fitted (never with the exact cap's neighbours);
+      // then the scan's hull (model_id -1), planned in every run for the variants to choose.
       const bool extended = q["runs"][run]["neighbours_extended"].get<bool>();
-      EXPECT_EQ(q["runs"][run]["neighbours"].size(), extended ? 10u : 6u)
-          << q["name"] << " " << run;
+      std::size_t stored = 0, hulls = 0;
+      for (const Json& n : q["runs"][run]["neighbours"]) (n["model_id"] == -1 ? hulls : stored)++;
+      EXPECT_EQ(stored, extended ? 10u : 6u) << q["name"] << " " << run;
+      EXPECT_EQ(hulls, 1u) << q["name"] << " " << run;
+      EXPECT_EQ(q["runs"][run]["neighbours"].back()["name"].get<std::string>(), "scan hull");
+      EXPECT_GT(q["runs"][run]["scan_grasps"].get<int>(), 0) << q["name"] << " " << run;
       if (std::string(run) == "exact") {
         EXPECT_FALSE(extended) << q["name"];
       }
@@ -111,6 +116,23 @@ TEST_F(GraspingTool, OwnModelKeptIsFoundAndGraspedLeftOutNeverAppears) {
   EXPECT_EQ(Record(out, "random", "dynamic"), nullptr);  // dynamic for the main variant only
   const cv::Mat png = cv::imread((dir / "out.png").string());
   ASSERT_FALSE(png.empty());
+
+  // --names: only the named model's queries.
+  const std::string first = out["queries"][0]["name"];
+  ASSERT_EQ(RunCommand(Tool().string() + " grasping --db " + db_->string() + " --names " + first +
+                           " --view-sets 1 --ablations none --dynamic none --quiet --json " +
+                           (dir / "one.json").string() + " --plot " + (dir / "one.png").string(),
+                       &log),
+            0)
+      << log;
+  const Json one = ReadJson(dir / "one.json");
+  ASSERT_EQ(one["queries"].size(), 1u);
+  EXPECT_EQ(one["queries"][0]["name"], first);
+  EXPECT_EQ(one["models"], 1);
+  // The same scan gives the same neighbours and the same candidates for the main variant.
+  EXPECT_EQ(one["queries"][0]["runs"]["main"]["neighbours"],
+            out["queries"][0]["runs"]["main"]["neighbours"]);
+  EXPECT_EQ(one["queries"][0]["chosen"][main_variant], out["queries"][0]["chosen"][main_variant]);
 
   // The dynamic re-test of the same candidates gives the same records.
   ASSERT_EQ(
@@ -150,6 +172,11 @@ TEST_F(GraspingTool, RefusesBadFlagsNamingThem) {
                        &log),
             2);
   EXPECT_NE(log.find("bogus"), std::string::npos) << log;
+  EXPECT_EQ(RunCommand(Tool().string() + " grasping --db " + db_->string() +
+                           " --json /tmp/x.json --plot /tmp/x.png --names no_such_model",
+                       &log),
+            2);
+  EXPECT_NE(log.find("no_such_model"), std::string::npos) << log;
   EXPECT_EQ(RunCommand(Tool().string() + " grasping-report --inputs a.json,b.json --labels one "
                                          "--markdown /tmp/x.md",
                        &log),
