@@ -8,16 +8,16 @@
 // camera-to-world pose ("camera_to_world": {"position": [x,y,z], "orientation": [x,y,z,w]} or
 // {"matrix": 16 numbers row-major}; required with more than one image), an optional mask (a PNG
 // part or base64, non-zero = object) or pixel "box" {x, y, width, height}. Globally: k, extend_k,
-// extend_below_inlier, scan_grasps, scan_grasps_below_inlier, top_n, crosstest ("stored" / "live"), ranking, workspace {min_m, max_m},
-// scan_check ("demote" / "drop" / "flag"),
-// frame_id (echoed), hand (must be the release's), include (what a viewer wants beside the
-// grasps: "scan_points", "hand" link poses, "contacts"; see serve/plan_detail.h).
-// Every fault throws RequestError naming the field (a JSON path such as images[1].camera_info.K)
-// and its problem class: malformed (the request cannot be read: bad JSON, missing or mistyped
-// field, undecodable image), too large (a configured limit), unprocessable (well-formed but
-// unusable: non-finite or impossible intrinsics, a non-rigid pose, sizes that disagree).
-// Depth is converted to millimetres and undistorted (nearest pixel, so no depth is blended
-// across an edge) before it reaches the pipeline. Pure functions: thread-safe.
+// extend_below_inlier, scan_grasps, scan_grasps_below_inlier, top_n, crosstest ("stored" / "live"),
+// ranking, workspace {min_m, max_m}, scan_check ("demote" / "drop" / "flag"), frame_id (echoed),
+// hand (must be the release's), include (what a viewer wants beside the grasps: "scan_points",
+// "hand" link poses, "contacts"; see serve/plan_detail.h). Every fault throws RequestError naming
+// the field (a JSON path such as images[1].camera_info.K) and its problem class: malformed (the
+// request cannot be read: bad JSON, missing or mistyped field, undecodable image), too large (a
+// configured limit), unprocessable (well-formed but unusable: non-finite or impossible intrinsics,
+// a non-rigid pose, sizes that disagree). Depth is converted to millimetres and undistorted
+// (nearest pixel, so no depth is blended across an edge) before it reaches the pipeline. Pure
+// functions: thread-safe.
 #pragma once
 
 #include <cstddef>
