@@ -40,6 +40,17 @@ void VerifyOptions::Validate() const {
     bad("visibility_pixels", "= " + std::to_string(visibility_pixels) + ", expected 0..256");
   if (refine_iterations < 0 || refine_iterations > 100)
     bad("refine_iterations", "= " + std::to_string(refine_iterations) + ", expected 0..100");
+  for (const auto& [name, w] : {std::pair<const char*, double>{"forward_weight", forward_weight},
+                                {"reverse_weight", reverse_weight},
+                                {"depth_weight", depth_weight}})
+    if (!(w >= 0) || !std::isfinite(w)) bad(name, "must be finite and >= 0");
+  if (!(forward_weight > 0)) bad("forward_weight", "must be > 0 (the term always scored)");
+  if (scale_factors.empty() || scale_factors.size() > 16)
+    bad("scale_factors",
+        "has " + std::to_string(scale_factors.size()) + " entries, expected 1..16");
+  for (double f : scale_factors)
+    if (!(f >= 0.2 && f <= 5))
+      bad("scale_factors", "holds " + std::to_string(f) + ", expected 0.2..5");
 }
 
 VerifySource MakeVerifySource(const AlignSource& scan, const VerifyOptions& options) {
@@ -66,20 +77,32 @@ VerifySource MakeVerifySource(const AlignSource& scan, const VerifyOptions& opti
 
 namespace {
 
-// Mean over the model surface that the scaled scan's cameras see under `pose` (scan -> model)
-// of its distance to the nearest scan point, capped at cap_m (scaled units); none when the
-// cameras see no model surface.
-std::optional<double> ReverseCost(const VerifySource& scan,
-                                  const AlignSource& scaled,
-                                  const AlignModel& model,
-                                  const Eigen::Isometry3d& pose,
-                                  double scale,
-                                  double cap_m,
-                                  int pixels) {
-  double sum = 0;
-  long count = 0;
+struct ReverseTerms {
+  std::optional<double> nearest;  // in [0, 1]: the model's visible surface -> scan points
+  std::optional<double> depth;    // in [0, 1]: the depth / silhouette comparison
+};
+
+// The model rendered in each of the scaled scan's cameras under `pose` (scan -> model), about
+// `pixels` across the model's bounding sphere. nearest: mean over the rendered model pixels of
+// the distance to the nearest scan point, capped at cap_m (scaled units), over cap_m. depth:
+// the scan points splatted into the same pixels (their depth range per pixel); per pixel the
+// model depth's distance to that range, capped, over cap_m, and 1 for a pixel that only the
+// model (space the camera saw empty) or, with `depth_union`, only the scan covers. Either is
+// none when no camera sees the model.
+ReverseTerms Reverse(const VerifySource& scan,
+                     const AlignSource& scaled,
+                     const AlignModel& model,
+                     const Eigen::Isometry3d& pose,
+                     double scale,
+                     double cap_m,
+                     const VerifyOptions& options) {
+  const bool want_nearest = options.reverse_weight > 0 && scan.index;
+  const bool want_depth = options.depth_weight > 0;
+  double near_sum = 0, depth_sum = 0;
+  long near_count = 0, depth_count = 0;
   const double r = model.radius_m * 1.1;
   const Eigen::Isometry3d scan_from_model = pose.inverse();
+  std::vector<float> zmin, zmax;
   for (const ScanCamera& cam : scaled.cameras) {
     const Eigen::Isometry3d cam_to_model = pose * cam.camera_to_world;
     const Eigen::Vector3d c = cam_to_model.inverse() * model.center_of_mass;
@@ -87,37 +110,72 @@ std::optional<double> ReverseCost(const VerifySource& scan,
     const PinholeIntrinsics& k = cam.intrinsics;
     const Eigen::Vector2d px = k.Project(c);
     const double rad = std::max(k.fx, k.fy) * r / (c.z() - r);
-    const int stride = std::max(1, static_cast<int>(2 * rad / pixels));
-    const int u0 = std::max(0, static_cast<int>(std::floor(px.x() - rad)));
-    const int v0 = std::max(0, static_cast<int>(std::floor(px.y() - rad)));
-    const int u1 = std::min(k.width - 1, static_cast<int>(std::ceil(px.x() + rad)));
-    const int v1 = std::min(k.height - 1, static_cast<int>(std::ceil(px.y() + rad)));
+    const int stride = std::max(1, static_cast<int>(2 * rad / options.visibility_pixels));
+    double lo_u = px.x() - rad, hi_u = px.x() + rad, lo_v = px.y() - rad, hi_v = px.y() + rad;
+    const Eigen::Isometry3d world_to_cam = cam.camera_to_world.inverse();
+    if (want_depth && options.depth_union)  // the window holds the scan's pixels as well
+      for (const Eigen::Vector3d& p : scaled.points.points)
+        if (const Eigen::Vector3d q = world_to_cam * p; q.z() > 0) {
+          const Eigen::Vector2d uv = k.Project(q);
+          lo_u = std::min(lo_u, uv.x()), hi_u = std::max(hi_u, uv.x());
+          lo_v = std::min(lo_v, uv.y()), hi_v = std::max(hi_v, uv.y());
+        }
+    const int u0 = std::max(0, static_cast<int>(std::floor(lo_u)));
+    const int v0 = std::max(0, static_cast<int>(std::floor(lo_v)));
+    const int u1 = std::min(k.width - 1, static_cast<int>(std::ceil(hi_u)));
+    const int v1 = std::min(k.height - 1, static_cast<int>(std::ceil(hi_v)));
     if (u1 < u0 || v1 < v0) continue;
     const PinholeIntrinsics crop = k.Crop(u0, v0, u1, v1, stride);
     const DepthImage d =
         RenderDepth(model.surface->scene(), crop, cam_to_model, RenderOptions{.jobs = 1});
+    const std::size_t cells = static_cast<std::size_t>(d.width) * d.height;
+    if (want_depth) {
+      zmin.assign(cells, std::numeric_limits<float>::infinity());
+      zmax.assign(cells, -std::numeric_limits<float>::infinity());
+      for (const Eigen::Vector3d& p : scaled.points.points)
+        if (const Eigen::Vector3d q = world_to_cam * p; q.z() > 0) {
+          const Eigen::Vector2d uv = crop.Project(q);
+          const int u = static_cast<int>(std::lround(uv.x()));
+          const int v = static_cast<int>(std::lround(uv.y()));
+          if (u < 0 || v < 0 || u >= d.width || v >= d.height) continue;
+          const std::size_t i = static_cast<std::size_t>(v) * d.width + u;
+          zmin[i] = std::min(zmin[i], static_cast<float>(q.z()));
+          zmax[i] = std::max(zmax[i], static_cast<float>(q.z()));
+        }
+    }
     for (int v = 0; v < d.height; ++v)
-      for (int u = 0; u < d.width; ++u)
-        if (const float z = d.at(u, v); z > 0) {
+      for (int u = 0; u < d.width; ++u) {
+        const float z = d.at(u, v);
+        const std::size_t i = static_cast<std::size_t>(v) * d.width + u;
+        if (want_depth) {
+          const bool seen = zmin[i] <= zmax[i];
+          if (z > 0 && seen) {
+            const double off =
+                std::max({0.0, zmin[i] - static_cast<double>(z), static_cast<double>(z) - zmax[i]});
+            depth_sum += std::min(off, cap_m) / cap_m;
+            ++depth_count;
+          } else if (z > 0 || (seen && options.depth_union)) {
+            depth_sum += 1;
+            ++depth_count;
+          }
+        }
+        if (want_nearest && z > 0) {
           const Eigen::Vector3d p = scan_from_model * (cam_to_model * (crop.PixelRay(u, v) * z));
           double d2 = 0;
           scan.index->Nearest(p / scale, &d2);  // the index holds the unscaled scan
-          sum += std::min(std::sqrt(d2) * scale, cap_m);
-          ++count;
+          near_sum += std::min(std::sqrt(d2) * scale, cap_m) / cap_m;
+          ++near_count;
         }
+      }
   }
-  if (count == 0) return std::nullopt;
-  return sum / static_cast<double>(count);
+  ReverseTerms out;
+  if (near_count > 0) out.nearest = near_sum / static_cast<double>(near_count);
+  if (depth_count > 0) out.depth = depth_sum / static_cast<double>(depth_count);
+  return out;
 }
 
-}  // namespace
-
-FitCheck CheckFit(const VerifySource& scan, const AlignModel& model, const VerifyOptions& options) {
-  options.Validate();
-  if (!(model.radius_m > 0)) ThrowInvalid("verify: the model's radius is not positive");
-  FitCheck out;
-  out.scale = model.radius_m / scan.size_m;
-  const AlignSource source = ScaledSource(scan.source, out.scale);
+// The aligner's options of the check.
+AlignOptions CheckAlignOptions(const VerifyOptions& options) {
   AlignOptions o;
   o.rough.candidate_views = options.candidate_views;
   o.rough.grid_cells_per_radius = options.silhouette_cells_per_radius;
@@ -130,6 +188,15 @@ FitCheck CheckFit(const VerifySource& scan, const AlignModel& model, const Verif
   o.select_points = options.fit_points;
   o.select_iterations = options.refine_iterations;
   o.select_score = AlignOptions::SelectScore::kRobustCost;
+  return o;
+}
+
+// The rough stage's and the principal axes' starts turned and screened at one scale: the
+// refine_count best hypotheses (scaled scan -> model).
+std::vector<Eigen::Isometry3d> ScreenedHypotheses(const AlignSource& source,
+                                                  const AlignModel& model,
+                                                  const VerifyOptions& options) {
+  const AlignOptions o = CheckAlignOptions(options);
   std::vector<Eigen::Isometry3d> starts;
   for (const RoughCandidate& c : RoughCandidates(source, model, o.rough))
     starts.push_back(c.transform);
@@ -137,14 +204,14 @@ FitCheck CheckFit(const VerifySource& scan, const AlignModel& model, const Verif
     for (const Eigen::Isometry3d& t : PrincipalAxesStarts(source, model)) starts.push_back(t);
   std::vector<std::pair<int, Eigen::Isometry3d>> hypotheses =
       StartHypotheses(source, model, starts, o);
-  // The screen and the short ICP on the seed grid (O(1) correspondences: the k-d tree's
-  // searches were 80% of the time), the exact robust cost (k-d tree) only at the end.
-  IcpOptions grid = o.icp;
-  if (model.index.has_seed_grid()) grid.correspondence = Correspondence::kSeedGrid;
-  const OrientedPoints few = Subsample(source.icp_points, options.screen_points);
-  const OrientedPoints& fit = source.icp_points;  // already at most fit_points
+  std::vector<Eigen::Isometry3d> out;
   if (static_cast<int>(hypotheses.size()) > options.refine_count) {
+    // The screen on the seed grid (O(1) correspondences: the k-d tree's searches were 80% of
+    // the time).
+    IcpOptions grid = o.icp;
+    if (model.index.has_seed_grid()) grid.correspondence = Correspondence::kSeedGrid;
     grid.max_iterations = options.screen_iterations;
+    const OrientedPoints few = Subsample(source.icp_points, options.screen_points);
     std::vector<std::pair<double, std::size_t>> scored;
     for (std::size_t h = 0; h < hypotheses.size(); ++h) {
       const IcpResult r = Icp(few, model, hypotheses[h].second, grid);
@@ -153,26 +220,77 @@ FitCheck CheckFit(const VerifySource& scan, const AlignModel& model, const Verif
     }
     std::stable_sort(
         scored.begin(), scored.end(), [](auto& a, auto& b) { return a.first < b.first; });
-    std::vector<std::pair<int, Eigen::Isometry3d>> kept;
-    for (int i = 0; i < options.refine_count; ++i) kept.push_back(hypotheses[scored[i].second]);
-    hypotheses = std::move(kept);
+    for (int i = 0; i < options.refine_count; ++i)
+      out.push_back(hypotheses[scored[i].second].second);
+  } else {
+    for (const auto& h : hypotheses) out.push_back(h.second);
   }
+  return out;
+}
+
+// The short ICP of each hypothesis at one scale (seed grid), the exact robust cost (k-d tree)
+// of each, then the terms of the best: the check at that scale.
+FitCheck FitAtScale(const VerifySource& scan,
+                    const AlignSource& source,
+                    const AlignModel& model,
+                    std::span<const Eigen::Isometry3d> hypotheses,
+                    double scale,
+                    const VerifyOptions& options) {
+  const AlignOptions o = CheckAlignOptions(options);
+  IcpOptions grid = o.icp;
+  if (model.index.has_seed_grid()) grid.correspondence = Correspondence::kSeedGrid;
   grid.max_iterations = options.refine_iterations;
   IcpOptions exact = o.icp;
-  exact.max_iterations = 0;  // the score only
+  exact.max_iterations = 0;                       // the score only
+  const OrientedPoints& fit = source.icp_points;  // already at most fit_points
+  FitCheck out;
+  out.scale = scale;
   double best = std::numeric_limits<double>::infinity();
-  for (const auto& [start, pose] : hypotheses) {
+  for (const Eigen::Isometry3d& pose : hypotheses) {
     const Eigen::Isometry3d refined = Icp(fit, model, pose, grid).transform;
     const double cost = Icp(fit, model, refined, exact).robust_cost_m;
     if (cost < best) best = cost, out.pose = refined;
   }
   if (!std::isfinite(best)) ThrowInvalid("verify: no hypothesis could be scored (no fit points)");
   const double cap_m = o.icp.inlier_radius_fraction * model.radius_m;
-  out.fit = std::clamp(best / cap_m, 0.0, 1.0);
-  if (options.visibility_pixels > 0 && !source.cameras.empty() && model.surface && scan.index) {
-    const std::optional<double> back =
-        ReverseCost(scan, source, model, out.pose, out.scale, cap_m, options.visibility_pixels);
-    if (back) out.fit = 0.5 * (out.fit + std::clamp(*back / cap_m, 0.0, 1.0));
+  out.forward = std::clamp(best / cap_m, 0.0, 1.0);
+  double sum = options.forward_weight * out.forward;
+  double weight = options.forward_weight;
+  if (options.visibility_pixels > 0 && !source.cameras.empty() && model.surface &&
+      (options.reverse_weight > 0 || options.depth_weight > 0)) {
+    const ReverseTerms back = Reverse(scan, source, model, out.pose, scale, cap_m, options);
+    if (back.nearest) out.reverse = *back.nearest;
+    if (back.depth) out.depth = *back.depth;
+    if (back.nearest)
+      sum += options.reverse_weight * *back.nearest, weight += options.reverse_weight;
+    if (back.depth) sum += options.depth_weight * *back.depth, weight += options.depth_weight;
+  }
+  out.fit = sum / weight;
+  return out;
+}
+
+}  // namespace
+
+FitCheck CheckFit(const VerifySource& scan, const AlignModel& model, const VerifyOptions& options) {
+  options.Validate();
+  if (!(model.radius_m > 0)) ThrowInvalid("verify: the model's radius is not positive");
+  const double estimate = model.radius_m / scan.size_m;
+  FitCheck out;
+  out.fit = std::numeric_limits<double>::infinity();
+  std::vector<Eigen::Isometry3d> at_estimate;
+  if (options.scale_refine_only)
+    at_estimate = ScreenedHypotheses(ScaledSource(scan.source, estimate), model, options);
+  for (double factor : options.scale_factors) {
+    const double scale = estimate * factor;
+    const AlignSource source = ScaledSource(scan.source, scale);
+    std::vector<Eigen::Isometry3d> hypotheses;
+    if (options.scale_refine_only)
+      for (const Eigen::Isometry3d& pose : at_estimate)
+        hypotheses.push_back(PoseAtScale(pose, scan.source.centroid, estimate, scale));
+    else
+      hypotheses = ScreenedHypotheses(source, model, options);
+    const FitCheck c = FitAtScale(scan, source, model, hypotheses, scale, options);
+    if (c.fit < out.fit) out = c;  // ties: the earlier factor
   }
   return out;
 }
@@ -199,6 +317,7 @@ std::vector<VerifiedMatch> Rerank(const VerifySource& scan,
     out[i].fit = c.fit;
     out[i].pose = c.pose;
     out[i].scale = c.scale;
+    out[i].check = c;
     out[i].score = c.fit + options.bag_weight * matches[i].distance;
   };
   // Each check writes only its own slot.

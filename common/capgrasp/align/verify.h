@@ -50,6 +50,24 @@ struct VerifyOptions {
   // object, or with parts where the scan saw free space, then costs what it shows. 0: scan ->
   // model only.
   int visibility_pixels = 16;
+  // The fit's terms and their weights (the fit is their weighted mean; a term that cannot be
+  // scored, e.g. no camera sees the model, drops out): scan -> model (the robust cost), the
+  // reverse above (model surface -> nearest scan point), and the depth term: in the same
+  // renders, each pixel's model depth against the depths of the scan points splatted into that
+  // pixel (the distance to their [min, max], capped), 1 where only one of them is present (the
+  // model seen where the camera saw empty space, or the scan where the model is not). The
+  // depth and reverse terms need visibility_pixels > 0 and a scan with cameras.
+  double forward_weight = 1;
+  double reverse_weight = 1;
+  double depth_weight = 0;
+  bool depth_union = true;  // the depth term over model and scan pixels; false: model pixels only
+  // Scale search: the scan is fitted at the estimated scale (model radius / scan size) times
+  // each factor, and the factor with the smallest fit kept (a single view's size estimate is
+  // poor; the reverse and depth terms keep a scan that is too small honest). With
+  // scale_refine_only, the rough stage and the screen run once at the estimate and only the
+  // short ICP of the kept hypotheses at each factor; otherwise the whole check at each factor.
+  std::vector<double> scale_factors = {1};
+  bool scale_refine_only = true;
   // Throws Error(kInvalidInput) naming the bad field and value.
   void Validate() const;
 };
@@ -69,6 +87,10 @@ struct FitCheck {
   double fit = 1;  // robust cost over the inlier radius, in [0, 1]: 0 = every point on the surface
   double scale = 1;  // the scan was scaled by this to the model's radius
   Eigen::Isometry3d pose = Eigen::Isometry3d::Identity();  // scaled scan -> model
+  // The fit's terms, each in [0, 1] (NaN: not scored): scan -> model, reverse, depth.
+  double forward = std::numeric_limits<double>::quiet_NaN();
+  double reverse = std::numeric_limits<double>::quiet_NaN();
+  double depth = std::numeric_limits<double>::quiet_NaN();
 };
 
 // The fit of the scan to one model (the steps above).
@@ -81,6 +103,7 @@ struct VerifiedMatch {
   // The check's pose (the scan scaled by `scale` -> model); scale NaN beyond the top K.
   Eigen::Isometry3d pose = Eigen::Isometry3d::Identity();
   double scale = std::numeric_limits<double>::quiet_NaN();
+  FitCheck check;  // the check's terms (beyond the top K: not checked)
 };
 
 // `matches`: the bag search's order (best first), `models[i]` the prepared model of
