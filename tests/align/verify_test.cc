@@ -159,6 +159,48 @@ TEST(Verify, BagWeightAndTopKDecideWhatMoves) {
   EXPECT_TRUE(std::isnan(out[1].fit));
 }
 
+// The terms at the true pose of one view (ScoreFit, no search): the distance to the nearest
+// scan sample has a floor of a third of the cap on a noise-free view (the samples lie a few
+// millimetres apart), the distance to its tangent plane does not; so for the forward cost and
+// the model's samples. At a pose turned by 30 degrees every term is far higher; the depth term
+// too (model where the camera saw empty space).
+TEST(Verify, AtTheTruePoseTheTangentPlaneTermsHaveNoSamplingFloor) {
+  EmbreeDevice device;
+  const Mesh m = LShape();
+  const MeshStats stats = ComputeMeshStats(m);
+  const AlignModel model = PrepareModel(device, m, stats, {}, {});
+  const EmbreeScene scene(m);
+  const PinholeIntrinsics k;
+  const Eigen::Isometry3d cam = LookAt(
+      stats.sphere_center + 0.7 * Eigen::Vector3d(0.2, -1, 0.4).normalized(), stats.sphere_center);
+  SensorNoise clean;
+  clean.enabled = false;
+  const std::vector<DepthFrame> frames = {{RenderSensorView(scene, k, cam, clean, 1), k, cam}};
+  const VerifySource scan = MakeVerifySource(SourceOf(frames));
+  VerifyOptions o;
+  o.depth_weight = 1;
+  const Eigen::Isometry3d truth = Eigen::Isometry3d::Identity();
+  const FitCheck points = ScoreFit(scan, model, truth, 1.0, o);
+  // Measured: forward 0.192, reverse 0.329, depth 0.157.
+  EXPECT_GT(points.forward, 0.12);
+  EXPECT_GT(points.reverse, 0.25);
+  o.reverse_to_plane = o.forward_to_plane = true;
+  const FitCheck planes = ScoreFit(scan, model, truth, 1.0, o);
+  // Measured: 0.048, 0.046; the depth term does not change (0.157).
+  EXPECT_LT(planes.forward, 0.1);
+  EXPECT_LT(planes.reverse, 0.1);
+  EXPECT_DOUBLE_EQ(planes.depth, points.depth);
+  EXPECT_LT(planes.depth, 0.25);
+  EXPECT_NEAR(planes.fit, (planes.forward + planes.reverse + planes.depth) / 3, 1e-12);
+  Eigen::Isometry3d turned = Eigen::Isometry3d::Identity();
+  turned.linear() = Eigen::AngleAxisd(0.52, Eigen::Vector3d::UnitZ()).toRotationMatrix();
+  turned.translation() = stats.sphere_center - turned.linear() * stats.sphere_center;
+  const FitCheck off = ScoreFit(scan, model, turned, 1.0, o);
+  EXPECT_GT(off.forward, 3 * planes.forward);
+  EXPECT_GT(off.reverse, 3 * planes.reverse);
+  EXPECT_GT(off.depth, 1.5 * planes.depth);
+}
+
 TEST(Verify, BadOptionsAndInputsAreRefusedNamingTheField) {
   auto message = [](auto&& call) {
     try {
@@ -184,6 +226,17 @@ TEST(Verify, BadOptionsAndInputsAreRefusedNamingTheField) {
   o = {};
   o.visibility_pixels = -1;
   EXPECT_NE(message([&] { o.Validate(); }).find("visibility_pixels"), std::string::npos);
+  o = {};
+  o.depth_weight = -0.5;
+  EXPECT_NE(message([&] { o.Validate(); }).find("depth_weight"), std::string::npos);
+  o = {};
+  o.forward_weight = 0;
+  EXPECT_NE(message([&] { o.Validate(); }).find("forward_weight"), std::string::npos);
+  o = {};
+  o.scale_factors = {1, 0.1};
+  EXPECT_NE(message([&] { o.Validate(); }).find("scale_factors holds 0.1"), std::string::npos);
+  o.scale_factors = {};
+  EXPECT_NE(message([&] { o.Validate(); }).find("scale_factors has 0"), std::string::npos);
   EXPECT_NE(message([&] { MakeVerifySource(AlignSource{}); }).find("at least 10"),
             std::string::npos);
   const Fixture f;

@@ -2,11 +2,13 @@
 
 #include <algorithm>
 #include <cmath>
+#include <numbers>
 #include <numeric>
 #include <optional>
 #include <string>
 
 #include "capgrasp/align/measures.h"
+#include "capgrasp/geometry/stats.h"
 #include "capgrasp/util/error.h"
 #include "capgrasp/util/thread_pool.h"
 #include "capgrasp/views/depth_render.h"
@@ -45,6 +47,8 @@ void VerifyOptions::Validate() const {
                                 {"depth_weight", depth_weight}})
     if (!(w >= 0) || !std::isfinite(w)) bad(name, "must be finite and >= 0");
   if (!(forward_weight > 0)) bad("forward_weight", "must be > 0 (the term always scored)");
+  if (!(reverse_max_slope >= 0) || !std::isfinite(reverse_max_slope))
+    bad("reverse_max_slope", "must be finite and >= 0");
   if (scale_factors.empty() || scale_factors.size() > 16)
     bad("scale_factors",
         "has " + std::to_string(scale_factors.size()) + " entries, expected 1..16");
@@ -60,7 +64,9 @@ VerifySource MakeVerifySource(const AlignSource& scan, const VerifyOptions& opti
                  " points and " + std::to_string(scan.icp_points.size()) +
                  " fit points, at least 10 of each needed");
   VerifySource v;
-  v.size_m = EstimateScanSize(scan.points.points, scan.center_direction).estimate_m;
+  const ScanSize size = EstimateScanSize(scan.points.points, scan.center_direction);
+  v.size_m = size.estimate_m;
+  v.silhouette_m = size.silhouette_radius_m;
   if (!(v.size_m > 0) || !std::isfinite(v.size_m))
     ThrowInvalid("verify source: the scan's estimated size is not positive (all points equal?)");
   v.source.points = Subsample(scan.points, options.silhouette_points);
@@ -147,6 +153,18 @@ ReverseTerms Reverse(const VerifySource& scan,
       for (int u = 0; u < d.width; ++u) {
         const float z = d.at(u, v);
         const std::size_t i = static_cast<std::size_t>(v) * d.width + u;
+        if (z > 0 && options.reverse_max_slope > 0) {
+          // Surface the sensor does not return (grazing, or beside a depth jump): not scored.
+          const double step = options.reverse_max_slope * z / crop.fx;
+          bool steep = false;
+          for (auto [du, dv] : {std::pair{-1, 0}, {1, 0}, {0, -1}, {0, 1}}) {
+            const int un = u + du, vn = v + dv;
+            if (un < 0 || vn < 0 || un >= d.width || vn >= d.height) continue;
+            const float zn = d.at(un, vn);
+            if (zn > 0 && std::abs(zn - z) > step) steep = true;
+          }
+          if (steep) continue;
+        }
         if (want_depth) {
           const bool seen = zmin[i] <= zmax[i];
           if (z > 0 && seen) {
@@ -162,8 +180,18 @@ ReverseTerms Reverse(const VerifySource& scan,
         if (want_nearest && z > 0) {
           const Eigen::Vector3d p = scan_from_model * (cam_to_model * (crop.PixelRay(u, v) * z));
           double d2 = 0;
-          scan.index->Nearest(p / scale, &d2);  // the index holds the unscaled scan
-          near_sum += std::min(std::sqrt(d2) * scale, cap_m) / cap_m;
+          const Eigen::Vector3d pu = p / scale;  // the index holds the unscaled scan
+          const int j = scan.index->Nearest(pu, &d2);
+          double dist = std::sqrt(d2) * scale;
+          if (options.reverse_to_plane && j >= 0) {
+            // To the scan point's tangent plane within the cap around it: the points are a
+            // sampling of the surface a few millimetres apart, not the surface.
+            const Eigen::Vector3d& n = scan.source.points.normals[static_cast<std::size_t>(j)];
+            dist = std::abs(n.dot(pu - scan.source.points.points[static_cast<std::size_t>(j)])) *
+                       scale +
+                   std::max(0.0, dist - cap_m);
+          }
+          near_sum += std::min(dist, cap_m) / cap_m;
           ++near_count;
         }
       }
@@ -174,12 +202,45 @@ ReverseTerms Reverse(const VerifySource& scan,
   return out;
 }
 
+// The robust cost (IcpResult::robust_cost_m: per fit point the distance capped at cap_m, the
+// cap without a normal-compatible sample near) with each point's distance to its nearest
+// model sample's tangent plane, plus how far beyond the cap that sample lies.
+double PlaneCost(const OrientedPoints& fit,
+                 const AlignModel& model,
+                 const Eigen::Isometry3d& pose,
+                 double cap_m,
+                 double normal_max_deg) {
+  if (fit.size() == 0) return std::numeric_limits<double>::infinity();
+  const double cos_max = std::cos(normal_max_deg * std::numbers::pi / 180);
+  double cost = 0;
+  for (std::size_t i = 0; i < fit.size(); ++i) {
+    const Eigen::Vector3d p = pose * fit.points[i];
+    double d2 = 0;
+    const int j = model.index.Nearest(p, &d2);
+    if (j < 0) {
+      cost += cap_m;
+      continue;
+    }
+    const Eigen::Vector3d& nq = model.samples.normals[static_cast<std::size_t>(j)];
+    double dot = nq.dot(pose.linear() * fit.normals[i]);
+    if (!model.signed_normals) dot = std::abs(dot);
+    if (dot < cos_max) {
+      cost += cap_m;
+      continue;
+    }
+    const double d = std::abs(nq.dot(p - model.samples.points[static_cast<std::size_t>(j)])) +
+                     std::max(0.0, std::sqrt(d2) - cap_m);
+    cost += std::min(d, cap_m);
+  }
+  return cost / static_cast<double>(fit.size());
+}
+
 // The aligner's options of the check.
 AlignOptions CheckAlignOptions(const VerifyOptions& options) {
   AlignOptions o;
   o.rough.candidate_views = options.candidate_views;
   o.rough.grid_cells_per_radius = options.silhouette_cells_per_radius;
-  o.rough.visible_centroid = false;  // its renders cost more than the fit gains here
+  o.rough.visible_centroid = options.visible_centroid;
   o.symmetry_turns = options.symmetry_turns;
   o.principal_axes_starts = options.principal_axes_starts;
   o.screen_points = options.screen_points;
@@ -202,6 +263,13 @@ std::vector<Eigen::Isometry3d> ScreenedHypotheses(const AlignSource& source,
     starts.push_back(c.transform);
   if (options.principal_axes_starts)
     for (const Eigen::Isometry3d& t : PrincipalAxesStarts(source, model)) starts.push_back(t);
+  if (options.visible_centroid)
+    for (Eigen::Isometry3d& t : starts) {
+      RoughCandidate c;
+      c.transform = t;
+      CorrectVisibleCentroid(source, model, &c, 1);
+      t = c.transform;
+    }
   std::vector<std::pair<int, Eigen::Isometry3d>> hypotheses =
       StartHypotheses(source, model, starts, o);
   std::vector<Eigen::Isometry3d> out;
@@ -243,29 +311,50 @@ FitCheck FitAtScale(const VerifySource& scan,
   IcpOptions exact = o.icp;
   exact.max_iterations = 0;                       // the score only
   const OrientedPoints& fit = source.icp_points;  // already at most fit_points
+  const double cap_m = o.icp.inlier_radius_fraction * model.radius_m;
+  const bool reverse = options.visibility_pixels > 0 && !source.cameras.empty() && model.surface &&
+                       (options.reverse_weight > 0 || options.depth_weight > 0);
+  // The terms of one pose; the fit their weighted mean.
+  auto terms = [&](const Eigen::Isometry3d& pose, double forward_m) {
+    FitCheck c;
+    c.scale = scale;
+    c.pose = pose;
+    c.forward = std::clamp(forward_m / cap_m, 0.0, 1.0);
+    double sum = options.forward_weight * c.forward;
+    double weight = options.forward_weight;
+    if (reverse) {
+      const ReverseTerms back = Reverse(scan, source, model, pose, scale, cap_m, options);
+      if (back.nearest) c.reverse = *back.nearest;
+      if (back.depth) c.depth = *back.depth;
+      if (back.nearest) sum += options.reverse_weight * *back.nearest;
+      if (back.nearest) weight += options.reverse_weight;
+      if (back.depth) sum += options.depth_weight * *back.depth, weight += options.depth_weight;
+    }
+    c.fit = sum / weight;
+    return c;
+  };
   FitCheck out;
-  out.scale = scale;
+  out.fit = std::numeric_limits<double>::infinity();
   double best = std::numeric_limits<double>::infinity();
+  Eigen::Isometry3d best_pose = Eigen::Isometry3d::Identity();
   for (const Eigen::Isometry3d& pose : hypotheses) {
     const Eigen::Isometry3d refined = Icp(fit, model, pose, grid).transform;
-    const double cost = Icp(fit, model, refined, exact).robust_cost_m;
-    if (cost < best) best = cost, out.pose = refined;
+    const double cost = options.forward_to_plane
+                            ? PlaneCost(fit, model, refined, cap_m, o.icp.normal_max_deg)
+                            : Icp(fit, model, refined, exact).robust_cost_m;
+    if (!std::isfinite(cost)) continue;
+    if (options.select_by_fit) {
+      // Every refined hypothesis's whole fit: a pose that puts the scan on the model's surface
+      // but shows the cameras model surface where they saw none loses to the one that does not.
+      const FitCheck c = terms(refined, cost);
+      if (c.fit < out.fit) out = c;
+    } else if (cost < best) {
+      best = cost, best_pose = refined;
+    }
   }
-  if (!std::isfinite(best)) ThrowInvalid("verify: no hypothesis could be scored (no fit points)");
-  const double cap_m = o.icp.inlier_radius_fraction * model.radius_m;
-  out.forward = std::clamp(best / cap_m, 0.0, 1.0);
-  double sum = options.forward_weight * out.forward;
-  double weight = options.forward_weight;
-  if (options.visibility_pixels > 0 && !source.cameras.empty() && model.surface &&
-      (options.reverse_weight > 0 || options.depth_weight > 0)) {
-    const ReverseTerms back = Reverse(scan, source, model, out.pose, scale, cap_m, options);
-    if (back.nearest) out.reverse = *back.nearest;
-    if (back.depth) out.depth = *back.depth;
-    if (back.nearest)
-      sum += options.reverse_weight * *back.nearest, weight += options.reverse_weight;
-    if (back.depth) sum += options.depth_weight * *back.depth, weight += options.depth_weight;
-  }
-  out.fit = sum / weight;
+  if (!options.select_by_fit && std::isfinite(best)) out = terms(best_pose, best);
+  if (!std::isfinite(out.fit))
+    ThrowInvalid("verify: no hypothesis could be scored (no fit points)");
   return out;
 }
 
@@ -277,6 +366,27 @@ FitCheck CheckFit(const VerifySource& scan, const AlignModel& model, const Verif
   const double estimate = model.radius_m / scan.size_m;
   FitCheck out;
   out.fit = std::numeric_limits<double>::infinity();
+  if (options.silhouette_scale && scan.silhouette_m > 0) {
+    // The whole check at each rough-stage view's outline scale.
+    const OrientedPoints few = Subsample(model.samples, 2000);
+    const std::vector<std::pair<int, int>> views =
+        RankViews(model, scan.source.cap, scan.source.omega_sr);
+    for (int i = 0; i < options.candidate_views && i < static_cast<int>(views.size()); ++i) {
+      const Eigen::Vector3d d = model.view_directions[views[i].first].normalized();
+      std::vector<Eigen::Vector3d> flat;
+      flat.reserve(few.size());
+      for (const Eigen::Vector3d& p : few.points) flat.push_back(p - p.dot(d) * d);
+      Eigen::Vector3d c;
+      double r = 0;
+      BoundingSphere(flat, c, r);
+      const double scale = r / scan.silhouette_m;
+      if (!(scale > 0) || !std::isfinite(scale)) continue;
+      const AlignSource source = ScaledSource(scan.source, scale);
+      const std::vector<Eigen::Isometry3d> hypotheses = ScreenedHypotheses(source, model, options);
+      const FitCheck c2 = FitAtScale(scan, source, model, hypotheses, scale, options);
+      if (c2.fit < out.fit) out = c2;
+    }
+  }
   std::vector<Eigen::Isometry3d> at_estimate;
   if (options.scale_refine_only)
     at_estimate = ScreenedHypotheses(ScaledSource(scan.source, estimate), model, options);
@@ -290,9 +400,24 @@ FitCheck CheckFit(const VerifySource& scan, const AlignModel& model, const Verif
     else
       hypotheses = ScreenedHypotheses(source, model, options);
     const FitCheck c = FitAtScale(scan, source, model, hypotheses, scale, options);
-    if (c.fit < out.fit) out = c;  // ties: the earlier factor
+    if (c.fit < out.fit) out = c;  // ties: the earlier scale
   }
   return out;
+}
+
+FitCheck ScoreFit(const VerifySource& scan,
+                  const AlignModel& model,
+                  const Eigen::Isometry3d& pose,
+                  double scale,
+                  const VerifyOptions& options) {
+  options.Validate();
+  if (!(model.radius_m > 0)) ThrowInvalid("verify: the model's radius is not positive");
+  if (!(scale > 0) || !std::isfinite(scale)) ThrowInvalid("verify: the scale is not positive");
+  VerifyOptions at = options;
+  at.refine_iterations = 0;
+  at.select_by_fit = false;
+  const std::vector<Eigen::Isometry3d> one = {pose};
+  return FitAtScale(scan, ScaledSource(scan.source, scale), model, one, scale, at);
 }
 
 std::vector<VerifiedMatch> Rerank(const VerifySource& scan,
