@@ -158,7 +158,11 @@ the queries (macro in the JSON too). Classes of 2 or fewer members give no queri
                 vbagW the bag distance's weight (default 1), vvisP the reverse fit's pixels
                 (0: scan to model only), vturnsN the principal-frame turns of each start (0,
                 1, 4, 24), vfitN the fit points, vviewsN the rough stage's views, vrefineN
-                the short ICP's iterations; the note gives the re-rank's CPU time per query).
+                the short ICP's iterations, vrevW / vdepW the weights of the reverse fit
+                (default 1) and of the depth and silhouette term in the scan's cameras
+                (default 0), vplane / vpoint the reverse fit's distance to the scan points'
+                tangent planes / to the points (default); the note gives the re-rank's CPU
+                time per query).
                 Options that lost (docs/results.md, "What we tried") are no longer tokens.
                 Example: idf,minf0.05+idf,verify20,verify40+vvis32
   --framing     scan mode: canonical framing of the release's views, when its parameters do
@@ -353,6 +357,15 @@ Variant ParseVariant(const std::string& text) {
     } else if (tok.rfind("vvis", 0) == 0) {
       tuned = true;
       v.verify.visibility_pixels = static_cast<int>(number(tok, 4));
+    } else if (tok.rfind("vrev", 0) == 0) {
+      tuned = true;
+      v.verify.reverse_weight = number(tok, 4);
+    } else if (tok.rfind("vdep", 0) == 0) {
+      tuned = true;
+      v.verify.depth_weight = number(tok, 4);
+    } else if (tok == "vplane" || tok == "vpoint") {
+      tuned = true;
+      v.verify.reverse_to_plane = tok == "vplane";
     } else if (tok.rfind("vrefine", 0) == 0) {
       tuned = true;
       v.verify.refine_iterations = static_cast<int>(number(tok, 7));
@@ -361,7 +374,8 @@ Variant ParseVariant(const std::string& text) {
     } else {
       throw UsageError{"--variants: unknown token '" + tok +
                        "' (paper, minvM, minfF, dbomegaF, idf, consK, verifyK, "
-                       "vbagW, vturnsN, vfitN, vviewsN, vrefineN, vvisP)"};
+                       "vbagW, vturnsN, vfitN, vviewsN, vrefineN, vvisP, vrevW, vdepW, vplane, "
+                       "vpoint)"};
     }
   }
   if (tuned && !v.verify_on)
@@ -860,8 +874,11 @@ std::string VerifyNote(std::vector<double> ms, const capgrasp::align::VerifyOpti
          " fit points, " + std::to_string(o.symmetry_turns) + " turns, " +
          std::to_string(o.candidate_views) + " views, " + std::to_string(o.refine_iterations) +
          " refine iterations, visibility " + std::to_string(o.visibility_pixels) +
-         " px; re-rank CPU per query median " + Fixed(ms[ms.size() / 2], 1) +
-         " ms, 90th percentile " + Fixed(ms[ms.size() * 9 / 10], 1) + " ms";
+         " px, weights forward / reverse / depth " + Fixed(o.forward_weight, 2) + " / " +
+         Fixed(o.reverse_weight, 2) + " / " + Fixed(o.depth_weight, 2) + ", reverse to the " +
+         (o.reverse_to_plane ? "tangent planes" : "points") + "; re-rank CPU per query median " +
+         Fixed(ms[ms.size() / 2], 1) + " ms, 90th percentile " + Fixed(ms[ms.size() * 9 / 10], 1) +
+         " ms";
 }
 
 // ---------------------------------------------------------------------------------------------

@@ -159,11 +159,11 @@ TEST(Verify, BagWeightAndTopKDecideWhatMoves) {
   EXPECT_TRUE(std::isnan(out[1].fit));
 }
 
-// The terms at the true pose of one view (ScoreFit, no search): the distance to the nearest
-// scan sample has a floor of a third of the cap on a noise-free view (the samples lie a few
-// millimetres apart), the distance to its tangent plane does not; so for the forward cost and
-// the model's samples. At a pose turned by 30 degrees every term is far higher; the depth term
-// too (model where the camera saw empty space).
+// The terms at the true pose of one view (ScoreFit, no search): the reverse distance to the
+// nearest scan sample has a floor of a third of the cap on a noise-free view (the samples lie
+// a few millimetres apart), the distance to its tangent plane does not. At a pose turned by 30
+// degrees every term is far higher; the depth term too (model where the camera saw empty
+// space, scan where the model is not).
 TEST(Verify, AtTheTruePoseTheTangentPlaneTermsHaveNoSamplingFloor) {
   EmbreeDevice device;
   const Mesh m = LShape();
@@ -180,15 +180,16 @@ TEST(Verify, AtTheTruePoseTheTangentPlaneTermsHaveNoSamplingFloor) {
   VerifyOptions o;
   o.depth_weight = 1;
   const Eigen::Isometry3d truth = Eigen::Isometry3d::Identity();
+  o.reverse_to_plane = false;
   const FitCheck points = ScoreFit(scan, model, truth, 1.0, o);
   // Measured: forward 0.192, reverse 0.329, depth 0.157.
-  EXPECT_GT(points.forward, 0.12);
+  EXPECT_LT(points.forward, 0.25);
   EXPECT_GT(points.reverse, 0.25);
-  o.reverse_to_plane = o.forward_to_plane = true;
+  o.reverse_to_plane = true;
   const FitCheck planes = ScoreFit(scan, model, truth, 1.0, o);
-  // Measured: 0.048, 0.046; the depth term does not change (0.157).
-  EXPECT_LT(planes.forward, 0.1);
+  // Measured: reverse 0.046; the other terms do not change.
   EXPECT_LT(planes.reverse, 0.1);
+  EXPECT_DOUBLE_EQ(planes.forward, points.forward);
   EXPECT_DOUBLE_EQ(planes.depth, points.depth);
   EXPECT_LT(planes.depth, 0.25);
   EXPECT_NEAR(planes.fit, (planes.forward + planes.reverse + planes.depth) / 3, 1e-12);
@@ -232,11 +233,7 @@ TEST(Verify, BadOptionsAndInputsAreRefusedNamingTheField) {
   o = {};
   o.forward_weight = 0;
   EXPECT_NE(message([&] { o.Validate(); }).find("forward_weight"), std::string::npos);
-  o = {};
-  o.scale_factors = {1, 0.1};
-  EXPECT_NE(message([&] { o.Validate(); }).find("scale_factors holds 0.1"), std::string::npos);
-  o.scale_factors = {};
-  EXPECT_NE(message([&] { o.Validate(); }).find("scale_factors has 0"), std::string::npos);
+
   EXPECT_NE(message([&] { MakeVerifySource(AlignSource{}); }).find("at least 10"),
             std::string::npos);
   const Fixture f;

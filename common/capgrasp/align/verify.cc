@@ -2,13 +2,11 @@
 
 #include <algorithm>
 #include <cmath>
-#include <numbers>
 #include <numeric>
 #include <optional>
 #include <string>
 
 #include "capgrasp/align/measures.h"
-#include "capgrasp/geometry/stats.h"
 #include "capgrasp/util/error.h"
 #include "capgrasp/util/thread_pool.h"
 #include "capgrasp/views/depth_render.h"
@@ -47,14 +45,6 @@ void VerifyOptions::Validate() const {
                                 {"depth_weight", depth_weight}})
     if (!(w >= 0) || !std::isfinite(w)) bad(name, "must be finite and >= 0");
   if (!(forward_weight > 0)) bad("forward_weight", "must be > 0 (the term always scored)");
-  if (!(reverse_max_slope >= 0) || !std::isfinite(reverse_max_slope))
-    bad("reverse_max_slope", "must be finite and >= 0");
-  if (scale_factors.empty() || scale_factors.size() > 16)
-    bad("scale_factors",
-        "has " + std::to_string(scale_factors.size()) + " entries, expected 1..16");
-  for (double f : scale_factors)
-    if (!(f >= 0.2 && f <= 5))
-      bad("scale_factors", "holds " + std::to_string(f) + ", expected 0.2..5");
 }
 
 VerifySource MakeVerifySource(const AlignSource& scan, const VerifyOptions& options) {
@@ -64,9 +54,7 @@ VerifySource MakeVerifySource(const AlignSource& scan, const VerifyOptions& opti
                  " points and " + std::to_string(scan.icp_points.size()) +
                  " fit points, at least 10 of each needed");
   VerifySource v;
-  const ScanSize size = EstimateScanSize(scan.points.points, scan.center_direction);
-  v.size_m = size.estimate_m;
-  v.silhouette_m = size.silhouette_radius_m;
+  v.size_m = EstimateScanSize(scan.points.points, scan.center_direction).estimate_m;
   if (!(v.size_m > 0) || !std::isfinite(v.size_m))
     ThrowInvalid("verify source: the scan's estimated size is not positive (all points equal?)");
   v.source.points = Subsample(scan.points, options.silhouette_points);
@@ -89,12 +77,13 @@ struct ReverseTerms {
 };
 
 // The model rendered in each of the scaled scan's cameras under `pose` (scan -> model), about
-// `pixels` across the model's bounding sphere. nearest: mean over the rendered model pixels of
-// the distance to the nearest scan point, capped at cap_m (scaled units), over cap_m. depth:
-// the scan points splatted into the same pixels (their depth range per pixel); per pixel the
-// model depth's distance to that range, capped, over cap_m, and 1 for a pixel that only the
-// model (space the camera saw empty) or, with `depth_union`, only the scan covers. Either is
-// none when no camera sees the model.
+// visibility_pixels across the model's bounding sphere (the window grown to the scan's own
+// pixels for the depth term). nearest: mean over the model's pixels of the distance to the
+// nearest scan point (or to its tangent plane, plus how far beyond the cap the point lies),
+// capped at cap_m (scaled units), over cap_m. depth: the scan's points splatted into the same
+// pixels (each pixel's depth range); per pixel the model depth's distance to that range,
+// capped, over cap_m, and 1 for a pixel only the model (space the camera saw empty) or only the
+// scan (surface the model lacks) covers. Either is none when no camera sees the model.
 ReverseTerms Reverse(const VerifySource& scan,
                      const AlignSource& scaled,
                      const AlignModel& model,
@@ -119,7 +108,7 @@ ReverseTerms Reverse(const VerifySource& scan,
     const int stride = std::max(1, static_cast<int>(2 * rad / options.visibility_pixels));
     double lo_u = px.x() - rad, hi_u = px.x() + rad, lo_v = px.y() - rad, hi_v = px.y() + rad;
     const Eigen::Isometry3d world_to_cam = cam.camera_to_world.inverse();
-    if (want_depth && options.depth_union)  // the window holds the scan's pixels as well
+    if (want_depth)  // the window holds the scan's pixels as well
       for (const Eigen::Vector3d& p : scaled.points.points)
         if (const Eigen::Vector3d q = world_to_cam * p; q.z() > 0) {
           const Eigen::Vector2d uv = k.Project(q);
@@ -153,18 +142,6 @@ ReverseTerms Reverse(const VerifySource& scan,
       for (int u = 0; u < d.width; ++u) {
         const float z = d.at(u, v);
         const std::size_t i = static_cast<std::size_t>(v) * d.width + u;
-        if (z > 0 && options.reverse_max_slope > 0) {
-          // Surface the sensor does not return (grazing, or beside a depth jump): not scored.
-          const double step = options.reverse_max_slope * z / crop.fx;
-          bool steep = false;
-          for (auto [du, dv] : {std::pair{-1, 0}, {1, 0}, {0, -1}, {0, 1}}) {
-            const int un = u + du, vn = v + dv;
-            if (un < 0 || vn < 0 || un >= d.width || vn >= d.height) continue;
-            const float zn = d.at(un, vn);
-            if (zn > 0 && std::abs(zn - z) > step) steep = true;
-          }
-          if (steep) continue;
-        }
         if (want_depth) {
           const bool seen = zmin[i] <= zmax[i];
           if (z > 0 && seen) {
@@ -172,7 +149,7 @@ ReverseTerms Reverse(const VerifySource& scan,
                 std::max({0.0, zmin[i] - static_cast<double>(z), static_cast<double>(z) - zmax[i]});
             depth_sum += std::min(off, cap_m) / cap_m;
             ++depth_count;
-          } else if (z > 0 || (seen && options.depth_union)) {
+          } else if (z > 0 || seen) {
             depth_sum += 1;
             ++depth_count;
           }
@@ -184,12 +161,11 @@ ReverseTerms Reverse(const VerifySource& scan,
           const int j = scan.index->Nearest(pu, &d2);
           double dist = std::sqrt(d2) * scale;
           if (options.reverse_to_plane && j >= 0) {
-            // To the scan point's tangent plane within the cap around it: the points are a
-            // sampling of the surface a few millimetres apart, not the surface.
-            const Eigen::Vector3d& n = scan.source.points.normals[static_cast<std::size_t>(j)];
-            dist = std::abs(n.dot(pu - scan.source.points.points[static_cast<std::size_t>(j)])) *
-                       scale +
-                   std::max(0.0, dist - cap_m);
+            const auto at = static_cast<std::size_t>(j);
+            dist =
+                std::abs(scan.source.points.normals[at].dot(pu - scan.source.points.points[at])) *
+                    scale +
+                std::max(0.0, dist - cap_m);
           }
           near_sum += std::min(dist, cap_m) / cap_m;
           ++near_count;
@@ -202,45 +178,12 @@ ReverseTerms Reverse(const VerifySource& scan,
   return out;
 }
 
-// The robust cost (IcpResult::robust_cost_m: per fit point the distance capped at cap_m, the
-// cap without a normal-compatible sample near) with each point's distance to its nearest
-// model sample's tangent plane, plus how far beyond the cap that sample lies.
-double PlaneCost(const OrientedPoints& fit,
-                 const AlignModel& model,
-                 const Eigen::Isometry3d& pose,
-                 double cap_m,
-                 double normal_max_deg) {
-  if (fit.size() == 0) return std::numeric_limits<double>::infinity();
-  const double cos_max = std::cos(normal_max_deg * std::numbers::pi / 180);
-  double cost = 0;
-  for (std::size_t i = 0; i < fit.size(); ++i) {
-    const Eigen::Vector3d p = pose * fit.points[i];
-    double d2 = 0;
-    const int j = model.index.Nearest(p, &d2);
-    if (j < 0) {
-      cost += cap_m;
-      continue;
-    }
-    const Eigen::Vector3d& nq = model.samples.normals[static_cast<std::size_t>(j)];
-    double dot = nq.dot(pose.linear() * fit.normals[i]);
-    if (!model.signed_normals) dot = std::abs(dot);
-    if (dot < cos_max) {
-      cost += cap_m;
-      continue;
-    }
-    const double d = std::abs(nq.dot(p - model.samples.points[static_cast<std::size_t>(j)])) +
-                     std::max(0.0, std::sqrt(d2) - cap_m);
-    cost += std::min(d, cap_m);
-  }
-  return cost / static_cast<double>(fit.size());
-}
-
 // The aligner's options of the check.
 AlignOptions CheckAlignOptions(const VerifyOptions& options) {
   AlignOptions o;
   o.rough.candidate_views = options.candidate_views;
   o.rough.grid_cells_per_radius = options.silhouette_cells_per_radius;
-  o.rough.visible_centroid = options.visible_centroid;
+  o.rough.visible_centroid = false;  // its renders cost more than the fit gains here
   o.symmetry_turns = options.symmetry_turns;
   o.principal_axes_starts = options.principal_axes_starts;
   o.screen_points = options.screen_points;
@@ -252,8 +195,8 @@ AlignOptions CheckAlignOptions(const VerifyOptions& options) {
   return o;
 }
 
-// The rough stage's and the principal axes' starts turned and screened at one scale: the
-// refine_count best hypotheses (scaled scan -> model).
+// The rough stage's and the principal axes' starts turned and screened: the refine_count best
+// hypotheses (scaled scan -> model).
 std::vector<Eigen::Isometry3d> ScreenedHypotheses(const AlignSource& source,
                                                   const AlignModel& model,
                                                   const VerifyOptions& options) {
@@ -263,13 +206,6 @@ std::vector<Eigen::Isometry3d> ScreenedHypotheses(const AlignSource& source,
     starts.push_back(c.transform);
   if (options.principal_axes_starts)
     for (const Eigen::Isometry3d& t : PrincipalAxesStarts(source, model)) starts.push_back(t);
-  if (options.visible_centroid)
-    for (Eigen::Isometry3d& t : starts) {
-      RoughCandidate c;
-      c.transform = t;
-      CorrectVisibleCentroid(source, model, &c, 1);
-      t = c.transform;
-    }
   std::vector<std::pair<int, Eigen::Isometry3d>> hypotheses =
       StartHypotheses(source, model, starts, o);
   std::vector<Eigen::Isometry3d> out;
@@ -296,8 +232,8 @@ std::vector<Eigen::Isometry3d> ScreenedHypotheses(const AlignSource& source,
   return out;
 }
 
-// The short ICP of each hypothesis at one scale (seed grid), the exact robust cost (k-d tree)
-// of each, then the terms of the best: the check at that scale.
+// The short ICP of each hypothesis (seed grid), the exact robust cost (k-d tree) of each, and
+// the terms at the best.
 FitCheck FitAtScale(const VerifySource& scan,
                     const AlignSource& source,
                     const AlignModel& model,
@@ -311,50 +247,35 @@ FitCheck FitAtScale(const VerifySource& scan,
   IcpOptions exact = o.icp;
   exact.max_iterations = 0;                       // the score only
   const OrientedPoints& fit = source.icp_points;  // already at most fit_points
-  const double cap_m = o.icp.inlier_radius_fraction * model.radius_m;
-  const bool reverse = options.visibility_pixels > 0 && !source.cameras.empty() && model.surface &&
-                       (options.reverse_weight > 0 || options.depth_weight > 0);
-  // The terms of one pose; the fit their weighted mean.
-  auto terms = [&](const Eigen::Isometry3d& pose, double forward_m) {
-    FitCheck c;
-    c.scale = scale;
-    c.pose = pose;
-    c.forward = std::clamp(forward_m / cap_m, 0.0, 1.0);
-    double sum = options.forward_weight * c.forward;
-    double weight = options.forward_weight;
-    if (reverse) {
-      const ReverseTerms back = Reverse(scan, source, model, pose, scale, cap_m, options);
-      if (back.nearest) c.reverse = *back.nearest;
-      if (back.depth) c.depth = *back.depth;
-      if (back.nearest) sum += options.reverse_weight * *back.nearest;
-      if (back.nearest) weight += options.reverse_weight;
-      if (back.depth) sum += options.depth_weight * *back.depth, weight += options.depth_weight;
-    }
-    c.fit = sum / weight;
-    return c;
-  };
-  FitCheck out;
-  out.fit = std::numeric_limits<double>::infinity();
   double best = std::numeric_limits<double>::infinity();
   Eigen::Isometry3d best_pose = Eigen::Isometry3d::Identity();
   for (const Eigen::Isometry3d& pose : hypotheses) {
     const Eigen::Isometry3d refined = Icp(fit, model, pose, grid).transform;
-    const double cost = options.forward_to_plane
-                            ? PlaneCost(fit, model, refined, cap_m, o.icp.normal_max_deg)
-                            : Icp(fit, model, refined, exact).robust_cost_m;
-    if (!std::isfinite(cost)) continue;
-    if (options.select_by_fit) {
-      // Every refined hypothesis's whole fit: a pose that puts the scan on the model's surface
-      // but shows the cameras model surface where they saw none loses to the one that does not.
-      const FitCheck c = terms(refined, cost);
-      if (c.fit < out.fit) out = c;
-    } else if (cost < best) {
-      best = cost, best_pose = refined;
+    const double cost = Icp(fit, model, refined, exact).robust_cost_m;
+    if (cost < best) best = cost, best_pose = refined;
+  }
+  if (!std::isfinite(best)) ThrowInvalid("verify: no hypothesis could be scored (no fit points)");
+  const double cap_m = o.icp.inlier_radius_fraction * model.radius_m;
+  FitCheck out;
+  out.scale = scale;
+  out.pose = best_pose;
+  out.forward = std::clamp(best / cap_m, 0.0, 1.0);
+  // The fit: the weighted mean of the terms scored.
+  double sum = options.forward_weight * out.forward;
+  double weight = options.forward_weight;
+  if (options.visibility_pixels > 0 && !source.cameras.empty() && model.surface &&
+      (options.reverse_weight > 0 || options.depth_weight > 0)) {
+    const ReverseTerms back = Reverse(scan, source, model, best_pose, scale, cap_m, options);
+    if (back.nearest) {
+      out.reverse = *back.nearest;
+      sum += options.reverse_weight * out.reverse, weight += options.reverse_weight;
+    }
+    if (back.depth) {
+      out.depth = *back.depth;
+      sum += options.depth_weight * out.depth, weight += options.depth_weight;
     }
   }
-  if (!options.select_by_fit && std::isfinite(best)) out = terms(best_pose, best);
-  if (!std::isfinite(out.fit))
-    ThrowInvalid("verify: no hypothesis could be scored (no fit points)");
+  out.fit = sum / weight;
   return out;
 }
 
@@ -363,46 +284,10 @@ FitCheck FitAtScale(const VerifySource& scan,
 FitCheck CheckFit(const VerifySource& scan, const AlignModel& model, const VerifyOptions& options) {
   options.Validate();
   if (!(model.radius_m > 0)) ThrowInvalid("verify: the model's radius is not positive");
-  const double estimate = model.radius_m / scan.size_m;
-  FitCheck out;
-  out.fit = std::numeric_limits<double>::infinity();
-  if (options.silhouette_scale && scan.silhouette_m > 0) {
-    // The whole check at each rough-stage view's outline scale.
-    const OrientedPoints few = Subsample(model.samples, 2000);
-    const std::vector<std::pair<int, int>> views =
-        RankViews(model, scan.source.cap, scan.source.omega_sr);
-    for (int i = 0; i < options.candidate_views && i < static_cast<int>(views.size()); ++i) {
-      const Eigen::Vector3d d = model.view_directions[views[i].first].normalized();
-      std::vector<Eigen::Vector3d> flat;
-      flat.reserve(few.size());
-      for (const Eigen::Vector3d& p : few.points) flat.push_back(p - p.dot(d) * d);
-      Eigen::Vector3d c;
-      double r = 0;
-      BoundingSphere(flat, c, r);
-      const double scale = r / scan.silhouette_m;
-      if (!(scale > 0) || !std::isfinite(scale)) continue;
-      const AlignSource source = ScaledSource(scan.source, scale);
-      const std::vector<Eigen::Isometry3d> hypotheses = ScreenedHypotheses(source, model, options);
-      const FitCheck c2 = FitAtScale(scan, source, model, hypotheses, scale, options);
-      if (c2.fit < out.fit) out = c2;
-    }
-  }
-  std::vector<Eigen::Isometry3d> at_estimate;
-  if (options.scale_refine_only)
-    at_estimate = ScreenedHypotheses(ScaledSource(scan.source, estimate), model, options);
-  for (double factor : options.scale_factors) {
-    const double scale = estimate * factor;
-    const AlignSource source = ScaledSource(scan.source, scale);
-    std::vector<Eigen::Isometry3d> hypotheses;
-    if (options.scale_refine_only)
-      for (const Eigen::Isometry3d& pose : at_estimate)
-        hypotheses.push_back(PoseAtScale(pose, scan.source.centroid, estimate, scale));
-    else
-      hypotheses = ScreenedHypotheses(source, model, options);
-    const FitCheck c = FitAtScale(scan, source, model, hypotheses, scale, options);
-    if (c.fit < out.fit) out = c;  // ties: the earlier scale
-  }
-  return out;
+  const double scale = model.radius_m / scan.size_m;
+  const AlignSource source = ScaledSource(scan.source, scale);
+  return FitAtScale(
+      scan, source, model, ScreenedHypotheses(source, model, options), scale, options);
 }
 
 FitCheck ScoreFit(const VerifySource& scan,
@@ -414,8 +299,7 @@ FitCheck ScoreFit(const VerifySource& scan,
   if (!(model.radius_m > 0)) ThrowInvalid("verify: the model's radius is not positive");
   if (!(scale > 0) || !std::isfinite(scale)) ThrowInvalid("verify: the scale is not positive");
   VerifyOptions at = options;
-  at.refine_iterations = 0;
-  at.select_by_fit = false;
+  at.refine_iterations = 0;  // the pose as given
   const std::vector<Eigen::Isometry3d> one = {pose};
   return FitAtScale(scan, ScaledSource(scan.source, scale), model, one, scale, at);
 }

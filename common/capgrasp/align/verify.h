@@ -46,52 +46,24 @@ struct VerifyOptions {
   int refine_iterations = 8;  // short ICP on fit_points
   // > 0: the fit also asks the reverse: the model surface the scan's cameras would see under
   // the fitted pose (rendered this many pixels across the model in each camera) must lie near
-  // scan points; the fit is the mean of both directions' capped costs. A model larger than the
-  // object, or with parts where the scan saw free space, then costs what it shows. 0: scan ->
-  // model only.
+  // scan points; and, with depth_weight, that the model and the scan cover the same pixels at
+  // the same depth. A model larger than the object, or with parts where the scan saw free
+  // space, then costs what it shows. 0: scan -> model only.
   int visibility_pixels = 16;
-  // The fit's terms and their weights (the fit is their weighted mean; a term that cannot be
-  // scored, e.g. no camera sees the model, drops out): scan -> model (the robust cost), the
-  // reverse above (model surface -> nearest scan point), and the depth term: in the same
-  // renders, each pixel's model depth against the depths of the scan points splatted into that
-  // pixel (the distance to their [min, max], capped), 1 where only one of them is present (the
-  // model seen where the camera saw empty space, or the scan where the model is not). The
-  // depth and reverse terms need visibility_pixels > 0 and a scan with cameras.
+  // The fit: the weighted mean of its terms, each in [0, 1] (a term that cannot be scored, e.g.
+  // no camera sees the model, drops out). forward: the scan -> model robust cost over the cap.
+  // reverse: over the rendered model pixels, the capped distance to the nearest scan point.
+  // depth: the scan's points splatted into the same pixels; per pixel the model's depth
+  // against the scan's depth range there (capped), 1 where only the model (space the camera
+  // saw empty) or only the scan (surface the model lacks) covers it.
   double forward_weight = 1;
   double reverse_weight = 1;
   double depth_weight = 0;
-  bool depth_union = true;  // the depth term over model and scan pixels; false: model pixels only
-  // > 0: model pixels of the reverse and depth terms whose depth differs from a neighbour's by
-  // more than this many pixel footprints (grazing surface, or beside a depth jump: what the
-  // sensor does not return) are not scored. 0: every model pixel.
-  double reverse_max_slope = 0;
-  // The reverse fit's distance to the nearest scan point's tangent plane (plus how far beyond
-  // the cap that point lies) rather than to the point: the scan's points are a sampling a few
-  // millimetres apart, and the distance to the nearest sample alone, at the true pose of a
-  // noise-free view, is a third of the cap.
+  // The reverse distance to the nearest scan point's tangent plane (plus how far beyond the cap
+  // that point lies) rather than to the point: the scan's points are a sampling a few
+  // millimetres apart, and at the true pose of a noise-free view the distance to the nearest
+  // sample alone is a third of the cap.
   bool reverse_to_plane = false;
-  // The same for the scan -> model cost: each fit point's distance to its nearest model
-  // sample's tangent plane (the samples lie about half the cap apart).
-  bool forward_to_plane = false;
-  // Scale search: the scan is fitted at the estimated scale (model radius / scan size) times
-  // each factor, and the factor with the smallest fit kept (a single view's size estimate is
-  // poor; the reverse and depth terms keep a scan that is too small honest). With
-  // scale_refine_only, the rough stage and the screen run once at the estimate and only the
-  // short ICP of the kept hypotheses at each factor; otherwise the whole check at each factor.
-  std::vector<double> scale_factors = {1};
-  // The pose among the refined hypotheses by the whole fit (every term); false: by the scan ->
-  // model cost alone, the other terms scored at that pose only.
-  bool select_by_fit = false;
-  // Also fit at the scale of each rough-stage view: the model's bounding circle seen along the
-  // view (the model's samples projected) over the scan's along its centre direction. One view
-  // shows an object's whole outline but not its depth, so where the view matches, its outline
-  // gives the scale the bounding radius of the visible points cannot (at Omega = 0 the estimate
-  // is too large by a median 1.75 on psb-subset).
-  bool silhouette_scale = false;
-  // Each start's scan centroid put on the centroid of the model surface its cameras would see
-  // (the aligner's visible_centroid, one pass), not on the model's centre of mass.
-  bool visible_centroid = false;
-  bool scale_refine_only = true;
   // Throws Error(kInvalidInput) naming the bad field and value.
   void Validate() const;
 };
@@ -100,9 +72,8 @@ struct VerifyOptions {
 // subsampled, its size estimated). Throws Error(kInvalidInput) for a source with fewer than 10
 // points or a degenerate size.
 struct VerifySource {
-  AlignSource source;       // thinned: points <= silhouette_points, icp_points <= fit_points
-  double size_m = 0;        // EstimateScanSize of the full scan
-  double silhouette_m = 0;  // its bounding circle along the centre direction
+  AlignSource source;  // thinned: points <= silhouette_points, icp_points <= fit_points
+  double size_m = 0;   // EstimateScanSize of the full scan
   // Over source.points, for the reverse fit (built when options.visibility_pixels > 0).
   std::shared_ptr<const PointIndex> index;
 };
