@@ -202,6 +202,48 @@ TEST(Verify, AtTheTruePoseTheTangentPlaneTermsHaveNoSamplingFloor) {
   EXPECT_GT(off.depth, 1.5 * planes.depth);
 }
 
+// One view of the L shape against the same shape with a block floating above its top face,
+// where the camera saw empty space: every scan point lies on both surfaces, so the scan ->
+// model cost cannot tell them apart; the depth term and the reverse to the tangent planes (the
+// block in front of what the camera saw) re-rank the true shape above the bag's first.
+TEST(Verify, OneViewReRanksItsShapeAboveOneWithSurfaceWhereTheCameraSawNone) {
+  EmbreeDevice device;
+  const Mesh m = LShape();
+  Mesh floating = LShape();
+  Mesh block = MakeBox({0.05, 0.03, 0.02});
+  block.Transform(Eigen::Affine3d(Eigen::Translation3d(-0.03, -0.01, 0.07)));
+  floating.Append(block);
+  const AlignModel right = PrepareModel(device, m, ComputeMeshStats(m), {}, {});
+  const AlignModel wrong = PrepareModel(device, floating, ComputeMeshStats(floating), {}, {});
+  const EmbreeScene scene(m);
+  const MeshStats stats = ComputeMeshStats(m);
+  const PinholeIntrinsics k;
+  const Eigen::Isometry3d cam = LookAt(
+      stats.sphere_center + 0.7 * Eigen::Vector3d(0.2, -1, 0.4).normalized(), stats.sphere_center);
+  SensorNoise noise;
+  noise.enabled = true;
+  noise.seed = 5;
+  const std::vector<DepthFrame> frames = {{RenderSensorView(scene, k, cam, noise, 1), k, cam}};
+  const VerifySource scan = MakeVerifySource(SourceOf(frames));
+  const std::vector<CapMatch> matches = {{.model = 1, .distance = 0.30},
+                                         {.model = 0, .distance = 0.32}};
+  const std::vector<const AlignModel*> models = {&wrong, &right};
+  // At the true pose: the same scan -> model cost, the block's pixels cost the other terms.
+  VerifyOptions o;
+  o.depth_weight = 1;
+  o.reverse_to_plane = true;
+  const Eigen::Isometry3d truth = Eigen::Isometry3d::Identity();
+  const FitCheck r = ScoreFit(scan, right, truth, 1.0, o);
+  const FitCheck w = ScoreFit(scan, wrong, truth, 1.0, o);
+  // Measured: forward 0.299 / 0.303, reverse 0.211 / 0.251, depth 0.137 / 0.245.
+  EXPECT_NEAR(w.forward, r.forward, 0.05);
+  EXPECT_GT(w.depth, r.depth + 0.08);
+  EXPECT_GT(w.reverse, r.reverse + 0.02);
+  const auto out = Rerank(scan, matches, models, o);
+  ASSERT_EQ(out.size(), 2u);
+  EXPECT_EQ(out[0].match.model, 0);
+}
+
 TEST(Verify, BadOptionsAndInputsAreRefusedNamingTheField) {
   auto message = [](auto&& call) {
     try {

@@ -13,7 +13,12 @@
 // radius, the cap for a point with no normal-compatible surface near it) over that cap: 0 when
 // every point lies on the surface, 1 when none is near it. No ground truth is used.
 // With visibility_pixels, the reverse as well: the model surface the scan's cameras would see
-// under the fitted pose, scored against the scan's points; the fit is the mean of both.
+// under the fitted pose, scored against the scan's points; the fit is the mean of both. As
+// options (measured, not the default): the reverse distance to the nearest scan point's
+// tangent plane, and a depth term in the same renders (per pixel the model's depth against the
+// depths of the scan points splatted into it, a pixel only one of them covers costing the cap:
+// model surface where the camera saw empty space is evidence against the model); ScoreFit
+// scores a given pose.
 // The score that orders the K: fit + bag_weight * eq. 1 distance; the models after the K keep
 // the bag's order. The defaults are the measured best (docs/results.md, "Scan queries").
 // Thread-safe: everything is per call; the scan source and the models are only read.
