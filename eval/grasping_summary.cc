@@ -96,7 +96,10 @@ void WriteFigure3Png(const std::filesystem::path& path,
     for (const GraspingRecord& r : records)
       if (r.variant == variant && r.analysis == analysis) {
         eval::PlotCurve c;
-        c.label = std::string(analysis) + " (" + variant + ")";
+        // The main variant's name spells out every default: too long for a legend.
+        const bool main = variant.find("(default)") != std::string::npos;
+        c.label =
+            std::string(analysis) + " (" + (main ? std::string("the defaults") : variant) + ")";
         count = static_cast<int>(r.mean.size());
         for (std::size_t n = 0; n < r.mean.size(); ++n) {
           c.recall.push_back(static_cast<double>(n + 1));
