@@ -157,7 +157,7 @@ struct PlanOptions {
   // neighbour, model_id -1, "scan hull": no cross-tests, so (0 + 1) / (0 + 2) = 0.5, times
   // the scan's inlier share on the hull. An object no stored model resembles still gets grasps
   // made for its own seen shape. On YCB they raised the share grasped within the first 2 / 4
-  // candidates from 0.885 / 0.955 to 0.908 / 0.979 (always: 0.917 / 0.983, at about 0.65 s
+  // candidates from 0.885 / 0.955 to 0.906 / 0.979 (always: 0.915 / 0.981, at about 0.75 s
   // more per request; docs/results/grasping.md).
   int scan_grasps = 5;
   double scan_grasps_below_inlier = 0.5;
