@@ -280,24 +280,21 @@ std::vector<int> Choose(const VariantSpec& spec,
   for (const plan::Neighbour& n : plan.neighbours)
     if (n.model_id >= 0 && std::find(models.begin(), models.end(), n.model_id) == models.end())
       models.push_back(n.model_id);
-  int k = spec.k;
-  if (Extends(spec) && static_cast<int>(models.size()) > k) {
+  // The best inlier share of the alignments to the first `first` models.
+  auto best_inlier = [&](std::size_t first) {
     double best = 0;
     for (const plan::Neighbour& n : plan.neighbours)
-      if (std::find(models.begin(), models.begin() + k, n.model_id) != models.begin() + k)
+      if (std::find(models.begin(), models.begin() + first, n.model_id) != models.begin() + first)
         best = std::max(best, n.inlier_fraction);
-    if (best < Defaults().extend_below_inlier) k = ExtendTo();
-  }
+    return best;
+  };
+  int k = spec.k;
+  if (Extends(spec) && static_cast<int>(models.size()) > k &&
+      best_inlier(k) < Defaults().extend_below_inlier)
+    k = ExtendTo();
   if (static_cast<int>(models.size()) > k) models.resize(k);
   // The scan hull's grasps when the variant takes them and its k models fit poorly.
-  bool hull = false;
-  if (UsesScanGrasps(spec)) {
-    double best = 0;
-    for (const plan::Neighbour& n : plan.neighbours)
-      if (std::find(models.begin(), models.end(), n.model_id) != models.end())
-        best = std::max(best, n.inlier_fraction);
-    hull = best < ScanBelow(spec);
-  }
+  const bool hull = UsesScanGrasps(spec) && best_inlier(models.size()) < ScanBelow(spec);
   std::vector<int> idx;
   for (std::size_t i = 0; i < plan.grasps.size(); ++i) {
     const std::int64_t id = plan.neighbours[plan.grasps[i].neighbour].model_id;

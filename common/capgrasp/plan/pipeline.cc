@@ -509,10 +509,8 @@ PlanResult QueryGrasps(const GraspRelease& release,
     // approach-to-contact when the release was built (the paper's offline ranking).
     result.crosstest = CrossTestSource::kStored;
     for (Candidate& cand : candidates)
-      if (const store::GraspTransfer* tr =
-              cand.stored->instance_id < 0
-                  ? nullptr
-                  : release.Transfer(cand.stored->instance_id, cand.stored->rank)) {
+      if (const store::GraspTransfer* tr =  // none for the scan hull's (instance -1)
+          release.Transfer(cand.stored->instance_id, cand.stored->rank)) {
         cand.tested = tr->tested;
         cand.closed = tr->closed_on;
         cand.epsilon_sum += tr->mean_epsilon * tr->closed_on;

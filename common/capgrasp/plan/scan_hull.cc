@@ -4,7 +4,6 @@
 #include <cmath>
 #include <limits>
 #include <opencv2/imgproc.hpp>
-#include <optional>
 #include <string>
 
 #include "capgrasp/geometry/convex_hull.h"
@@ -26,11 +25,26 @@ Eigen::Vector3d Mirror(const Eigen::Vector3d& p, const Eigen::Vector3d& c, doubl
   return p - 2.0 * (p.dot(c) - offset) * c;
 }
 
+// Each frame's object pixels grown by the margin (a square of 2 margin + 1 pixels), once per
+// scan rather than searched around every tested point.
+std::vector<cv::Mat> GrownMasks(const ScanFrames& scan, int margin_px) {
+  std::vector<cv::Mat> out;
+  const cv::Mat square =
+      cv::getStructuringElement(cv::MORPH_RECT, cv::Size(2 * margin_px + 1, 2 * margin_px + 1));
+  for (const cv::Mat& mask : scan.masks) {
+    cv::Mat grown;
+    cv::dilate(mask, grown, square);
+    out.push_back(grown);
+  }
+  return out;
+}
+
 // Whether the frames saw something that contradicts a surface point at `x` (world): a seen
 // depth behind it (the camera saw through it), or no object pixel within the margin of where
 // it would show (the camera saw past the object).
 bool Contradicted(const ScanFrames& scan,
                   const std::vector<Eigen::Isometry3d>& camera_from_world,
+                  const std::vector<cv::Mat>& grown_masks,
                   const Eigen::Vector3d& x,
                   const ScanHullOptions& o) {
   for (std::size_t f = 0; f < scan.size(); ++f) {
@@ -40,33 +54,14 @@ bool Contradicted(const ScanFrames& scan,
     const Eigen::Vector2d uv = in.Project(pc);
     const int u = static_cast<int>(std::lround(uv.x())), v = static_cast<int>(std::lround(uv.y()));
     if (u < 0 || v < 0 || u >= in.width || v >= in.height) continue;  // not seen by this camera
-    const cv::Mat& mask = scan.masks[f];
-    if (mask.at<std::uint8_t>(v, u) != 0) {
+    if (scan.masks[f].at<std::uint8_t>(v, u) != 0) {
       const float seen = scan.depth[f].at(u, v);
       if (seen > 0 && pc.z() < seen - o.depth_tolerance_m) return true;
-      continue;
+    } else if (grown_masks[f].at<std::uint8_t>(v, u) == 0) {
+      return true;
     }
-    bool near = false;
-    const int m = o.silhouette_margin_px;
-    for (int dv = -m; dv <= m && !near; ++dv)
-      for (int du = -m; du <= m && !near; ++du) {
-        const int uu = u + du, vv = v + dv;
-        near = uu >= 0 && vv >= 0 && uu < in.width && vv < in.height &&
-               mask.at<std::uint8_t>(vv, uu) != 0;
-      }
-    if (!near) return true;
   }
   return false;
-}
-
-std::vector<Eigen::Vector3d> WithMirror(std::span<const Eigen::Vector3d> points,
-                                        std::size_t most,
-                                        const Eigen::Vector3d& normal,
-                                        double offset) {
-  std::vector<Eigen::Vector3d> cloud = Strided(points, most);
-  const std::size_t seen = cloud.size();
-  for (std::size_t i = 0; i < seen; ++i) cloud.push_back(Mirror(cloud[i], normal, offset));
-  return cloud;
 }
 
 }  // namespace
@@ -115,6 +110,7 @@ ScanHull CompleteScan(const ScanFrames& scan,
 
   std::vector<Eigen::Isometry3d> camera_from_world;
   for (const DepthFrame& f : scan.frames) camera_from_world.push_back(f.camera_to_world.inverse());
+  const std::vector<cv::Mat> grown = GrownMasks(scan, options.silhouette_margin_px);
   const std::vector<Eigen::Vector3d> tested = Strided(points, options.test_points);
   double hi = -std::numeric_limits<double>::infinity(), lo = -hi;
   for (const Eigen::Vector3d& p : points) {
@@ -126,7 +122,7 @@ ScanHull CompleteScan(const ScanFrames& scan,
   auto offset_at = [&](int j) { return hi - (hi - lo + extent) * j / (options.offsets - 1); };
   for (int j = 0; j < options.offsets; ++j)
     for (const Eigen::Vector3d& p : tested)
-      count[j] += Contradicted(scan, camera_from_world, Mirror(p, c, offset_at(j)), options);
+      count[j] += Contradicted(scan, camera_from_world, grown, Mirror(p, c, offset_at(j)), options);
   // The middle of the run of depths around the fewest within 1% of the tested points of it.
   const int least = *std::min_element(count.begin(), count.end());
   const int slack = static_cast<int>(tested.size() / 100);
@@ -136,11 +132,11 @@ ScanHull CompleteScan(const ScanFrames& scan,
   while (last + 1 < options.offsets && count[last + 1] <= least + slack) ++last;
 
   ScanHull out;
-  out.plane_normal = c;
   out.plane_offset_m = offset_at((first + last) / 2);
   out.contradicted_share = static_cast<double>(least) / static_cast<double>(tested.size());
-  const std::vector<Eigen::Vector3d> cloud =
-      WithMirror(points, options.hull_points, out.plane_normal, out.plane_offset_m);
+  std::vector<Eigen::Vector3d> cloud = Strided(points, options.hull_points);
+  const std::size_t seen = cloud.size();
+  for (std::size_t i = 0; i < seen; ++i) cloud.push_back(Mirror(cloud[i], c, out.plane_offset_m));
   out.mesh = ConvexHullMesh(cloud);
   std::vector<Eigen::Vector3d> corners;
   for (const Eigen::Vector3f& v : out.mesh.vertices) corners.push_back(v.cast<double>());

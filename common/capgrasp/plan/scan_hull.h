@@ -42,8 +42,7 @@ struct ScanHull {
   Mesh mesh;                                           // world frame, closed, outward
   Eigen::Vector3d centroid = Eigen::Vector3d::Zero();  // the hull's bounding sphere, world
   double radius_m = 0;
-  Eigen::Vector3d plane_normal = Eigen::Vector3d::UnitZ();  // the mirror plane: x . normal
-  double plane_offset_m = 0;                                //   = plane_offset_m
+  double plane_offset_m = 0;      // the mirror plane: x . center_direction = this
   double contradicted_share = 0;  // of the tested mirrored points, at that plane
   double inlier_fraction = 0;     // scan points within the inlier radius of the surface
 };
