@@ -45,7 +45,6 @@
 #include "capgrasp/features/bag.h"
 #include "capgrasp/features/codebook.h"
 #include "capgrasp/features/sift.h"
-#include "capgrasp/features/view_shape.h"
 #include "capgrasp/features/weighted_distance.h"
 #include "capgrasp/geometry/mesh.h"
 #include "capgrasp/geometry/stats.h"
@@ -284,13 +283,6 @@ struct Variant {
   // vfitN, vviewsN, vrefineN set its other options.
   capgrasp::align::VerifyOptions verify;
   bool verify_on = false;
-  // shapeW (scan mode): every model's distance is the bag's plus W times its view-shape
-  // distance to the scan (features/view_shape.h, over the query's median); shapeonly: that
-  // distance alone.
-  double shape_weight = 0;
-  bool shape_only = false;
-  double shape_relief = 1;  // srelW: the relief moments' weight in the view-shape distance
-  bool Shapes() const { return shape_weight > 0 || shape_only; }
   bool PaperDistance() const { return !idf; }
   // For record notes: the distance when it is not the paper's Jaccard.
   std::string DistanceNote() const { return idf ? "; distance: idf-weighted Jaccard" : ""; }
@@ -379,21 +371,11 @@ Variant ParseVariant(const std::string& text) {
       v.verify.refine_iterations = static_cast<int>(number(tok, 7));
     } else if (tok == "idf") {
       v.idf = true;
-    } else if (tok.rfind("srel", 0) == 0) {
-      v.shape_relief = number(tok, 4);
-      if (!(v.shape_relief >= 0 && v.shape_relief <= 100))
-        throw UsageError{"--variants: " + tok + ": W in [0, 100]"};
-    } else if (tok == "shapeonly") {
-      v.shape_only = true;
-    } else if (tok.rfind("shape", 0) == 0) {
-      v.shape_weight = number(tok, 5);
-      if (!(v.shape_weight > 0 && v.shape_weight <= 100))
-        throw UsageError{"--variants: " + tok + ": W in (0, 100]"};
     } else {
       throw UsageError{"--variants: unknown token '" + tok +
                        "' (paper, minvM, minfF, dbomegaF, idf, consK, verifyK, "
                        "vbagW, vturnsN, vfitN, vviewsN, vrefineN, vvisP, vrevW, vdepW, vplane, "
-                       "vpoint, shapeW, shapeonly, srelW)"};
+                       "vpoint)"};
     }
   }
   if (tuned && !v.verify_on)
@@ -701,14 +683,11 @@ std::vector<capgrasp::QueryCap> ScanQueries(
     const capgrasp::QueryCapOptions& query_options,
     std::atomic<int>* omega_mismatches,
     const capgrasp::align::VerifyOptions* verify = nullptr,
-    std::vector<std::optional<capgrasp::align::VerifySource>>* sources = nullptr,
-    const capgrasp::ViewShaper* shaper = nullptr,
-    std::vector<std::vector<capgrasp::ViewShape>>* shapes = nullptr) {
+    std::vector<std::optional<capgrasp::align::VerifySource>>* sources = nullptr) {
   const std::size_t n = meshes.size();
   const int c = setup.centres;
   std::vector<capgrasp::QueryCap> caps(n * c);
   if (sources) sources->assign(n * c, std::nullopt);
-  if (shapes) shapes->assign(n * c, {});
   capgrasp::EmbreeDevice device("threads=1");
   capgrasp::Progress progress(
       "scan " + std::string(capgrasp::SolidAngleName(omega)), n, setup.quiet);
@@ -805,12 +784,8 @@ std::vector<capgrasp::QueryCap> ScanQueries(
       try {
         const capgrasp::ScanFrames scan = capgrasp::PrepareScanFrames(frames);
         capgrasp::QueryCapOptions options = query_options;
-        // The views only where they are written or described.
-        options.keep_debug = pictures || shapes != nullptr;
+        options.keep_debug = pictures;  // the views only where they are written
         q = capgrasp::BuildQueryCap(scan, quantiser, options);
-        if (shapes)
-          for (const cv::Mat& view : q.canonical_views)
-            (*shapes)[i * c + k].push_back(shaper->Describe(view));
         // The verifying variants' scan (the query cap picks the rough stage's views). Too few
         // points to fit: the query keeps its bag order.
         if (sources) try {
@@ -1106,9 +1081,7 @@ int RunRetrieval(const std::vector<std::string>& argv) {
       db_path,
       {.meshes = mode == "scan" || zernike || d2 || query_kind == "single-cap",
        .grasps = false,
-       .view_images = mode == "scan" && std::any_of(variants.begin(),
-                                                    variants.end(),
-                                                    [](const Variant& v) { return v.Shapes(); })});
+       .view_images = false});
   std::vector<std::string> missing;
   const std::vector<Item> items = MatchItems(db, cla_path, &missing);
   if (items.empty())
@@ -1131,28 +1104,6 @@ int RunRetrieval(const std::vector<std::string>& argv) {
   // The release's view bags of every item (the database side of every variant).
   std::vector<std::vector<capgrasp::Bag>> bags;
   if (mode != "baselines") bags = LoadItemBags(db, items);
-  // The view shapes of every item's stored views (the shapeW variants).
-  const capgrasp::ViewShaper shaper;
-  std::vector<std::vector<capgrasp::ViewShape>> item_shapes;
-  const bool shaping =
-      mode == "scan" &&
-      std::any_of(variants.begin(), variants.end(), [](const Variant& v) { return v.Shapes(); });
-  if (shaping) {
-    item_shapes.resize(items.size());
-    capgrasp::Progress progress("view shapes", items.size(), quiet);
-    capgrasp::ParallelFor(items.size(), jobs, [&](std::size_t i) {
-      for (const auto& view : db.views(items[i].model_id)) {
-        const cv::Mat image = cv::imdecode(view.image_png, cv::IMREAD_UNCHANGED);
-        if (image.empty())
-          throw capgrasp::Error(capgrasp::ErrorKind::kInvalidInput,
-                                "model " + items[i].model_name + " view " +
-                                    std::to_string(view.view_index) + ": not a PNG");
-        item_shapes[i].push_back(shaper.Describe(image));
-      }
-      progress.Advance();
-    });
-    progress.Finish();
-  }
   const capgrasp::Quantiser* quantiser = nullptr;
   if (mode == "scan") {
     if (!db.has_codebook())
@@ -1279,7 +1230,6 @@ int RunRetrieval(const std::vector<std::string>& argv) {
     for (SolidAngle omega : omegas) {
       std::atomic<int> mismatches{0};
       std::vector<std::optional<capgrasp::align::VerifySource>> sources;
-      std::vector<std::vector<capgrasp::ViewShape>> query_shapes;
       const auto caps = ScanQueries(meshes,
                                     lattices,
                                     *quantiser,
@@ -1288,33 +1238,7 @@ int RunRetrieval(const std::vector<std::string>& argv) {
                                     release_query,
                                     &mismatches,
                                     verifying ? &thin : nullptr,
-                                    verifying ? &sources : nullptr,
-                                    shaping ? &shaper : nullptr,
-                                    shaping ? &query_shapes : nullptr);
-      // Each query's view-shape distance to every item over the query's median (shapeW), one
-      // matrix per relief weight the variants ask.
-      std::map<double, std::vector<std::vector<double>>> shape_distances;
-      for (const Variant& v : variants) {
-        if (!v.Shapes() || shape_distances.count(v.shape_relief)) continue;
-        const capgrasp::ViewShaper weighted(
-            capgrasp::ViewShapeOptions{.relief_weight = v.shape_relief});
-        auto& shape_distance = shape_distances[v.shape_relief];
-        shape_distance.assign(caps.size(), std::vector<double>(items.size(), 1.0));
-        capgrasp::ParallelFor(caps.size(), jobs, [&](std::size_t q) {
-          std::vector<double> finite;
-          for (std::size_t j = 0; j < items.size(); ++j) {
-            shape_distance[q][j] = weighted.ScanDistance(query_shapes[q], item_shapes[j]);
-            if (std::isfinite(shape_distance[q][j])) finite.push_back(shape_distance[q][j]);
-          }
-          if (finite.empty()) {
-            shape_distance[q].assign(items.size(), 1.0);
-            return;
-          }
-          std::nth_element(finite.begin(), finite.begin() + finite.size() / 2, finite.end());
-          const double median = std::max(finite[finite.size() / 2], 1e-12);
-          for (double& d : shape_distance[q]) d = std::isfinite(d) ? d / median : 2.0;
-        });
-      }
+                                    verifying ? &sources : nullptr);
       const std::string name(capgrasp::SolidAngleName(omega));
       for (std::size_t vi = 0; vi < variants.size(); ++vi) {
         const Variant& v = variants[vi];
@@ -1345,13 +1269,6 @@ int RunRetrieval(const std::vector<std::string>& argv) {
                          bags[i], centre_views[q], capgrasp::Steradians(omega), min_views))
             ++same_as_stored;
         });
-        if (v.Shapes())
-          for (std::size_t q = 0; q < caps.size(); ++q)
-            for (auto& res : rankings[q].results) {
-              const double d =
-                  shape_distances[v.shape_relief][q][static_cast<std::size_t>(res.item)];
-              res.distance = v.shape_only ? d : res.distance + v.shape_weight * d;
-            }
         if (v.consensus_k > 0)
           ReRankByConsensus(db_sets, index, weighted, v.consensus_k, jobs, &rankings);
         std::vector<double> verify_ms;

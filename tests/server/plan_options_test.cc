@@ -181,6 +181,12 @@ TEST_F(PlanOptionsTest, ScanGraspsJoinAsOneMoreNeighbourWhenTheModelsFitPoorly) 
     if (with.grasps[i].collides_with_scan != with.grasps[i - 1].collides_with_scan) continue;
     EXPECT_FALSE(plan::RanksBefore(o.ranking, key(with.grasps[i]), key(with.grasps[i - 1]))) << i;
   }
+
+  // More than the planner's default stop (40 candidates): the stop rises with the request.
+  o.scan_grasps = 50;
+  const plan::PlanResult many = Query(o);
+  EXPECT_GT(many.scan_grasps, 0) << many.scan_grasps_note;
+  EXPECT_LE(many.scan_grasps, 50);
 }
 
 TEST(PlanOptionsValidate, RejectsBadScanGrasps) {

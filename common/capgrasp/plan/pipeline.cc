@@ -447,7 +447,10 @@ PlanResult QueryGrasps(const GraspRelease& release,
         const GraspObject object(local);
         PlannerOptions po = options.scan_planner;
         po.max_grasps = options.scan_grasps;
+        // A request may ask for more grasps than the planner's defaults stop at.
         po.max_evaluations = std::max(po.max_evaluations, po.max_grasps);
+        if (po.enough_candidates > 0)
+          po.enough_candidates = std::max(po.enough_candidates, po.max_grasps);
         po.autograsp.quality.mu = release.summary().mu;
         const capgrasp::PlanResult planned = PlanGrasps(release.hand(), object, po);
         for (std::size_t i = 0; i < planned.grasps.size(); ++i)
