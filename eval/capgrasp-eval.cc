@@ -36,7 +36,6 @@
 #include "alignment_eval.h"
 #include "capgrasp/align/aligner.h"
 #include "capgrasp/align/verify.h"
-#include "capgrasp/eval/consensus.h"
 #include "capgrasp/eval/d2.h"
 #include "capgrasp/eval/plot.h"
 #include "capgrasp/eval/psb_matrix.h"
@@ -144,25 +143,19 @@ the queries (macro in the JSON too). Classes of 2 or fewer members give no queri
                 tokens joined by '+': minvM (a cap keeps only the words of at least M of its
                 views), minfF (... of at least a share F of its views, rounded up: 0.05 keeps
                 words of 3 of a 4pi cap's 60 views, 2 of a 2pi cap's 30, every word of
-                smaller caps), dbomegaF (scan mode: the database CapSets built at F x the
-                query's Omega, F in (0, 1]: caps of fewer lattice views, nearer the query's
-                few frames), idf (words weighted log(N / n) over the N database caps
+                smaller caps), idf (words weighted log(N / n) over the N database caps
                 searched, n of which hold the word (0 for words in none), in a weighted
-                Jaccard: the caps at the search's Omega, at F x Omega with dbomegaF, after
-                minvM / minfF; features/weighted_distance.h), consK (scan mode: each query's
-                K nearest models, its own left out, vote on the others by their eq. 2
-                distance: D' = (D + mean vote) / 2, query expansion on the database's own
-                structure), verifyK (scan mode: the bag's top K, the own model left out,
+                Jaccard: the caps at the search's Omega after minvM / minfF;
+                features/weighted_distance.h), verifyK (scan mode: the bag's top K, the own
+                model left out,
                 re-ranked by the scan's fit to each after a quick alignment, align/verify.h,
                 its defaults: the fit of both directions at 16 px plus the bag distance;
                 vbagW the bag distance's weight (default 1), vvisP the reverse fit's pixels
                 (0: scan to model only), vturnsN the principal-frame turns of each start (0,
                 1, 4, 24), vfitN the fit points, vviewsN the rough stage's views, vrefineN
-                the short ICP's iterations, vrevW / vdepW the weights of the reverse fit
-                (default 1) and of the depth and silhouette term in the scan's cameras
-                (default 0), vplane / vpoint the reverse fit's distance to the scan points'
-                tangent planes / to the points (default); the note gives the re-rank's CPU
-                time per query).
+                the short ICP's iterations, vrevW the reverse fit's weight (default 1), vcapF
+                both terms' cap as a share of the model's radius (default 0.05); the note
+                gives the re-rank's CPU time per query).
                 Options that lost (docs/results.md, "What we tried") are no longer tokens.
                 Example: idf,minf0.05+idf,verify20,verify40+vvis32
   --framing     scan mode: canonical framing of the release's views, when its parameters do
@@ -275,12 +268,9 @@ struct Variant {
   std::string name = "paper";
   int min_views = 1;
   double min_view_fraction = 0;
-  double db_omega_scale =
-      1;             // scan queries: the database CapSets at this share of the query's Omega
   bool idf = false;  // idf: words weighted log(N / n) over the database caps (weighted_distance.h)
-  int consensus_k = 0;  // consK (scan mode): re-ranked by the K nearest models' consensus
   // verifyK (scan mode): the top K re-ranked by the scan's fit (align/verify.h); vbagW, vturnsN,
-  // vfitN, vviewsN, vrefineN set its other options.
+  // vfitN, vviewsN, vrefineN, vvisP, vrevW set its other options.
   capgrasp::align::VerifyOptions verify;
   bool verify_on = false;
   bool PaperDistance() const { return !idf; }
@@ -325,15 +315,6 @@ Variant ParseVariant(const std::string& text) {
       v.min_view_fraction = number(tok, 4);
       if (!(v.min_view_fraction > 0 && v.min_view_fraction <= 1))
         throw UsageError{"--variants: " + tok + ": F in (0, 1]"};
-    } else if (tok.rfind("dbomega", 0) == 0) {
-      v.db_omega_scale = number(tok, 7);
-      if (!(v.db_omega_scale > 0 && v.db_omega_scale <= 1))
-        throw UsageError{"--variants: " + tok + ": F in (0, 1]"};
-    } else if (tok.rfind("cons", 0) == 0) {
-      const double k = number(tok, 4);
-      v.consensus_k = static_cast<int>(k);
-      if (k != v.consensus_k || v.consensus_k < 1 || v.consensus_k > 20)
-        throw UsageError{"--variants: " + tok + ": K in [1, 20], whole"};
     } else if (tok.rfind("verify", 0) == 0) {
       const double k = number(tok, 6);
       v.verify.top_k = static_cast<int>(k);
@@ -357,15 +338,12 @@ Variant ParseVariant(const std::string& text) {
     } else if (tok.rfind("vvis", 0) == 0) {
       tuned = true;
       v.verify.visibility_pixels = static_cast<int>(number(tok, 4));
+    } else if (tok.rfind("vcap", 0) == 0) {
+      tuned = true;
+      v.verify.inlier_radius_fraction = number(tok, 4);
     } else if (tok.rfind("vrev", 0) == 0) {
       tuned = true;
       v.verify.reverse_weight = number(tok, 4);
-    } else if (tok.rfind("vdep", 0) == 0) {
-      tuned = true;
-      v.verify.depth_weight = number(tok, 4);
-    } else if (tok == "vplane" || tok == "vpoint") {
-      tuned = true;
-      v.verify.reverse_to_plane = tok == "vplane";
     } else if (tok.rfind("vrefine", 0) == 0) {
       tuned = true;
       v.verify.refine_iterations = static_cast<int>(number(tok, 7));
@@ -373,9 +351,8 @@ Variant ParseVariant(const std::string& text) {
       v.idf = true;
     } else {
       throw UsageError{"--variants: unknown token '" + tok +
-                       "' (paper, minvM, minfF, dbomegaF, idf, consK, verifyK, "
-                       "vbagW, vturnsN, vfitN, vviewsN, vrefineN, vvisP, vrevW, vdepW, vplane, "
-                       "vpoint)"};
+                       "' (paper, minvM, minfF, idf, verifyK, vbagW, vturnsN, vfitN, vviewsN, "
+                       "vrefineN, vvisP, vrevW, vcapF)"};
     }
   }
   if (tuned && !v.verify_on)
@@ -484,23 +461,6 @@ void RankAll(const capgrasp::CapIndex& index,
   const std::vector<double> d = Distances(index, weighted, cap);
   for (std::size_t m = 0; m < d.size(); ++m)
     ranking->results.push_back({static_cast<int>(m), d[m]});
-}
-
-// consK (eval/consensus.h): the database's eq. 2 distances in the variant's distance, then the
-// scan queries re-ranked by their K nearest models' votes.
-void ReRankByConsensus(const std::vector<capgrasp::CapSet>& sets,
-                       const capgrasp::CapIndex& index,
-                       const std::optional<capgrasp::WeightedCapIndex>& weighted,
-                       int k,
-                       int jobs,
-                       std::vector<capgrasp::eval::QueryRanking>* rankings) {
-  const std::size_t n = sets.size();
-  std::vector<double> d2(n * n, 1.0);
-  capgrasp::ParallelFor(n, jobs, [&](std::size_t t) {
-    const std::vector<double> d = Distances(index, weighted, sets[t]);
-    std::copy(d.begin(), d.end(), d2.begin() + static_cast<std::ptrdiff_t>(t * n));
-  });
-  capgrasp::eval::ReRankByConsensus(d2, n, k, rankings);
 }
 
 RetrievalResult CapSetRetrieval(const capgrasp::eval::Labels& labels,
@@ -874,9 +834,8 @@ std::string VerifyNote(std::vector<double> ms, const capgrasp::align::VerifyOpti
          " fit points, " + std::to_string(o.symmetry_turns) + " turns, " +
          std::to_string(o.candidate_views) + " views, " + std::to_string(o.refine_iterations) +
          " refine iterations, visibility " + std::to_string(o.visibility_pixels) +
-         " px, weights forward / reverse / depth " + Fixed(o.forward_weight, 2) + " / " +
-         Fixed(o.reverse_weight, 2) + " / " + Fixed(o.depth_weight, 2) + ", reverse to the " +
-         (o.reverse_to_plane ? "tangent planes" : "points") + "; re-rank CPU per query median " +
+         " px, weights forward / reverse " + Fixed(o.forward_weight, 2) + " / " +
+         Fixed(o.reverse_weight, 2) + "; re-rank CPU per query median " +
          Fixed(ms[ms.size() / 2], 1) + " ms, 90th percentile " + Fixed(ms[ms.size() * 9 / 10], 1) +
          " ms";
 }
@@ -1051,13 +1010,6 @@ int RunRetrieval(const std::vector<std::string>& argv) {
   if (auto list = args.Get("--variants")) {
     for (const std::string& item : capgrasp::SplitString(*list, ',')) {
       Variant v = ParseVariant(item);
-      if (v.consensus_k > 0 && mode != "scan")
-        throw UsageError{"--variants: " + item + ": consK is for --mode scan"};
-      if (v.consensus_k > 0 && keep)
-        throw UsageError{"--variants: " + item +
-                         ": consK leaves the query's own model out; not with --keep-own-model"};
-      if (v.db_omega_scale != 1 && mode != "scan")
-        throw UsageError{"--variants: " + item + ": dbomegaF is for --mode scan"};
       if (item != "paper") variants.push_back(v);
     }
   }
@@ -1242,11 +1194,8 @@ int RunRetrieval(const std::vector<std::string>& argv) {
       const std::string name(capgrasp::SolidAngleName(omega));
       for (std::size_t vi = 0; vi < variants.size(); ++vi) {
         const Variant& v = variants[vi];
-        // dbomegaF: the database caps of a smaller solid angle, nearer the query's few frames in
-        // word count (a ring of 5 frames against a cap of every lattice view within Omega).
-        const double db_omega_sr = v.db_omega_scale * capgrasp::Steradians(omega);
-        const std::vector<capgrasp::CapSet> db_sets = MakeCapSets(
-            bags, db_omega_sr, jobs, v.MinViews(capgrasp::CapMembers(0, db_omega_sr).size()));
+        const std::vector<capgrasp::CapSet> db_sets =
+            MakeCapSets(bags, omega, jobs, v.MinViews(capgrasp::CapMembers(0, omega).size()));
         const capgrasp::CapIndex index = MakeIndex(db_sets);
         const std::optional<capgrasp::WeightedCapIndex> weighted = WeightedFor(v, db_sets);
         std::vector<capgrasp::eval::QueryRanking> rankings(caps.size());
@@ -1269,8 +1218,6 @@ int RunRetrieval(const std::vector<std::string>& argv) {
                          bags[i], centre_views[q], capgrasp::Steradians(omega), min_views))
             ++same_as_stored;
         });
-        if (v.consensus_k > 0)
-          ReRankByConsensus(db_sets, index, weighted, v.consensus_k, jobs, &rankings);
         std::vector<double> verify_ms;
         if (v.verify_on)
           verify_ms = VerifyRankings(align_models, sources, v.verify, !keep, jobs, &rankings);

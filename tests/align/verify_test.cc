@@ -159,12 +159,11 @@ TEST(Verify, BagWeightAndTopKDecideWhatMoves) {
   EXPECT_TRUE(std::isnan(out[1].fit));
 }
 
-// The terms at the true pose of one view (ScoreFit, no search): the reverse distance to the
-// nearest scan sample has a floor of a third of the cap on a noise-free view (the samples lie
-// a few millimetres apart), the distance to its tangent plane does not. At a pose turned by 30
-// degrees every term is far higher; the depth term too (model where the camera saw empty
-// space, scan where the model is not).
-TEST(Verify, AtTheTruePoseTheTangentPlaneTermsHaveNoSamplingFloor) {
+// The terms at the true pose of one view (ScoreFit, no search) against a pose turned by 30
+// degrees: both far higher off the pose. The reverse distance to the nearest scan sample has a
+// floor on a noise-free view (the samples lie a few millimetres apart): at the true pose it
+// is above the forward term.
+TEST(Verify, AtTheTruePoseBothTermsAreLowAndTurnedTheyAreNot) {
   EmbreeDevice device;
   const Mesh m = LShape();
   const MeshStats stats = ComputeMeshStats(m);
@@ -177,35 +176,32 @@ TEST(Verify, AtTheTruePoseTheTangentPlaneTermsHaveNoSamplingFloor) {
   clean.enabled = false;
   const std::vector<DepthFrame> frames = {{RenderSensorView(scene, k, cam, clean, 1), k, cam}};
   const VerifySource scan = MakeVerifySource(SourceOf(frames));
-  VerifyOptions o;
-  o.depth_weight = 1;
+  const VerifyOptions o;
   const Eigen::Isometry3d truth = Eigen::Isometry3d::Identity();
-  o.reverse_to_plane = false;
-  const FitCheck points = ScoreFit(scan, model, truth, 1.0, o);
-  // Measured: forward 0.192, reverse 0.329, depth 0.157.
-  EXPECT_LT(points.forward, 0.25);
-  EXPECT_GT(points.reverse, 0.25);
-  o.reverse_to_plane = true;
-  const FitCheck planes = ScoreFit(scan, model, truth, 1.0, o);
-  // Measured: reverse 0.046; the other terms do not change.
-  EXPECT_LT(planes.reverse, 0.1);
-  EXPECT_DOUBLE_EQ(planes.forward, points.forward);
-  EXPECT_DOUBLE_EQ(planes.depth, points.depth);
-  EXPECT_LT(planes.depth, 0.25);
-  EXPECT_NEAR(planes.fit, (planes.forward + planes.reverse + planes.depth) / 3, 1e-12);
+  const FitCheck at = ScoreFit(scan, model, truth, 1.0, o);
+  // Measured: forward 0.192, reverse 0.329.
+  EXPECT_LT(at.forward, 0.25);
+  EXPECT_GT(at.reverse, 0.25);
+  EXPECT_LT(at.reverse, 0.4);
+  EXPECT_NEAR(at.fit, (at.forward + at.reverse) / 2, 1e-12);
   Eigen::Isometry3d turned = Eigen::Isometry3d::Identity();
   turned.linear() = Eigen::AngleAxisd(0.52, Eigen::Vector3d::UnitZ()).toRotationMatrix();
   turned.translation() = stats.sphere_center - turned.linear() * stats.sphere_center;
   const FitCheck off = ScoreFit(scan, model, turned, 1.0, o);
-  EXPECT_GT(off.forward, 3 * planes.forward);
-  EXPECT_GT(off.reverse, 3 * planes.reverse);
-  EXPECT_GT(off.depth, 1.5 * planes.depth);
+  EXPECT_GT(off.forward, 3 * at.forward);
+  EXPECT_GT(off.reverse, 1.5 * at.reverse);
+  // The scan -> model term alone without the reverse.
+  VerifyOptions forward_only;
+  forward_only.visibility_pixels = 0;
+  const FitCheck alone = ScoreFit(scan, model, truth, 1.0, forward_only);
+  EXPECT_DOUBLE_EQ(alone.fit, at.forward);
+  EXPECT_TRUE(std::isnan(alone.reverse));
 }
 
-// One view of the L shape against the same shape with a block floating above its top face,
-// where the camera saw empty space: every scan point lies on both surfaces, so the scan ->
-// model cost cannot tell them apart; the depth term and the reverse to the tangent planes (the
-// block in front of what the camera saw) re-rank the true shape above the bag's first.
+// One view of the L shape against the same shape with a block floating in front of its top
+// face, where the camera saw empty space: every scan point lies on both surfaces, so the scan
+// -> model cost cannot tell them apart; the reverse fit (the block's pixels far from every
+// scan point) re-ranks the true shape above the bag's first, 0.01 ahead of it.
 TEST(Verify, OneViewReRanksItsShapeAboveOneWithSurfaceWhereTheCameraSawNone) {
   EmbreeDevice device;
   const Mesh m = LShape();
@@ -226,18 +222,15 @@ TEST(Verify, OneViewReRanksItsShapeAboveOneWithSurfaceWhereTheCameraSawNone) {
   const std::vector<DepthFrame> frames = {{RenderSensorView(scene, k, cam, noise, 1), k, cam}};
   const VerifySource scan = MakeVerifySource(SourceOf(frames));
   const std::vector<CapMatch> matches = {{.model = 1, .distance = 0.30},
-                                         {.model = 0, .distance = 0.32}};
+                                         {.model = 0, .distance = 0.31}};
   const std::vector<const AlignModel*> models = {&wrong, &right};
-  // At the true pose: the same scan -> model cost, the block's pixels cost the other terms.
-  VerifyOptions o;
-  o.depth_weight = 1;
-  o.reverse_to_plane = true;
+  // At the true pose: the same scan -> model cost, the block's pixels cost the reverse.
+  const VerifyOptions o;
   const Eigen::Isometry3d truth = Eigen::Isometry3d::Identity();
   const FitCheck r = ScoreFit(scan, right, truth, 1.0, o);
   const FitCheck w = ScoreFit(scan, wrong, truth, 1.0, o);
-  // Measured: forward 0.299 / 0.303, reverse 0.211 / 0.251, depth 0.137 / 0.245.
   EXPECT_NEAR(w.forward, r.forward, 0.05);
-  EXPECT_GT(w.depth, r.depth + 0.08);
+  // Measured: forward 0.303 / 0.299, reverse 0.487 / 0.449.
   EXPECT_GT(w.reverse, r.reverse + 0.02);
   const auto out = Rerank(scan, matches, models, o);
   ASSERT_EQ(out.size(), 2u);
@@ -270,8 +263,8 @@ TEST(Verify, BadOptionsAndInputsAreRefusedNamingTheField) {
   o.visibility_pixels = -1;
   EXPECT_NE(message([&] { o.Validate(); }).find("visibility_pixels"), std::string::npos);
   o = {};
-  o.depth_weight = -0.5;
-  EXPECT_NE(message([&] { o.Validate(); }).find("depth_weight"), std::string::npos);
+  o.reverse_weight = -0.5;
+  EXPECT_NE(message([&] { o.Validate(); }).find("reverse_weight"), std::string::npos);
   o = {};
   o.forward_weight = 0;
   EXPECT_NE(message([&] { o.Validate(); }).find("forward_weight"), std::string::npos);

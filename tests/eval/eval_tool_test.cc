@@ -139,8 +139,6 @@ TEST_F(EvalTool, HelpAndArgumentErrors) {
   EXPECT_EQ(RunTool(base + " --mode capset --variants frob", dir, &err), 2);
   EXPECT_NE(err.find("unknown token 'frob'"), std::string::npos);
   EXPECT_EQ(RunTool(base + " --mode capset --variants minf2", dir, &err), 2);
-  EXPECT_EQ(RunTool(base + " --mode capset --variants cons2", dir, &err), 2);  // scan only
-  EXPECT_NE(err.find("--mode scan"), std::string::npos);
   EXPECT_EQ(RunTool(base + " --mode scan --variants vbag1", dir, &err), 2);
   EXPECT_NE(err.find("need verifyK"), std::string::npos) << err;
   EXPECT_EQ(RunTool(base + " --mode scan --variants verify0", dir, &err), 2);
@@ -257,7 +255,7 @@ TEST_F(EvalTool, ScanModeRunsEndToEnd) {
   const std::string cmd = "retrieval --db " + (dir / "r.db").string() + " --classes " +
                           (dir / "c.cla").string() +
                           " --mode scan --omega 0,pi --scan-centres 1 --baselines none --quiet"
-                          " --variants idf,cons2 --jobs 2 --json " +
+                          " --variants idf,minv2 --jobs 2 --json " +
                           (dir / "o.json").string() + " --plot " + (dir / "o.png").string();
   ASSERT_EQ(RunTool(cmd, dir, &err, &out), 0) << err;
   std::ifstream f(dir / "o.json");
@@ -279,7 +277,7 @@ TEST_F(EvalTool, ScanModeRunsEndToEnd) {
   for (int omega = 0; omega < 2; ++omega) {
     const auto& paper = j["records"][3 * omega];
     const auto& variant = j["records"][3 * omega + 1];
-    EXPECT_EQ(j["records"][3 * omega + 2]["variant"], "cons2");
+    EXPECT_EQ(j["records"][3 * omega + 2]["variant"], "minv2");
     EXPECT_EQ(j["records"][3 * omega + 2]["queries"], 9);
     EXPECT_EQ(paper["variant"], "paper");
     EXPECT_EQ(variant["variant"], "idf");
@@ -364,7 +362,7 @@ TEST_F(EvalTool, ScanLadderDiagnosticsAreRecordedAsSuch) {
   ASSERT_EQ(
       RunTool(base +
                   " --mode scan --scan-centres 1 --scan-camera database --scan-cameras lattice"
-                  " --scan-noise off --variants idf,dbomega0.5 --scan-pictures " +
+                  " --scan-noise off --variants idf,minv2 --scan-pictures " +
                   dir.string(),
               dir,
               &err,
@@ -377,7 +375,7 @@ TEST_F(EvalTool, ScanLadderDiagnosticsAreRecordedAsSuch) {
     ASSERT_EQ(j["records"].size(), 3u);
     EXPECT_EQ(j["records"][0]["variant"], "paper");
     EXPECT_EQ(j["records"][1]["variant"], "idf");
-    EXPECT_EQ(j["records"][2]["variant"], "dbomega0.5");
+    EXPECT_EQ(j["records"][2]["variant"], "minv2");
     for (const auto& r : j["records"]) {
       EXPECT_EQ(r["mode"], "scan");
       EXPECT_EQ(r["query"], "scan database lattice noise off");
@@ -396,18 +394,14 @@ TEST_F(EvalTool, ScanLadderDiagnosticsAreRecordedAsSuch) {
                            "sift24",
                            "stop0.1",
                            "tversky0.5",
-                           "multicap0"}) {
+                           "multicap0",
+                           "cons3",
+                           "dbomega0.5",
+                           "verify20+vdep1",
+                           "verify20+vplane"}) {
     EXPECT_EQ(RunTool(base + " --mode scan --variants " + gone, dir, &err), 2) << gone;
     EXPECT_NE(err.find("unknown token"), std::string::npos) << err;
   }
-  EXPECT_EQ(RunTool(base + " --mode scan --variants dbomega1.5", dir, &err), 2);
-  EXPECT_NE(err.find("F in (0, 1]"), std::string::npos) << err;
-  EXPECT_EQ(RunTool(base + " --mode capset --variants dbomega0.5", dir, &err), 2);
-  EXPECT_NE(err.find("dbomegaF is for --mode scan"), std::string::npos) << err;
-  EXPECT_EQ(RunTool(base + " --mode capset --variants cons3", dir, &err), 2);
-  EXPECT_NE(err.find("consK is for --mode scan"), std::string::npos) << err;
-  EXPECT_EQ(RunTool(base + " --mode scan --keep-own-model --variants cons3", dir, &err), 2);
-  EXPECT_NE(err.find("not with --keep-own-model"), std::string::npos) << err;
   EXPECT_EQ(RunTool(base + " --mode capset --scan-pictures " + dir.string(), dir, &err), 2);
   EXPECT_EQ(
       RunTool(base + " --mode scan --scan-camera builder-views --scan-pictures " + dir.string(),

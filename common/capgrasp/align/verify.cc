@@ -41,10 +41,12 @@ void VerifyOptions::Validate() const {
   if (refine_iterations < 0 || refine_iterations > 100)
     bad("refine_iterations", "= " + std::to_string(refine_iterations) + ", expected 0..100");
   for (const auto& [name, w] : {std::pair<const char*, double>{"forward_weight", forward_weight},
-                                {"reverse_weight", reverse_weight},
-                                {"depth_weight", depth_weight}})
+                                {"reverse_weight", reverse_weight}})
     if (!(w >= 0) || !std::isfinite(w)) bad(name, "must be finite and >= 0");
   if (!(forward_weight > 0)) bad("forward_weight", "must be > 0 (the term always scored)");
+  if (!(inlier_radius_fraction > 0 && inlier_radius_fraction <= 0.5))
+    bad("inlier_radius_fraction",
+        "= " + std::to_string(inlier_radius_fraction) + ", expected in (0, 0.5]");
 }
 
 VerifySource MakeVerifySource(const AlignSource& scan, const VerifyOptions& options) {
@@ -71,33 +73,22 @@ VerifySource MakeVerifySource(const AlignSource& scan, const VerifyOptions& opti
 
 namespace {
 
-struct ReverseTerms {
-  std::optional<double> nearest;  // in [0, 1]: the model's visible surface -> scan points
-  std::optional<double> depth;    // in [0, 1]: the depth / silhouette comparison
-};
-
 // The model rendered in each of the scaled scan's cameras under `pose` (scan -> model), about
-// visibility_pixels across the model's bounding sphere (the window grown to the scan's own
-// pixels for the depth term). nearest: mean over the model's pixels of the distance to the
-// nearest scan point (or to its tangent plane, plus how far beyond the cap the point lies),
-// capped at cap_m (scaled units), over cap_m. depth: the scan's points splatted into the same
-// pixels (each pixel's depth range); per pixel the model depth's distance to that range,
-// capped, over cap_m, and 1 for a pixel only the model (space the camera saw empty) or only the
-// scan (surface the model lacks) covers. Either is none when no camera sees the model.
-ReverseTerms Reverse(const VerifySource& scan,
-                     const AlignSource& scaled,
-                     const AlignModel& model,
-                     const Eigen::Isometry3d& pose,
-                     double scale,
-                     double cap_m,
-                     const VerifyOptions& options) {
-  const bool want_nearest = options.reverse_weight > 0 && scan.index;
-  const bool want_depth = options.depth_weight > 0;
-  double near_sum = 0, depth_sum = 0;
-  long near_count = 0, depth_count = 0;
+// visibility_pixels across the model's bounding sphere: the mean over the model's pixels of the
+// distance to the nearest scan point, capped at cap_m (scaled units), over cap_m; none when no
+// camera sees the model.
+std::optional<double> Reverse(const VerifySource& scan,
+                              const AlignSource& scaled,
+                              const AlignModel& model,
+                              const Eigen::Isometry3d& pose,
+                              double scale,
+                              double cap_m,
+                              const VerifyOptions& options) {
+  if (!scan.index) return std::nullopt;
+  double near_sum = 0;
+  long near_count = 0;
   const double r = model.radius_m * 1.1;
   const Eigen::Isometry3d scan_from_model = pose.inverse();
-  std::vector<float> zmin, zmax;
   for (const ScanCamera& cam : scaled.cameras) {
     const Eigen::Isometry3d cam_to_model = pose * cam.camera_to_world;
     const Eigen::Vector3d c = cam_to_model.inverse() * model.center_of_mass;
@@ -106,76 +97,27 @@ ReverseTerms Reverse(const VerifySource& scan,
     const Eigen::Vector2d px = k.Project(c);
     const double rad = std::max(k.fx, k.fy) * r / (c.z() - r);
     const int stride = std::max(1, static_cast<int>(2 * rad / options.visibility_pixels));
-    double lo_u = px.x() - rad, hi_u = px.x() + rad, lo_v = px.y() - rad, hi_v = px.y() + rad;
-    const Eigen::Isometry3d world_to_cam = cam.camera_to_world.inverse();
-    if (want_depth)  // the window holds the scan's pixels as well
-      for (const Eigen::Vector3d& p : scaled.points.points)
-        if (const Eigen::Vector3d q = world_to_cam * p; q.z() > 0) {
-          const Eigen::Vector2d uv = k.Project(q);
-          lo_u = std::min(lo_u, uv.x()), hi_u = std::max(hi_u, uv.x());
-          lo_v = std::min(lo_v, uv.y()), hi_v = std::max(hi_v, uv.y());
-        }
-    const int u0 = std::max(0, static_cast<int>(std::floor(lo_u)));
-    const int v0 = std::max(0, static_cast<int>(std::floor(lo_v)));
-    const int u1 = std::min(k.width - 1, static_cast<int>(std::ceil(hi_u)));
-    const int v1 = std::min(k.height - 1, static_cast<int>(std::ceil(hi_v)));
+    const int u0 = std::max(0, static_cast<int>(std::floor(px.x() - rad)));
+    const int v0 = std::max(0, static_cast<int>(std::floor(px.y() - rad)));
+    const int u1 = std::min(k.width - 1, static_cast<int>(std::ceil(px.x() + rad)));
+    const int v1 = std::min(k.height - 1, static_cast<int>(std::ceil(px.y() + rad)));
     if (u1 < u0 || v1 < v0) continue;
     const PinholeIntrinsics crop = k.Crop(u0, v0, u1, v1, stride);
     const DepthImage d =
         RenderDepth(model.surface->scene(), crop, cam_to_model, RenderOptions{.jobs = 1});
-    const std::size_t cells = static_cast<std::size_t>(d.width) * d.height;
-    if (want_depth) {
-      zmin.assign(cells, std::numeric_limits<float>::infinity());
-      zmax.assign(cells, -std::numeric_limits<float>::infinity());
-      for (const Eigen::Vector3d& p : scaled.points.points)
-        if (const Eigen::Vector3d q = world_to_cam * p; q.z() > 0) {
-          const Eigen::Vector2d uv = crop.Project(q);
-          const int u = static_cast<int>(std::lround(uv.x()));
-          const int v = static_cast<int>(std::lround(uv.y()));
-          if (u < 0 || v < 0 || u >= d.width || v >= d.height) continue;
-          const std::size_t i = static_cast<std::size_t>(v) * d.width + u;
-          zmin[i] = std::min(zmin[i], static_cast<float>(q.z()));
-          zmax[i] = std::max(zmax[i], static_cast<float>(q.z()));
-        }
-    }
     for (int v = 0; v < d.height; ++v)
       for (int u = 0; u < d.width; ++u) {
         const float z = d.at(u, v);
-        const std::size_t i = static_cast<std::size_t>(v) * d.width + u;
-        if (want_depth) {
-          const bool seen = zmin[i] <= zmax[i];
-          if (z > 0 && seen) {
-            const double off =
-                std::max({0.0, zmin[i] - static_cast<double>(z), static_cast<double>(z) - zmax[i]});
-            depth_sum += std::min(off, cap_m) / cap_m;
-            ++depth_count;
-          } else if (z > 0 || seen) {
-            depth_sum += 1;
-            ++depth_count;
-          }
-        }
-        if (want_nearest && z > 0) {
-          const Eigen::Vector3d p = scan_from_model * (cam_to_model * (crop.PixelRay(u, v) * z));
-          double d2 = 0;
-          const Eigen::Vector3d pu = p / scale;  // the index holds the unscaled scan
-          const int j = scan.index->Nearest(pu, &d2);
-          double dist = std::sqrt(d2) * scale;
-          if (options.reverse_to_plane && j >= 0) {
-            const auto at = static_cast<std::size_t>(j);
-            dist =
-                std::abs(scan.source.points.normals[at].dot(pu - scan.source.points.points[at])) *
-                    scale +
-                std::max(0.0, dist - cap_m);
-          }
-          near_sum += std::min(dist, cap_m) / cap_m;
-          ++near_count;
-        }
+        if (!(z > 0)) continue;
+        const Eigen::Vector3d p = scan_from_model * (cam_to_model * (crop.PixelRay(u, v) * z));
+        double d2 = 0;
+        scan.index->Nearest(p / scale, &d2);  // the index holds the unscaled scan
+        near_sum += std::min(std::sqrt(d2) * scale, cap_m) / cap_m;
+        ++near_count;
       }
   }
-  ReverseTerms out;
-  if (near_count > 0) out.nearest = near_sum / static_cast<double>(near_count);
-  if (depth_count > 0) out.depth = depth_sum / static_cast<double>(depth_count);
-  return out;
+  if (near_count == 0) return std::nullopt;
+  return near_sum / static_cast<double>(near_count);
 }
 
 // The aligner's options of the check.
@@ -192,6 +134,7 @@ AlignOptions CheckAlignOptions(const VerifyOptions& options) {
   o.select_points = options.fit_points;
   o.select_iterations = options.refine_iterations;
   o.select_score = AlignOptions::SelectScore::kRobustCost;
+  o.icp.inlier_radius_fraction = options.inlier_radius_fraction;
   return o;
 }
 
@@ -264,15 +207,10 @@ FitCheck FitAtScale(const VerifySource& scan,
   double sum = options.forward_weight * out.forward;
   double weight = options.forward_weight;
   if (options.visibility_pixels > 0 && !source.cameras.empty() && model.surface &&
-      (options.reverse_weight > 0 || options.depth_weight > 0)) {
-    const ReverseTerms back = Reverse(scan, source, model, best_pose, scale, cap_m, options);
-    if (back.nearest) {
-      out.reverse = *back.nearest;
+      options.reverse_weight > 0) {
+    if (const auto back = Reverse(scan, source, model, best_pose, scale, cap_m, options)) {
+      out.reverse = *back;
       sum += options.reverse_weight * out.reverse, weight += options.reverse_weight;
-    }
-    if (back.depth) {
-      out.depth = *back.depth;
-      sum += options.depth_weight * out.depth, weight += options.depth_weight;
     }
   }
   out.fit = sum / weight;

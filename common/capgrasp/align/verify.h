@@ -13,12 +13,11 @@
 // radius, the cap for a point with no normal-compatible surface near it) over that cap: 0 when
 // every point lies on the surface, 1 when none is near it. No ground truth is used.
 // With visibility_pixels, the reverse as well: the model surface the scan's cameras would see
-// under the fitted pose, scored against the scan's points; the fit is the mean of both. As
-// options (measured, not the default): the reverse distance to the nearest scan point's
-// tangent plane, and a depth term in the same renders (per pixel the model's depth against the
-// depths of the scan points splatted into it, a pixel only one of them covers costing the cap:
-// model surface where the camera saw empty space is evidence against the model); ScoreFit
-// scores a given pose.
+// under the fitted pose, scored against the scan's points (model surface where the camera saw
+// nothing is evidence against the model); the fit is the weighted mean of both. ScoreFit
+// scores a given pose. What was tried on the fit and lost (a depth and silhouette term, the
+// reverse distance to tangent planes, scale searches, other starts) is in docs/results.md,
+// "What we tried".
 // The score that orders the K: fit + bag_weight * eq. 1 distance; the models after the K keep
 // the bag's order. The defaults are the measured best (docs/results.md, "Scan queries").
 // Thread-safe: everything is per call; the scan source and the models are only read.
@@ -51,24 +50,17 @@ struct VerifyOptions {
   int refine_iterations = 8;  // short ICP on fit_points
   // > 0: the fit also asks the reverse: the model surface the scan's cameras would see under
   // the fitted pose (rendered this many pixels across the model in each camera) must lie near
-  // scan points; and, with depth_weight, that the model and the scan cover the same pixels at
-  // the same depth. A model larger than the object, or with parts where the scan saw free
-  // space, then costs what it shows. 0: scan -> model only.
+  // scan points. A model larger than the object, or with parts where the scan saw free space,
+  // then costs what it shows. 0: scan -> model only.
   int visibility_pixels = 16;
-  // The fit: the weighted mean of its terms, each in [0, 1] (a term that cannot be scored, e.g.
-  // no camera sees the model, drops out). forward: the scan -> model robust cost over the cap.
-  // reverse: over the rendered model pixels, the capped distance to the nearest scan point.
-  // depth: the scan's points splatted into the same pixels; per pixel the model's depth
-  // against the scan's depth range there (capped), 1 where only the model (space the camera
-  // saw empty) or only the scan (surface the model lacks) covers it.
+  // The fit: the weighted mean of its terms, each in [0, 1] (the reverse drops out when it
+  // cannot be scored, e.g. no camera sees the model). forward: the scan -> model robust cost
+  // over the cap. reverse: over the rendered model pixels, the capped distance to the nearest
+  // scan point.
   double forward_weight = 1;
   double reverse_weight = 1;
-  double depth_weight = 0;
-  // The reverse distance to the nearest scan point's tangent plane (plus how far beyond the cap
-  // that point lies) rather than to the point: the scan's points are a sampling a few
-  // millimetres apart, and at the true pose of a noise-free view the distance to the nearest
-  // sample alone is a third of the cap.
-  bool reverse_to_plane = false;
+  // Both terms' cap (the inlier radius), as a share of the model's radius.
+  double inlier_radius_fraction = 0.05;
   // Throws Error(kInvalidInput) naming the bad field and value.
   void Validate() const;
 };
@@ -88,10 +80,9 @@ struct FitCheck {
   double fit = 1;  // robust cost over the inlier radius, in [0, 1]: 0 = every point on the surface
   double scale = 1;  // the scan was scaled by this to the model's radius
   Eigen::Isometry3d pose = Eigen::Isometry3d::Identity();  // scaled scan -> model
-  // The fit's terms, each in [0, 1] (NaN: not scored): scan -> model, reverse, depth.
+  // The fit's terms, each in [0, 1] (NaN: not scored): scan -> model, reverse.
   double forward = std::numeric_limits<double>::quiet_NaN();
   double reverse = std::numeric_limits<double>::quiet_NaN();
-  double depth = std::numeric_limits<double>::quiet_NaN();
 };
 
 // The fit of the scan to one model (the steps above).
