@@ -208,6 +208,11 @@ struct HttpServer::Impl {
           serve::ProblemClass::kUnprocessable,
           "hand",
           "'" + request.hand + "': this release's grasps are for '" + release.hand().name() + "'");
+    if (request.options.exclude_model_id && !release.FindModel(*request.options.exclude_model_id))
+      throw serve::RequestError(
+          serve::ProblemClass::kUnprocessable,
+          "exclude_model_id",
+          "model " + std::to_string(*request.options.exclude_model_id) + " is not in the release");
     request.options.deadline =
         t_request_start + std::chrono::duration_cast<Clock::duration>(
                               std::chrono::duration<double>(options.limits.request_timeout_s));

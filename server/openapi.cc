@@ -109,6 +109,12 @@ Json Schemas() {
           {"maximum", 2},
           {"description", "above 1: always"}}},
         {"top_n", {{"type", "integer"}, {"default", 10}, {"minimum", 1}, {"maximum", 1000}}},
+        {"exclude_model_id",
+         {{"type", "integer"},
+          {"minimum", 1},
+          {"description",
+           "a model of the release the search leaves out (a query of one of its own models as "
+           "if it were unseen); 422 when the release has no such model"}}},
         {"hand", str},
         {"verify",
          {{"type", "boolean"},

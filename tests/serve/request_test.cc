@@ -101,6 +101,11 @@ TEST(Request, ValidJsonRequest) {
   EXPECT_DOUBLE_EQ(none.options.scan_grasps_below_inlier, 2.0);
   j.erase("scan_grasps");
   j.erase("scan_grasps_below_inlier");
+  // No model left out unless the request names one.
+  EXPECT_FALSE(r.options.exclude_model_id.has_value());
+  j["exclude_model_id"] = 7;
+  EXPECT_EQ(ParseJsonRequest(j.dump(), {}).options.exclude_model_id, 7);
+  j.erase("exclude_model_id");
   // Geometric verification unless the request turns it off.
   ASSERT_TRUE(r.options.verify.has_value());
   EXPECT_EQ(r.options.verify->top_k, 20);
@@ -263,6 +268,11 @@ TEST(Request, EachKindOfBadInputNamesItsField) {
   j["scan_grasps_below_inlier"] = -0.1;
   expect(j, P::kUnprocessable, "scan_grasps_below_inlier");
   j.erase("scan_grasps_below_inlier");
+  j["exclude_model_id"] = 0;
+  expect(j, P::kUnprocessable, "exclude_model_id");
+  j["exclude_model_id"] = "mug";
+  expect(j, P::kMalformed, "exclude_model_id");
+  j.erase("exclude_model_id");
   j["scan_check"] = "ignore";
   expect(j, P::kUnprocessable, "scan_check");
   j = Valid();

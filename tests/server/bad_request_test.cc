@@ -113,6 +113,9 @@ TEST_F(BadRequests, EachKindGetsItsStatusAndField) {
   j["images"][0]["box"] = {{"x", 0}, {"y", 0}, {"width", 3}, {"height", 3}};
   ExpectProblem(Post(With(j, pngs)), 422, "images", "empty segmentation (box)");
   j = valid;
+  j["exclude_model_id"] = 1 << 30;
+  ExpectProblem(Post(With(j, pngs)), 422, "exclude_model_id", "a model the release lacks");
+  j = valid;
   for (int i = 0; i < 6; ++i) j["images"].push_back(valid["images"][0]);
   for (auto& image : j["images"]) image["part"] = "depth0";
   ExpectProblem(Post(With(j, pngs)), 413, "images", "too many images");

@@ -189,6 +189,25 @@ TEST_F(PlanOptionsTest, ScanGraspsJoinAsOneMoreNeighbourWhenTheModelsFitPoorly) 
   EXPECT_LE(many.scan_grasps, 50);
 }
 
+TEST_F(PlanOptionsTest, AnExcludedModelIsNeverANeighbourAndAnUnknownOneIsRefused) {
+  plan::PlanOptions o;
+  o.scan_grasps = 0;
+  const plan::PlanResult all = Query(o);
+  ASSERT_FALSE(all.neighbours.empty());
+  const std::int64_t first = all.neighbours.front().model_id;
+  o.exclude_model_id = first;
+  const plan::PlanResult without = Query(o);
+  ASSERT_FALSE(without.neighbours.empty());
+  for (const plan::Neighbour& n : without.neighbours) EXPECT_NE(n.model_id, first);
+  o.exclude_model_id = 1 << 30;
+  try {
+    Query(o);
+    FAIL() << "an unknown exclude_model_id was accepted";
+  } catch (const Error& e) {
+    EXPECT_NE(std::string(e.what()).find("exclude_model_id"), std::string::npos) << e.what();
+  }
+}
+
 TEST(PlanOptionsValidate, RejectsBadScanGrasps) {
   plan::PlanOptions o;
   o.scan_grasps = -1;

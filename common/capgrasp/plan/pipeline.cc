@@ -263,9 +263,13 @@ PlanResult QueryGrasps(const GraspRelease& release,
   std::vector<CapMatch> matches;
   if (options.neighbour_ids.empty()) {
     int exclude = -1;
-    if (options.exclude_model_id)
-      if (const ModelInfo* info = release.FindModel(*options.exclude_model_id))
-        exclude = static_cast<int>(info - release.models().data());
+    if (options.exclude_model_id) {
+      const ModelInfo* info = release.FindModel(*options.exclude_model_id);
+      if (!info)
+        ThrowInvalid("plan options: exclude_model_id: model " +
+                     std::to_string(*options.exclude_model_id) + " is not in the release");
+      exclude = static_cast<int>(info - release.models().data());
+    }
     const int most = std::max(options.k, options.extend_k);
     const int wanted = options.verify ? std::max(most, options.verify->top_k) : most;
     matches = release.Index(q.omega).Search(q.cap, wanted, exclude);

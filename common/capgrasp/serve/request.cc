@@ -1,6 +1,7 @@
 #include "capgrasp/serve/request.h"
 
 #include <cmath>
+#include <limits>
 #include <nlohmann/json.hpp>
 #include <opencv2/imgcodecs.hpp>
 #include <opencv2/imgproc.hpp>
@@ -402,6 +403,9 @@ PlanRequest ParseRequestObject(const Json& j, const Bytes& bytes, const Limits& 
       Unprocessable("scan_grasps_below_inlier", "expected a share in [0, 2] (above 1: always)");
   }
   if (const Json* v = Optional(j, "top_n")) r.options.top_n = Integer(*v, "top_n", 1, 1000);
+  if (const Json* v = Optional(j, "exclude_model_id"))
+    r.options.exclude_model_id =
+        Integer(*v, "exclude_model_id", 1, std::numeric_limits<int>::max());
   if (const Json* v = Optional(j, "frame_id")) r.frame_id = String(*v, "frame_id");
   if (const Json* v = Optional(j, "hand")) r.hand = String(*v, "hand");
   if (const Json* v = Optional(j, "include")) {
