@@ -410,20 +410,14 @@ std::vector<std::vector<capgrasp::Bag>> LoadItemBags(const capgrasp::store::Gras
 }
 
 std::vector<capgrasp::CapSet> MakeCapSets(const std::vector<std::vector<capgrasp::Bag>>& bags,
-                                          double omega_sr,
+                                          SolidAngle omega,
                                           int jobs,
                                           int min_views = 1) {
   std::vector<capgrasp::CapSet> sets(bags.size());
   capgrasp::ParallelFor(bags.size(), jobs, [&](std::size_t i) {
-    sets[i] = capgrasp::MakeCapSet(bags[i], omega_sr, min_views);
+    sets[i] = capgrasp::MakeCapSet(bags[i], capgrasp::Steradians(omega), min_views);
   });
   return sets;
-}
-std::vector<capgrasp::CapSet> MakeCapSets(const std::vector<std::vector<capgrasp::Bag>>& bags,
-                                          SolidAngle omega,
-                                          int jobs,
-                                          int min_views = 1) {
-  return MakeCapSets(bags, capgrasp::Steradians(omega), jobs, min_views);
 }
 
 capgrasp::CapIndex MakeIndex(const std::vector<capgrasp::CapSet>& sets) {
