@@ -35,6 +35,7 @@
 
 #include "alignment_eval.h"
 #include "capgrasp/align/aligner.h"
+#include "capgrasp/align/fit_priors.h"
 #include "capgrasp/align/verify.h"
 #include "capgrasp/eval/d2.h"
 #include "capgrasp/eval/plot.h"
@@ -154,8 +155,10 @@ the queries (macro in the JSON too). Classes of 2 or fewer members give no queri
                 (0: scan to model only), vturnsN the principal-frame turns of each start (0,
                 1, 4, 24), vfitN the fit points, vviewsN the rough stage's views, vrefineN
                 the short ICP's iterations, vrevW the reverse fit's weight (default 1), vcapF
-                both terms' cap as a share of the model's radius (default 0.05); the note
-                gives the re-rank's CPU time per query).
+                both terms' cap as a share of the model's radius (default 0.05), vhubL each
+                model's score lowered by L times its mean score over the other models'
+                queries (hub correction; the own model's queries left out); the note gives
+                the re-rank's CPU time per query).
                 Options that lost (docs/results.md, "What we tried") are no longer tokens.
                 Example: idf,minf0.05+idf,verify20,verify40+vvis32
   --framing     scan mode: canonical framing of the release's views, when its parameters do
@@ -273,6 +276,7 @@ struct Variant {
   // vfitN, vviewsN, vrefineN, vvisP, vrevW set its other options.
   capgrasp::align::VerifyOptions verify;
   bool verify_on = false;
+  double hub_weight = 0;  // vhubL (HubCorrect)
   bool PaperDistance() const { return !idf; }
   // For record notes: the distance when it is not the paper's Jaccard.
   std::string DistanceNote() const { return idf ? "; distance: idf-weighted Jaccard" : ""; }
@@ -344,6 +348,11 @@ Variant ParseVariant(const std::string& text) {
     } else if (tok.rfind("vrev", 0) == 0) {
       tuned = true;
       v.verify.reverse_weight = number(tok, 4);
+    } else if (tok.rfind("vhub", 0) == 0) {
+      tuned = true;
+      v.hub_weight = number(tok, 4);
+      if (!(v.hub_weight >= 0 && v.hub_weight <= 10))
+        throw UsageError{"--variants: " + tok + ": L in [0, 10]"};
     } else if (tok.rfind("vrefine", 0) == 0) {
       tuned = true;
       v.verify.refine_iterations = static_cast<int>(number(tok, 7));
@@ -352,7 +361,7 @@ Variant ParseVariant(const std::string& text) {
     } else {
       throw UsageError{"--variants: unknown token '" + tok +
                        "' (paper, minvM, minfF, idf, verifyK, vbagW, vturnsN, vfitN, vviewsN, "
-                       "vrefineN, vvisP, vrevW, vcapF)"};
+                       "vrefineN, vvisP, vrevW, vcapF, vhubL)"};
     }
   }
   if (tuned && !v.verify_on)
@@ -785,10 +794,12 @@ std::vector<double> VerifyRankings(
     const std::vector<capgrasp::align::AlignModel>& models,
     const std::vector<std::optional<capgrasp::align::VerifySource>>& sources,
     const capgrasp::align::VerifyOptions& options,
+    double hub_weight,
     bool leave_own_out,
     int jobs,
     std::vector<capgrasp::eval::QueryRanking>* rankings) {
   std::vector<double> ms(rankings->size(), -1);
+  std::vector<std::vector<capgrasp::align::VerifiedMatch>> verified_all(rankings->size());
   capgrasp::ParallelFor(rankings->size(), jobs, [&](std::size_t q) {
     if (!sources[q]) return;
     capgrasp::eval::QueryRanking& r = (*rankings)[q];
@@ -804,16 +815,29 @@ std::vector<double> VerifyRankings(
     for (const auto& m : order) prepared.push_back(&models[static_cast<std::size_t>(m.model)]);
     timespec t0{}, t1{};
     clock_gettime(CLOCK_THREAD_CPUTIME_ID, &t0);
-    const auto verified = capgrasp::align::Rerank(*sources[q], order, prepared, options);
+    verified_all[q] = capgrasp::align::Rerank(*sources[q], order, prepared, options);
     clock_gettime(CLOCK_THREAD_CPUTIME_ID, &t1);
     ms[q] = (t1.tv_sec - t0.tv_sec) * 1e3 + (t1.tv_nsec - t0.tv_nsec) * 1e-6;
+  });
+  if (hub_weight > 0) {
+    // vhubL: the priors from the other models' queries (align/fit_priors.h); the benchmark's
+    // scans of the release's own models stand in for the scans a build stage would simulate.
+    capgrasp::align::FitPriors priors;
+    for (std::size_t q = 0; q < rankings->size(); ++q)
+      priors.Add((*rankings)[q].query_item, verified_all[q]);
+    for (std::size_t q = 0; q < rankings->size(); ++q)
+      capgrasp::align::HubCorrect(verified_all[q], priors, (*rankings)[q].query_item, hub_weight);
+  }
+  for (std::size_t q = 0; q < rankings->size(); ++q) {
+    if (!sources[q]) continue;
     // The verified K ahead of every other model (distances below the bag's [0, 1]), by score.
     std::map<int, double> placed;
+    const auto& verified = verified_all[q];
     for (std::size_t i = 0; i < verified.size(); ++i)
       placed[verified[i].match.model] = -2.0 + 1e-3 * static_cast<double>(i);
-    for (auto& res : r.results)
+    for (auto& res : (*rankings)[q].results)
       if (auto it = placed.find(res.item); it != placed.end()) res.distance = it->second;
-  });
+  }
   std::vector<double> out;
   for (double t : ms)
     if (t >= 0) out.push_back(t);
@@ -1214,7 +1238,8 @@ int RunRetrieval(const std::vector<std::string>& argv) {
         });
         std::vector<double> verify_ms;
         if (v.verify_on)
-          verify_ms = VerifyRankings(align_models, sources, v.verify, !keep, jobs, &rankings);
+          verify_ms =
+              VerifyRankings(align_models, sources, v.verify, v.hub_weight, !keep, jobs, &rankings);
         double mean_own = 0;
         for (double d : own_distance) mean_own += d / static_cast<double>(own_distance.size());
         std::string rec_note =
@@ -1229,7 +1254,8 @@ int RunRetrieval(const std::vector<std::string>& argv) {
                  ? ""
                  : ", " + std::to_string(same_as_stored.load()) +
                        " equal to the own model's stored cap at the nearest lattice view") +
-            (verify_ms.empty() ? "" : VerifyNote(verify_ms, v.verify));
+            (verify_ms.empty() ? "" : VerifyNote(verify_ms, v.verify)) +
+            (v.hub_weight > 0 ? "; hub correction " + Fixed(v.hub_weight, 2) : "");
         records.push_back({"capset",
                            "scan",
                            name,

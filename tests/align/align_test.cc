@@ -1,9 +1,10 @@
-// Alignment (issue 5): k-d tree and closest points against brute force, the rough stage + ICP
-// recovering a known rigid transform of a real mesh (the YCB mug, else a generated asymmetric
-// mesh), ICP on a partial noisy sensor view, symmetry restarts recovering a half-turned start,
-// repeated start hypotheses dropped, the robust selection cost, the k-d tree's seed grid,
-// trimmed ICP with outliers, ADD-S on known answers, the scan size estimate, ICP from a
-// neighbouring scale's pose, the selection and fine stage from a given start.
+// Alignment (issue 5): k-d tree (nearest, nearest facing) and closest points against brute
+// force, the rough stage + ICP recovering a known rigid transform of a real mesh (the YCB mug,
+// else a generated asymmetric mesh), ICP on a partial noisy sensor view, symmetry restarts
+// recovering a half-turned start, repeated start hypotheses dropped, the robust selection cost,
+// the k-d tree's seed grid, trimmed ICP with outliers, a thin closed wall paired with its near
+// face, ADD-S on known answers, the scan size estimate, ICP from a neighbouring scale's pose,
+// the selection and fine stage from a given start.
 #include <gtest/gtest.h>
 
 #include <algorithm>
@@ -134,6 +135,44 @@ TEST(PointIndex, SeedGridKeepsNearestExactAndSeedsNearTheCell) {
   EXPECT_EQ(far_off, 0);
   EXPECT_EQ(index.Nearest({5, 5, 5}, nullptr, 0.01), -1);  // the radius still holds with a grid
   EXPECT_THROW(PointIndex(pts, 0, 0.1), Error);
+}
+
+TEST(PointIndex, NearestFacingMatchesBruteForce) {
+  std::mt19937_64 rng(5);
+  std::uniform_real_distribution<double> u(-1, 1);
+  std::normal_distribution<double> g;
+  std::vector<Eigen::Vector3d> pts(3000), normals(3000);
+  for (std::size_t i = 0; i < pts.size(); ++i) {
+    pts[i] = {u(rng), u(rng), u(rng)};
+    normals[i] = Eigen::Vector3d(g(rng), g(rng), g(rng)).normalized();
+  }
+  for (const int cells : {0, 16}) {
+    const PointIndex index(pts, normals, cells, 0.2);
+    ASSERT_TRUE(index.has_normals());
+    const double min_dot = std::cos(60 * kDeg), max_d2 = 0.3 * 0.3;
+    int found = 0;
+    for (int q = 0; q < 300; ++q) {
+      const Eigen::Vector3d x(u(rng), u(rng), u(rng));
+      const Eigen::Vector3d n = Eigen::Vector3d(g(rng), g(rng), g(rng)).normalized();
+      double best = max_d2;
+      int truth = -1;
+      for (std::size_t j = 0; j < pts.size(); ++j) {
+        if (normals[j].dot(n) < min_dot) continue;
+        if (const double d = (pts[j] - x).squaredNorm(); d < best)
+          best = d, truth = static_cast<int>(j);
+      }
+      double d2 = -1;
+      const int i = index.NearestFacing(x, n, min_dot, max_d2, &d2);
+      ASSERT_EQ(i < 0, truth < 0) << "query " << q;
+      if (truth < 0) continue;
+      ++found;
+      EXPECT_NEAR(d2, best, 1e-6);
+      EXPECT_GE(normals[i].dot(n), min_dot - 1e-6);
+    }
+    EXPECT_GT(found, 250);  // the radius bounds some queries, not most
+  }
+  EXPECT_THROW(PointIndex(pts).NearestFacing(pts[0], normals[0], 0.5, 1.0), Error);
+  EXPECT_THROW(PointIndex(pts, std::span(normals).first(10), 0, 0.1), Error);
 }
 
 TEST(MeshSurface, ClosestPointMatchesBruteForce) {
@@ -441,6 +480,41 @@ TEST(Align, RobustCostCountsPointsWithoutAFit) {
   EXPECT_LT(half.trimmed_mean_m, 1e-6);
 }
 
+TEST(Align, AThinClosedWallPairsWithItsNearFace) {
+  // A closed plate 1 mm thick, 20 cm across: signed normals, and its samples (about 2 mm
+  // apart) put the far face's samples nearer than the near face's for many points on a face.
+  const Mesh mesh = MakeBox({0.2, 0.2, 0.001});
+  EmbreeDevice device;
+  const AlignModel m = PrepareModel(device, mesh, ComputeMeshStats(mesh), {}, {});
+  ASSERT_TRUE(m.signed_normals);
+  // Points seen on the top face, as a camera above would see it (normals up), at the true pose.
+  std::mt19937_64 rng(11);
+  std::uniform_real_distribution<double> u(-0.095, 0.095);
+  OrientedPoints top;
+  for (int i = 0; i < 500; ++i) {
+    top.points.push_back({u(rng), u(rng), 0.0005});
+    top.normals.push_back({0, 0, 1});
+  }
+  IcpOptions facing;
+  facing.max_iterations = 0;  // the figures at the true pose
+  facing.facing_search_fraction = 0.05;
+  IcpOptions nearest_only = facing;
+  nearest_only.facing_search_fraction = 0;
+  const IcpResult with = Icp(top, m, Eigen::Isometry3d::Identity(), facing);
+  const IcpResult without = Icp(top, m, Eigen::Isometry3d::Identity(), nearest_only);
+  const double tau = facing.inlier_radius_fraction * m.radius_m;
+  // Every point pairs with the near face: the inlier share at the trim's ceiling, the cost of
+  // the sample spacing alone. Without the search, the points whose nearest sample is
+  // underneath count as misses (the cap each).
+  EXPECT_GT(with.inlier_fraction, facing.trim - 0.01);
+  EXPECT_LT(with.robust_cost_m, 0.2 * tau);
+  EXPECT_LT(without.inlier_fraction, with.inlier_fraction - 0.1);
+  EXPECT_GT(without.robust_cost_m, with.robust_cost_m + 0.1 * tau);
+  std::cout << "thin plate: inlier share " << with.inlier_fraction << " against "
+            << without.inlier_fraction << " nearest only, cost " << with.robust_cost_m / tau
+            << " against " << without.robust_cost_m / tau << " of the cap\n";
+}
+
 TEST(Align, StartHypothesesDropRepeatedTurns) {
   EmbreeDevice device;
   const PartialView v = MakePartialView(device);
@@ -551,6 +625,9 @@ TEST(Align, OptionsValidateNamesTheFieldAndTheEntryPointsRefuseFirst) {
   icp.trim = 1.5;
   refused([&] { icp.Validate(); }, "IcpOptions.trim", "1.5");
   refused([&] { AlignCentroid(AlignSource{}, AlignModel{}, icp); }, "IcpOptions.trim", "1.5");
+  icp = {};
+  icp.facing_search_fraction = -0.1;
+  refused([&] { icp.Validate(); }, "IcpOptions.facing_search_fraction", "-0.1");
 
   AlignOptions align;
   align.select_points = 0;

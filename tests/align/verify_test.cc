@@ -2,7 +2,8 @@
 // at another size, above a wrong model the bag search put first; the models beyond the top K
 // keep the bag's order; the fit of the right model is near 0 and of the wrong one far from it;
 // the checks on a pool give the same, and the check's pose starts an alignment; bad options
-// and inputs are refused naming the field.
+// and inputs are refused naming the field; the hub correction (align/fit_priors.h) on known
+// scores: a model that fits every scan loses its first place, its own scans left out.
 #include "capgrasp/align/verify.h"
 
 #include <gtest/gtest.h>
@@ -11,6 +12,7 @@
 #include <string>
 
 #include "capgrasp/align/aligner.h"
+#include "capgrasp/align/fit_priors.h"
 #include "capgrasp/geometry/stats.h"
 #include "capgrasp/util/error.h"
 #include "capgrasp/util/thread_pool.h"
@@ -280,6 +282,46 @@ TEST(Verify, BadOptionsAndInputsAreRefusedNamingTheField) {
   const std::vector<const AlignModel*> too_few = {&f.wrong};
   EXPECT_NE(message([&] { Rerank(f.scan, matches, too_few, {}); }).find("1 models for the top 2"),
             std::string::npos);
+}
+
+// A verified entry of a ranking (finite fit) or one beyond the top K (NaN fit).
+VerifiedMatch Entry(int model, double score, bool verified = true) {
+  VerifiedMatch v;
+  v.match = {.model = model, .distance = 0.5};
+  v.score = score;
+  if (verified) v.fit = score - 0.5;
+  return v;
+}
+
+TEST(FitPriors, AHubLosesItsFirstPlaceAndOwnScansAreLeftOut) {
+  // Model 5 fits every scan fairly well (0.30); model 6 fits only its own kind (0.70 on the
+  // others). Scans of models 0, 1 and 2 give the priors; model 6's own scan (0.20 on it) too.
+  FitPriors priors;
+  for (int scan = 0; scan < 3; ++scan)
+    priors.Add(scan,
+               std::vector<VerifiedMatch>{Entry(5, 0.30), Entry(6, 0.70), Entry(9, 0.9, false)});
+  priors.Add(6, std::vector<VerifiedMatch>{Entry(5, 0.30)});
+  priors.Add(7, std::vector<VerifiedMatch>{Entry(6, 0.20), Entry(5, 0.30)});
+  EXPECT_NEAR(priors.Mean(5), 0.30, 1e-12);
+  EXPECT_NEAR(priors.Mean(6), (3 * 0.70 + 0.20) / 4, 1e-12);
+  EXPECT_NEAR(priors.Mean(6, 7), 0.70, 1e-12);     // model 7's scan left out
+  EXPECT_TRUE(std::isnan(priors.Mean(9)));         // never verified: no prior
+  EXPECT_TRUE(std::isnan(priors.Mean(6, -1, 5)));  // 4 scores, 5 asked
+  // A scan of model 7: the hub first by 0.05; corrected by the priors without model 7's own
+  // scan, model 6 wins (0.40 - 0.70 against 0.35 - 0.30); the unverified entry stays last.
+  std::vector<VerifiedMatch> ranking = {Entry(5, 0.35), Entry(6, 0.40), Entry(8, 0.6, false)};
+  std::vector<VerifiedMatch> unchanged = ranking;
+  HubCorrect(unchanged, priors, 7, 0.0);
+  EXPECT_EQ(unchanged[0].match.model, 5);
+  HubCorrect(ranking, priors, 7, 1.0);
+  EXPECT_EQ(ranking[0].match.model, 6);
+  EXPECT_NEAR(ranking[0].score, 0.40 - 0.70, 1e-12);
+  EXPECT_EQ(ranking[1].match.model, 5);
+  EXPECT_EQ(ranking[2].match.model, 8);
+  EXPECT_NEAR(ranking[2].score, 0.6, 1e-12);
+  std::vector<VerifiedMatch> one = {Entry(5, 0.35)};
+  EXPECT_THROW(HubCorrect(one, priors, -1, -1.0), Error);
+  EXPECT_THROW(HubCorrect(one, priors, -1, std::nan("")), Error);
 }
 
 }  // namespace

@@ -141,6 +141,10 @@ TEST_F(EvalTool, HelpAndArgumentErrors) {
   EXPECT_EQ(RunTool(base + " --mode capset --variants minf2", dir, &err), 2);
   EXPECT_EQ(RunTool(base + " --mode scan --variants vbag1", dir, &err), 2);
   EXPECT_NE(err.find("need verifyK"), std::string::npos) << err;
+  EXPECT_EQ(RunTool(base + " --mode scan --variants vhub1", dir, &err), 2);
+  EXPECT_NE(err.find("need verifyK"), std::string::npos) << err;
+  EXPECT_EQ(RunTool(base + " --mode scan --variants verify20+vhub-1", dir, &err), 2);
+  EXPECT_NE(err.find("vhub-1: L in [0, 10]"), std::string::npos) << err;
   EXPECT_EQ(RunTool(base + " --mode scan --variants verify0", dir, &err), 2);
   EXPECT_EQ(RunTool(base + " --mode scan --scan-pose tilted", dir, &err), 2);
   EXPECT_NE(err.find("--scan-pose"), std::string::npos) << err;
@@ -299,16 +303,22 @@ TEST_F(EvalTool, VerificationRanksByTheScansFitAndMatricesAreWritten) {
   const std::string cmd = "retrieval --db " + (dir / "r.db").string() + " --classes " +
                           (dir / "c.cla").string() +
                           " --mode scan --omega pi --scan-centres 1 --scan-pose random"
-                          " --baselines none --quiet --variants verify8+vbag0 --jobs 2"
+                          " --baselines none --quiet --variants verify8+vbag0,verify8+vbag0+vhub1"
+                          " --jobs 2"
                           " --distances " +
                           (dir / "d").string() + " --json " + (dir / "o.json").string() +
                           " --plot " + (dir / "o.png").string();
   ASSERT_EQ(RunTool(cmd, dir, &err, &out), 0) << err;
   std::ifstream f(dir / "o.json");
   const nlohmann::json j = nlohmann::json::parse(f);
-  ASSERT_EQ(j["records"].size(), 2u);
+  ASSERT_EQ(j["records"].size(), 3u);
   const auto& paper = j["records"][0];
   const auto& verified = j["records"][1];
+  // The hub correction runs and says so (its effect on known scores: FitPriors.* tests).
+  EXPECT_EQ(j["records"][2]["variant"], "verify8+vbag0+vhub1");
+  EXPECT_NE(j["records"][2]["note"].get<std::string>().find("hub correction 1.00"),
+            std::string::npos)
+      << j["records"][2]["note"];
   EXPECT_EQ(verified["variant"], "verify8+vbag0");
   EXPECT_NE(verified["query"].get<std::string>().find("random pose"), std::string::npos);
   EXPECT_NE(verified["note"].get<std::string>().find("verified 9 queries: top 8"),

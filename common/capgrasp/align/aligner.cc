@@ -71,6 +71,11 @@ void IcpOptions::Validate() const {
           "normal_max_deg",
           normal_max_deg,
           "in (0, 180]");
+  Require(facing_search_fraction >= 0 && facing_search_fraction <= 1,
+          "IcpOptions",
+          "facing_search_fraction",
+          facing_search_fraction,
+          "in [0, 1]");
   Require(converge_rotation_rad >= 0,
           "IcpOptions",
           "converge_rotation_rad",
@@ -251,9 +256,8 @@ AlignModel PrepareModel(const EmbreeDevice& device,
   m.samples = SampleSurface(mesh, options.samples, options.seed);
   if (sign < 0)
     for (auto& n : m.samples.normals) n = -n;
-  m.index = options.seed_grid_cells > 0
-                ? PointIndex(m.samples.points, options.seed_grid_cells, 0.25 * m.radius_m)
-                : PointIndex(m.samples.points);
+  m.index =
+      PointIndex(m.samples.points, m.samples.normals, options.seed_grid_cells, 0.25 * m.radius_m);
   m.principal_axes = PrincipalAxes(m.samples.points);
   m.surface = std::make_shared<MeshSurface>(device, mesh, sign < 0 ? -1.0 : 1.0);
   return m;
@@ -454,6 +458,12 @@ IcpResult Icp(const OrientedPoints& source,
   if (n == 0) return res;
   const double cos_max = std::cos(o.normal_max_deg * std::numbers::pi / 180);
   const double r = model.radius_m;
+  // Only signed normals put a wall's far face out of reach; on an open mesh both faces pass, and
+  // a point pulled past a perpendicular edge to a farther sample fits worse (the YCB mug's
+  // ADD-S: 2.0 mm, over the 1% of its diameter the alignment tests allow).
+  const double facing2 = o.correspondence == Correspondence::kSeedGrid || !model.signed_normals
+                             ? 0.0
+                             : std::pow(o.facing_search_fraction * r, 2);
   struct Pair {
     Eigen::Vector3d p, q, nq;
     double d2;
@@ -492,9 +502,16 @@ IcpResult Icp(const OrientedPoints& source,
         const SurfacePoint sp = model.surface->Closest(p);
         q = sp.point, nq = sp.normal, d2 = sp.distance * sp.distance;
       }
-      double dot = nq.dot(rot * source.normals[i]);
+      const Eigen::Vector3d np = rot * source.normals[i];
+      double dot = nq.dot(np);
       if (!model.signed_normals && dot < 0) dot = -dot, nq = -nq;
-      if (dot < cos_max) continue;
+      if (dot < cos_max) {
+        if (!(facing2 > 0) || !model.index.has_normals()) continue;
+        const int j = model.index.NearestFacing(p, np, cos_max, facing2, &d2);
+        if (j < 0) continue;
+        q = model.samples.points[j];
+        nq = model.samples.normals[j];
+      }
       pairs.push_back({p, q, nq, d2});
     }
     if (trim) trim_pairs();

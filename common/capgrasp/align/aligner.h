@@ -27,8 +27,10 @@
 // for a point with no normal-compatible surface near it) wins.
 // Fine stage (Icp): point-to-plane ICP on the voxel-thinned source points, correspondences by
 // the nearest surface sample (k-d tree) or the exact closest surface point (Embree), pairs
-// whose normals differ by more than 60 deg (signed for closed models) dropped, the `trim` share
-// of the nearest pairs kept (trimmed ICP: robust to partial overlap and to differing shapes).
+// whose normals differ by more than 60 deg (signed for closed models) dropped (or, as an
+// option, paired with a compatible sample nearby: a thin closed wall's near face), the
+// `trim` share of the nearest pairs kept (trimmed ICP: robust to partial overlap and to
+// differing shapes).
 // Thread-safe: everything is per call; models and sources are only read.
 #pragma once
 
@@ -148,6 +150,13 @@ struct IcpOptions {
   double trim = 0.8;  // share of the normal-compatible pairs kept (the nearest)
   double normal_max_deg = 60;
   Correspondence correspondence = Correspondence::kSamples;
+  // > 0: on a closed model (signed normals), a point whose nearest sample faces away pairs with
+  // the nearest compatible sample within this share of the model radius instead of being
+  // dropped: on a wall thinner than the sample spacing the nearest sample is often on the far
+  // face. Not with kSeedGrid (approximate by design; the search would cost it its O(1)). Off by
+  // default: at 0.05 it lifted the YCB plate's inlier share at its true pose but moved neither
+  // experiment (docs/results.md, "What we tried").
+  double facing_search_fraction = 0;
   double converge_rotation_rad = 2e-4;
   double converge_translation_fraction = 2e-4;  // of the model radius
   double converge_rms_fraction = 0.002;         // or when the RMS falls by less than this share

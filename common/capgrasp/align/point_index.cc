@@ -69,6 +69,27 @@ PointIndex::PointIndex(std::span<const Eigen::Vector3d> points, int grid_cells, 
   BuildSeeds(grid_cells, margin);
 }
 
+PointIndex::PointIndex(std::span<const Eigen::Vector3d> points,
+                       std::span<const Eigen::Vector3d> normals,
+                       int grid_cells,
+                       double margin)
+    : PointIndex(points) {
+  if (grid_cells < 0)
+    ThrowInvalid("point index: grid_cells " + std::to_string(grid_cells) + " < 0");
+  if (!(margin >= 0)) ThrowInvalid("point index: negative seed-grid margin");
+  if (grid_cells > 0) BuildSeeds(grid_cells, margin);
+  if (normals.size() != points.size())
+    ThrowInvalid("point index: " + std::to_string(normals.size()) + " normals for " +
+                 std::to_string(points.size()) + " points");
+  normals_.resize(points.size());
+  for (std::size_t t = 0; t < ids_.size(); ++t) {
+    const Eigen::Vector3d& n = normals[ids_[t]];
+    if (!n.allFinite())
+      ThrowInvalid("point index: normal " + std::to_string(ids_[t]) + " is not finite");
+    normals_[t] = n.cast<float>();
+  }
+}
+
 void PointIndex::BuildSeeds(int grid_cells, double margin) {
   Eigen::Vector3f lo = points_[0], hi = points_[0];
   for (const auto& p : points_) lo = lo.cwiseMin(p), hi = hi.cwiseMax(p);
@@ -143,7 +164,8 @@ int PointIndex::Seed(const Eigen::Vector3d& query, double* distance2) const {
   return ids_[i];
 }
 
-int PointIndex::NearestFrom(const Eigen::Vector3f& q, int best_i, float best) const {
+template <typename Accept>
+int PointIndex::Search(const Eigen::Vector3f& q, int best_i, float best, Accept accept) const {
   // Explicit stack of (node, lower bound on the squared distance to its region along one axis).
   struct Item {
     int node;
@@ -159,7 +181,7 @@ int PointIndex::NearestFrom(const Eigen::Vector3f& q, int best_i, float best) co
     if (n.axis < 0) {
       for (int i = n.left; i < n.right; ++i) {
         const float d = (points_[i] - q).squaredNorm();
-        if (d < best) best = d, best_i = i;
+        if (d < best && accept(i)) best = d, best_i = i;
       }
       continue;
     }
@@ -170,6 +192,27 @@ int PointIndex::NearestFrom(const Eigen::Vector3f& q, int best_i, float best) co
     stack[top++] = {near, 0.f};
   }
   return best_i;
+}
+
+int PointIndex::NearestFrom(const Eigen::Vector3f& q, int best_i, float best) const {
+  return Search(q, best_i, best, [](int) { return true; });
+}
+
+int PointIndex::NearestFacing(const Eigen::Vector3d& query,
+                              const Eigen::Vector3d& normal,
+                              double min_dot,
+                              double max_distance2,
+                              double* distance2) const {
+  if (normals_.empty()) ThrowInvalid("point index: NearestFacing on an index without normals");
+  const Eigen::Vector3f nq = normal.cast<float>();
+  const float lo = static_cast<float>(min_dot);
+  const int best_i = Search(
+      query.cast<float>(), -1, static_cast<float>(std::min(max_distance2, 3.0e38)), [&](int i) {
+        return normals_[i].dot(nq) >= lo;
+      });
+  if (best_i < 0) return -1;
+  if (distance2) *distance2 = (points_[best_i].cast<double>() - query).squaredNorm();
+  return ids_[best_i];
 }
 
 int PointIndex::Nearest(const Eigen::Vector3d& query,

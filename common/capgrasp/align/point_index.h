@@ -26,6 +26,12 @@ class PointIndex {
   // With a seed grid of at most `grid_cells` cells along the longest side of the box, grown by
   // `margin` (metres) on every side. Throws as above, or for grid_cells < 1 or margin < 0.
   PointIndex(std::span<const Eigen::Vector3d> points, int grid_cells, double margin);
+  // With each point's unit normal as well (same order), for NearestFacing; grid_cells 0: no
+  // seed grid. Throws as above, or when the counts differ or a normal is not finite.
+  PointIndex(std::span<const Eigen::Vector3d> points,
+             std::span<const Eigen::Vector3d> normals,
+             int grid_cells,
+             double margin);
 
   // Index (into the constructor's points) of the point nearest `query`, and its squared
   // distance; -1 when no point lies within sqrt(max_distance2). `hint` (a constructor index, or
@@ -35,6 +41,17 @@ class PointIndex {
               double* distance2 = nullptr,
               double max_distance2 = std::numeric_limits<double>::infinity(),
               int hint = -1) const;
+
+  // The nearest point whose normal n satisfies n . normal >= min_dot, within
+  // sqrt(max_distance2); -1 when none. Exact; it visits more of the tree the farther the
+  // nearest such point lies, so callers bound max_distance2. Throws Error(kInvalidInput) when
+  // the index holds no normals.
+  int NearestFacing(const Eigen::Vector3d& query,
+                    const Eigen::Vector3d& normal,
+                    double min_dot,
+                    double max_distance2,
+                    double* distance2 = nullptr) const;
+  bool has_normals() const { return !normals_.empty(); }
 
   // Approximate and O(1): the seed of the query's cell (the point nearest the cell centre; the
   // query is clamped into the grid), its squared distance to `query`; Nearest without a grid.
@@ -53,10 +70,14 @@ class PointIndex {
   void BuildSeeds(int grid_cells, double margin);
   int SeedOf(const Eigen::Vector3f& q) const;                               // tree order
   int NearestFrom(const Eigen::Vector3f& q, int best_i, float best) const;  // tree order in and out
+  // The nearest point (tree order) closer than sqrt(best) that `accept(tree index)` takes.
+  template <typename Accept>
+  int Search(const Eigen::Vector3f& q, int best_i, float best, Accept accept) const;
 
-  std::vector<Eigen::Vector3f> points_;  // in tree order
-  std::vector<int> ids_;                 // tree order -> constructor index
-  std::vector<int> tree_of_;             // constructor index -> tree order
+  std::vector<Eigen::Vector3f> points_;   // in tree order
+  std::vector<Eigen::Vector3f> normals_;  // in tree order; empty without normals
+  std::vector<int> ids_;                  // tree order -> constructor index
+  std::vector<int> tree_of_;              // constructor index -> tree order
   std::vector<Node> nodes_;
   // Seed grid (empty without one): tree-order index of the point nearest each cell centre.
   std::vector<int> seeds_;
