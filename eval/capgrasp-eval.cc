@@ -157,8 +157,9 @@ the queries (macro in the JSON too). Classes of 2 or fewer members give no queri
                 the short ICP's iterations, vrevW the reverse fit's weight (default 1), vcapF
                 both terms' cap as a share of the model's radius (default 0.05), vhubL each
                 model's score lowered by L times its mean score over the other models'
-                queries (hub correction; the own model's queries left out); the note gives
-                the re-rank's CPU time per query).
+                queries (hub correction; the own model's queries left out), vhubzL its
+                score raised by L times its z-score among those; the note gives the
+                re-rank's CPU time per query).
                 Options that lost (docs/results.md, "What we tried") are no longer tokens.
                 Example: idf,minf0.05+idf,verify20,verify40+vvis32
   --framing     scan mode: canonical framing of the release's views, when its parameters do
@@ -276,7 +277,8 @@ struct Variant {
   // vfitN, vviewsN, vrefineN, vvisP, vrevW set its other options.
   capgrasp::align::VerifyOptions verify;
   bool verify_on = false;
-  double hub_weight = 0;  // vhubL (HubCorrect)
+  double hub_weight = 0;  // vhubL, vhubzL (HubCorrect)
+  capgrasp::align::HubForm hub_form = capgrasp::align::HubForm::kMean;
   bool PaperDistance() const { return !idf; }
   // For record notes: the distance when it is not the paper's Jaccard.
   std::string DistanceNote() const { return idf ? "; distance: idf-weighted Jaccard" : ""; }
@@ -348,6 +350,12 @@ Variant ParseVariant(const std::string& text) {
     } else if (tok.rfind("vrev", 0) == 0) {
       tuned = true;
       v.verify.reverse_weight = number(tok, 4);
+    } else if (tok.rfind("vhubz", 0) == 0) {
+      tuned = true;
+      v.hub_weight = number(tok, 5);
+      v.hub_form = capgrasp::align::HubForm::kZScore;
+      if (!(v.hub_weight >= 0 && v.hub_weight <= 10))
+        throw UsageError{"--variants: " + tok + ": L in [0, 10]"};
     } else if (tok.rfind("vhub", 0) == 0) {
       tuned = true;
       v.hub_weight = number(tok, 4);
@@ -361,7 +369,7 @@ Variant ParseVariant(const std::string& text) {
     } else {
       throw UsageError{"--variants: unknown token '" + tok +
                        "' (paper, minvM, minfF, idf, verifyK, vbagW, vturnsN, vfitN, vviewsN, "
-                       "vrefineN, vvisP, vrevW, vcapF, vhubL)"};
+                       "vrefineN, vvisP, vrevW, vcapF, vhubL, vhubzL)"};
     }
   }
   if (tuned && !v.verify_on)
@@ -795,6 +803,7 @@ std::vector<double> VerifyRankings(
     const std::vector<std::optional<capgrasp::align::VerifySource>>& sources,
     const capgrasp::align::VerifyOptions& options,
     double hub_weight,
+    capgrasp::align::HubForm hub_form,
     bool leave_own_out,
     int jobs,
     std::vector<capgrasp::eval::QueryRanking>* rankings) {
@@ -826,7 +835,8 @@ std::vector<double> VerifyRankings(
     for (std::size_t q = 0; q < rankings->size(); ++q)
       priors.Add((*rankings)[q].query_item, verified_all[q]);
     for (std::size_t q = 0; q < rankings->size(); ++q)
-      capgrasp::align::HubCorrect(verified_all[q], priors, (*rankings)[q].query_item, hub_weight);
+      capgrasp::align::HubCorrect(
+          verified_all[q], priors, (*rankings)[q].query_item, hub_weight, hub_form);
   }
   for (std::size_t q = 0; q < rankings->size(); ++q) {
     if (!sources[q]) continue;
@@ -1238,8 +1248,8 @@ int RunRetrieval(const std::vector<std::string>& argv) {
         });
         std::vector<double> verify_ms;
         if (v.verify_on)
-          verify_ms =
-              VerifyRankings(align_models, sources, v.verify, v.hub_weight, !keep, jobs, &rankings);
+          verify_ms = VerifyRankings(
+              align_models, sources, v.verify, v.hub_weight, v.hub_form, !keep, jobs, &rankings);
         double mean_own = 0;
         for (double d : own_distance) mean_own += d / static_cast<double>(own_distance.size());
         std::string rec_note =
@@ -1255,7 +1265,11 @@ int RunRetrieval(const std::vector<std::string>& argv) {
                  : ", " + std::to_string(same_as_stored.load()) +
                        " equal to the own model's stored cap at the nearest lattice view") +
             (verify_ms.empty() ? "" : VerifyNote(verify_ms, v.verify)) +
-            (v.hub_weight > 0 ? "; hub correction " + Fixed(v.hub_weight, 2) : "");
+            (v.hub_weight > 0
+                 ? "; hub correction " +
+                       std::string(v.hub_form == capgrasp::align::HubForm::kZScore ? "z " : "") +
+                       Fixed(v.hub_weight, 2)
+                 : "");
         records.push_back({"capset",
                            "scan",
                            name,

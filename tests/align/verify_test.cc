@@ -3,7 +3,8 @@
 // keep the bag's order; the fit of the right model is near 0 and of the wrong one far from it;
 // the checks on a pool give the same, and the check's pose starts an alignment; bad options
 // and inputs are refused naming the field; the hub correction (align/fit_priors.h) on known
-// scores: a model that fits every scan loses its first place, its own scans left out.
+// scores: a model that fits every scan loses its first place, its own scans left out; the
+// z-scored form.
 #include "capgrasp/align/verify.h"
 
 #include <gtest/gtest.h>
@@ -319,6 +320,25 @@ TEST(FitPriors, AHubLosesItsFirstPlaceAndOwnScansAreLeftOut) {
   EXPECT_EQ(ranking[1].match.model, 5);
   EXPECT_EQ(ranking[2].match.model, 8);
   EXPECT_NEAR(ranking[2].score, 0.6, 1e-12);
+  // The z-scored form: model 1 fits other scans at 0.2 / 0.3 / 0.4, model 2 at 0.5 / 0.6 / 0.7;
+  // a scan that model 1 fits worse than usual (0.45) and model 2 better (0.50) goes to model 2.
+  FitPriors spread;
+  for (int scan = 0; scan < 3; ++scan)
+    spread.Add(scan,
+               std::vector<VerifiedMatch>{Entry(1, 0.2 + 0.1 * scan), Entry(2, 0.5 + 0.1 * scan)});
+  const double sd = std::sqrt(2.0 / 3) * 0.1;
+  EXPECT_NEAR(spread.StdDev(1), sd, 1e-12);
+  EXPECT_NEAR(spread.StdDev(1, 2, 2), 0.05, 1e-12);  // 0.2 and 0.3 remain
+  EXPECT_TRUE(std::isnan(spread.StdDev(1, 2)));      // 2 scores, 3 asked
+  std::vector<VerifiedMatch> z = {Entry(1, 0.45), Entry(2, 0.50)};
+  HubCorrect(z, spread, -1, 0.1, HubForm::kZScore);
+  EXPECT_EQ(z[0].match.model, 2);
+  EXPECT_NEAR(z[0].score, 0.50 + 0.1 * (0.50 - 0.6) / sd, 1e-12);
+  EXPECT_NEAR(z[1].score, 0.45 + 0.1 * (0.45 - 0.3) / sd, 1e-12);
+  // No spread (model 5 fit every scan at 0.30): the z-score is undefined, the score kept.
+  std::vector<VerifiedMatch> flat = {Entry(5, 0.35)};
+  HubCorrect(flat, priors, -1, 0.1, HubForm::kZScore);
+  EXPECT_NEAR(flat[0].score, 0.35, 1e-12);
   std::vector<VerifiedMatch> one = {Entry(5, 0.35)};
   EXPECT_THROW(HubCorrect(one, priors, -1, -1.0), Error);
   EXPECT_THROW(HubCorrect(one, priors, -1, std::nan("")), Error);

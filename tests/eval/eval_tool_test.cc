@@ -145,6 +145,8 @@ TEST_F(EvalTool, HelpAndArgumentErrors) {
   EXPECT_NE(err.find("need verifyK"), std::string::npos) << err;
   EXPECT_EQ(RunTool(base + " --mode scan --variants verify20+vhub-1", dir, &err), 2);
   EXPECT_NE(err.find("vhub-1: L in [0, 10]"), std::string::npos) << err;
+  EXPECT_EQ(RunTool(base + " --mode scan --variants verify20+vhubz11", dir, &err), 2);
+  EXPECT_NE(err.find("vhubz11: L in [0, 10]"), std::string::npos) << err;
   EXPECT_EQ(RunTool(base + " --mode scan --variants verify0", dir, &err), 2);
   EXPECT_EQ(RunTool(base + " --mode scan --scan-pose tilted", dir, &err), 2);
   EXPECT_NE(err.find("--scan-pose"), std::string::npos) << err;

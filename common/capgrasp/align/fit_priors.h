@@ -28,19 +28,33 @@ class FitPriors {
   // The mean score of `model` over the scans added, those of `leave_out` left out (-1: none);
   // NaN when fewer than `min_count` scores remain.
   double Mean(int model, int leave_out = -1, int min_count = 3) const;
+  // Their standard deviation (population), NaN as Mean.
+  double StdDev(int model, int leave_out = -1, int min_count = 3) const;
 
  private:
-  std::map<int, std::pair<double, int>> all_;                  // model -> sum, count
-  std::map<std::pair<int, int>, std::pair<double, int>> own_;  // (scan model, model) -> ...
+  struct Sums {
+    double sum = 0, sum2 = 0;
+    int count = 0;
+  };
+  // The sums of `model` with leave_out's taken away; count 0 when it has none.
+  Sums Remaining(int model, int leave_out) const;
+  std::map<int, Sums> all_;                  // model -> its scores' sums
+  std::map<std::pair<int, int>, Sums> own_;  // (scan model, model) -> ...
 };
 
-// Lowers each verified entry's score (finite fit) by weight x its prior (leave_out as in Mean;
-// entries without a prior keep theirs) and re-sorts the verified entries (stable: ties keep
-// their order); the rest stay behind them in bag order. Throws Error(kInvalidInput) for a
-// negative or non-finite weight.
+// kMean: score - weight x the prior. kZScore: score + weight x (score - prior) / the scores'
+// standard deviation (how unusual this fit is for that model; a model that fits every scan
+// alike gains nothing from fitting this one).
+enum class HubForm { kMean, kZScore };
+
+// Corrects each verified entry's score (finite fit) by its prior (leave_out as in Mean; entries
+// without one keep theirs) and re-sorts the verified entries (stable: ties keep their order);
+// the rest stay behind them in bag order. Throws Error(kInvalidInput) for a negative or
+// non-finite weight.
 void HubCorrect(std::span<VerifiedMatch> ranking,
                 const FitPriors& priors,
                 int leave_out,
-                double weight);
+                double weight,
+                HubForm form = HubForm::kMean);
 
 }  // namespace capgrasp::align
