@@ -350,15 +350,11 @@ Variant ParseVariant(const std::string& text) {
     } else if (tok.rfind("vrev", 0) == 0) {
       tuned = true;
       v.verify.reverse_weight = number(tok, 4);
-    } else if (tok.rfind("vhubz", 0) == 0) {
-      tuned = true;
-      v.hub_weight = number(tok, 5);
-      v.hub_form = capgrasp::align::HubForm::kZScore;
-      if (!(v.hub_weight >= 0 && v.hub_weight <= 10))
-        throw UsageError{"--variants: " + tok + ": L in [0, 10]"};
     } else if (tok.rfind("vhub", 0) == 0) {
       tuned = true;
-      v.hub_weight = number(tok, 4);
+      const bool z = tok.rfind("vhubz", 0) == 0;
+      v.hub_form = z ? capgrasp::align::HubForm::kZScore : capgrasp::align::HubForm::kMean;
+      v.hub_weight = number(tok, z ? 5 : 4);
       if (!(v.hub_weight >= 0 && v.hub_weight <= 10))
         throw UsageError{"--variants: " + tok + ": L in [0, 10]"};
     } else if (tok.rfind("vrefine", 0) == 0) {
