@@ -5,6 +5,7 @@
 #include "capgrasp/geometry/scales.h"
 #include "capgrasp/util/error.h"
 #include "capgrasp/util/strings.h"
+#include "capgrasp/views/viewpoints.h"
 
 namespace capgrasp::build_cli {
 namespace {
@@ -46,6 +47,8 @@ constexpr std::pair<const char*, const char*> kFlagOfField[] = {
     {"CodebookOptions.target_words", "--codebook-words"},
     {"CodebookOptions.knn", "--codebook-knn"},
     {"NeighbourOptions.count", "--neighbours"},
+    {"PriorOptions.omegas", "--prior-omegas"},
+    {"PriorOptions.centres", "--prior-centres"},
 };
 
 }  // namespace
@@ -79,6 +82,8 @@ const std::vector<std::string>& BuildValuedFlags() {
                                                   "--codebook-knn",
                                                   "--codebook-max-training",
                                                   "--sift-contrast",
+                                                  "--prior-omegas",
+                                                  "--prior-centres",
                                                   "--hand",
                                                   "--grasps-per-instance",
                                                   "--mu",
@@ -160,6 +165,17 @@ void MapBuildFlags(const CliArgs& args, release::BuildOptions& options) {
   });
   MapFlag(args, "--crosstest-analysis", [&](const std::string& v) {
     options.crosstest_analysis = ParseGraspAnalysis(v, "--crosstest-analysis");
+  });
+  MapFlag(args, "--prior-omegas", [&](const std::string& v) {
+    options.priors.omegas.clear();
+    for (const std::string& name : SplitString(v, ',')) try {
+        options.priors.omegas.push_back(ParseSolidAngle(name));
+      } catch (const Error& e) {
+        throw UsageError{std::string("--prior-omegas: ") + e.what()};
+      }
+  });
+  MapFlag(args, "--prior-centres", [&](const std::string& v) {
+    options.priors.centres = static_cast<int>(ParseInt(v, "--prior-centres"));
   });
   MapFlag(args, "--dump-views", [&](const std::string& v) { options.dump_views = v; });
 }

@@ -43,7 +43,8 @@ same --out skips every model already done and continues where the last run stopp
                     unitless (default unitless: rescaled to a toy size, bounding-sphere
                     radius 0.085 m, a coffee mug's)
   --stages LIST     comma-separated stages to run, or all (default):
-                    ingest,render,features,codebook,bags,grasps,neighbours,crosstests
+                    ingest,render,features,codebook,bags,priors,grasps,neighbours,
+                    crosstests
   --jobs N          worker threads (default: all cores)
   --scales LIST     planning scales (default 0.75,1,1.25,1.5)
   --view-size N     depth view width and height in pixels (default 256)
@@ -60,6 +61,10 @@ same --out skips every model already done and continues where the last run stopp
   --codebook-max-training N   at most N training features, a seeded draw when there are
                     more (default 250000; 0 = all: the exact kNN grows with N squared)
   --sift-contrast X     SIFT contrast threshold (default 0.04)
+  --prior-omegas LIST   priors stage: the nominal solid angles of the simulated scans of each
+                    model (default 0,pi: one camera, and a ring of 5)
+  --prior-centres N priors stage: bounding-box face directions scanned per model at each
+                    solid angle, 1-6 (default 6)
   --hand NAME       grasps stage: the hand, hands/NAME.json (default barrett)
   --grasps-per-instance N   force-closure grasps planned per model instance (default 15)
   --mu X            friction coefficient of the grasps (default 0.5)

@@ -82,6 +82,7 @@ constexpr const char* kUsage = R"(usage:
                           [--query capset|single-cap] [--scan-pictures DIR]
                           [--framing sphere|silhouette] [--variants LIST] [--jobs N] [--quiet]
                           [--distances PREFIX] [--scan-pose faces|random]
+                          [--hub-priors release|scans]
   capgrasp-eval --help
 
 Shape-retrieval benchmark of the seed paper's Figure 2 on a classified collection: nearest
@@ -157,11 +158,15 @@ the queries (macro in the JSON too). Classes of 2 or fewer members give no queri
                 the short ICP's iterations, vrevW the reverse fit's weight (default 1), vcapF
                 both terms' cap as a share of the model's radius (default 0.05), vhubL each
                 model's score lowered by L times its mean score over the other models'
-                queries (hub correction; the own model's queries left out), vhubzL its
-                score raised by L times its z-score among those; the note gives the
-                re-rank's CPU time per query).
+                scans (hub correction; the own model's scans left out; the scans: the
+                release's priors stage, see --hub-priors), vhubzL its score raised by L
+                times its z-score among those; the note gives the re-rank's CPU time per
+                query).
                 Options that lost (docs/results.md, "What we tried") are no longer tokens.
                 Example: idf,minf0.05+idf,verify20,verify40+vvis32
+  --hub-priors  scan mode, the vhub variants' priors: release (default: the release's priors
+                stage, at each scan's estimated Omega, as the query server uses them) or
+                scans (this run's scans of the other models)
   --framing     scan mode: canonical framing of the release's views, when its parameters do
                 not record it (default: from the release, else silhouette)
   --distances   also write each record's distance matrix in the Princeton Shape Benchmark's
@@ -526,12 +531,6 @@ capgrasp::QueryCapOptions QueryOptionsFromRelease(const capgrasp::store::GraspDa
   return o;
 }
 
-// The scan's centre directions of a model: its oriented-bounding-box face directions
-// (+axis 0, -axis 0, +axis 1, ...), the first `count`.
-Eigen::Vector3d ScanCentre(const capgrasp::MeshStats& stats, int k) {
-  return (k % 2 == 0 ? 1.0 : -1.0) * stats.obb.axes.col(k / 2);
-}
-
 // The stored view directions of every item (a rotated release's lattices are turned per
 // model).
 std::vector<std::array<Eigen::Vector3d, capgrasp::kNumViews>> LatticeDirections(
@@ -573,7 +572,7 @@ std::vector<int> CentreLatticeViews(
   for (std::size_t i = 0; i < meshes.size(); ++i) {
     const capgrasp::MeshStats stats = capgrasp::ComputeMeshStats(meshes[i]);
     for (int k = 0; k < centres; ++k)
-      views.push_back(NearestLatticeView(lattices[i], ScanCentre(stats, k)));
+      views.push_back(NearestLatticeView(lattices[i], capgrasp::BoxFaceDirection(stats, k)));
   }
   return views;
 }
@@ -681,13 +680,12 @@ std::vector<capgrasp::QueryCap> ScanQueries(
     }
     const capgrasp::EmbreeScene scene(device, mesh);
     const Eigen::Vector3d target = stats.sphere_center;
-    const capgrasp::PinholeIntrinsics intrinsics;  // 640 x 480, fx = fy = 525
     capgrasp::ModelViewOptions view_options;
     view_options.resolution = setup.view_resolution;
     view_options.distance_factor = setup.distance_factor;
     view_options.jobs = 1;
     for (int k = 0; k < c; ++k) {
-      Eigen::Vector3d centre = ScanCentre(stats, k);
+      Eigen::Vector3d centre = capgrasp::BoxFaceDirection(stats, k);
       if (setup.random_pose)
         centre = Eigen::Vector3d(gaussian(), gaussian(), gaussian()).normalized();
       std::vector<Eigen::Vector3d> dirs;
@@ -723,28 +721,24 @@ std::vector<capgrasp::QueryCap> ScanQueries(
         caps[i * c + k] = std::move(q);
         continue;
       }
+      capgrasp::SensorNoise noise;
+      noise.enabled = setup.noise;
+      noise.model = setup.noise_model;
+      const std::uint64_t seed = (static_cast<std::uint64_t>(i) << 20) ^ (k << 8);
       std::vector<capgrasp::DepthFrame> frames;
-      for (std::size_t f = 0; f < dirs.size(); ++f) {
-        const std::uint64_t h =
-            capgrasp::MixSeed((static_cast<std::uint64_t>(i) << 20) ^ (k << 8) ^ f);
-        capgrasp::SensorNoise noise;
-        noise.enabled = setup.noise;
-        noise.model = setup.noise_model;
-        noise.seed = h;
-        if (setup.camera == CameraKind::kDatabase) {
+      if (setup.camera == CameraKind::kDatabase) {
+        for (std::size_t f = 0; f < dirs.size(); ++f) {
+          noise.seed = capgrasp::MixSeed(seed ^ f);
           const capgrasp::ViewFrame vf = capgrasp::FrameModelView(
               stats.sphere_center, stats.sphere_radius_m, dirs[f], view_options);
           frames.push_back(
               {capgrasp::RenderSensorView(scene, vf.intrinsics, vf.camera_to_world, noise, 1),
                vf.intrinsics,
                vf.camera_to_world});
-          continue;
         }
-        const double distance = capgrasp::SensorDistanceM(h, stats.sphere_radius_m);
-        const Eigen::Isometry3d pose =
-            capgrasp::LookAt(target + distance * dirs[f].normalized(), target);
-        frames.push_back(
-            {capgrasp::RenderSensorView(scene, intrinsics, pose, noise, 1), intrinsics, pose});
+      } else {
+        frames =
+            capgrasp::SimulateSensorScan(scene, target, stats.sphere_radius_m, dirs, seed, noise);
       }
       const bool pictures = !setup.pictures_dir.empty() && i < kPictureModels && k == 0;
       capgrasp::QueryCap q;
@@ -800,6 +794,8 @@ std::vector<double> VerifyRankings(
     const capgrasp::align::VerifyOptions& options,
     double hub_weight,
     capgrasp::align::HubForm hub_form,
+    const std::vector<capgrasp::align::FitPriors>* stored_priors,
+    const std::vector<SolidAngle>& query_omegas,
     bool leave_own_out,
     int jobs,
     std::vector<capgrasp::eval::QueryRanking>* rankings) {
@@ -824,9 +820,17 @@ std::vector<double> VerifyRankings(
     clock_gettime(CLOCK_THREAD_CPUTIME_ID, &t1);
     ms[q] = (t1.tv_sec - t0.tv_sec) * 1e3 + (t1.tv_nsec - t0.tv_nsec) * 1e-6;
   });
-  if (hub_weight > 0) {
-    // vhubL: the priors from the other models' queries (align/fit_priors.h); the benchmark's
-    // scans of the release's own models stand in for the scans a build stage would simulate.
+  if (hub_weight > 0 && stored_priors) {
+    // vhubL with the release's priors (its priors stage), at each scan's estimated Omega, as
+    // the query server applies them; a query at an Omega without priors stays uncorrected.
+    for (std::size_t q = 0; q < rankings->size(); ++q) {
+      const auto& priors = (*stored_priors)[static_cast<std::size_t>(query_omegas[q])];
+      if (!priors.empty())
+        capgrasp::align::HubCorrect(
+            verified_all[q], priors, (*rankings)[q].query_item, hub_weight, hub_form);
+    }
+  } else if (hub_weight > 0) {
+    // --hub-priors scans: the priors from the other models' queries of this run.
     capgrasp::align::FitPriors priors;
     for (std::size_t q = 0; q < rankings->size(); ++q)
       priors.Add((*rankings)[q].query_item, verified_all[q]);
@@ -930,7 +934,8 @@ int RunRetrieval(const std::vector<std::string>& argv) {
                                             "--scan-radius-m",
                                             "--scan-pictures",
                                             "--distances",
-                                            "--scan-pose"},
+                                            "--scan-pose",
+                                            "--hub-priors"},
                                            {"--keep-own-model", "--quiet"});
   const fs::path db_path = args.Required("--db");
   const fs::path cla_path = args.Required("--classes");
@@ -1016,6 +1021,12 @@ int RunRetrieval(const std::vector<std::string>& argv) {
     scan.random_pose = *p == "random";
     if (scan.random_pose && (scan.layout == CameraLayout::kLattice || mode != "scan"))
       throw UsageError{"--scan-pose random is for --mode scan without --scan-cameras lattice"};
+  }
+  bool hub_priors_from_release = true;
+  if (auto h = args.Get("--hub-priors")) {
+    if (*h != "release" && *h != "scans")
+      throw UsageError{"--hub-priors: expected release or scans, got '" + *h + "'"};
+    hub_priors_from_release = *h == "release";
   }
   if (auto c = args.Get("--scan-noise")) {
     if (*c == "off") {
@@ -1203,6 +1214,32 @@ int RunRetrieval(const std::vector<std::string>& argv) {
       });
       progress.Finish();
     }
+    // The release's fit priors (its priors stage) over item indices; scan models outside the
+    // items (a class file naming a subset) keep ids of their own.
+    std::vector<capgrasp::align::FitPriors> stored_priors(capgrasp::kStandardSolidAngles.size());
+    const bool hub = std::any_of(
+        variants.begin(), variants.end(), [](const Variant& v) { return v.hub_weight > 0; });
+    if (hub && hub_priors_from_release) {
+      if (db.fit_priors().empty())
+        throw capgrasp::Error(capgrasp::ErrorKind::kInvalidInput,
+                              db_path.string() +
+                                  ": the release stores no fit priors for the vhub variants "
+                                  "(capgrasp-build --stages priors), or use --hub-priors scans");
+      std::map<std::int64_t, int> item_of;
+      for (std::size_t i = 0; i < items.size(); ++i)
+        item_of[items[i].model_id] = static_cast<int>(i);
+      auto id_of = [&](std::int64_t model_id) {
+        const auto it = item_of.find(model_id);
+        return it != item_of.end()
+                   ? it->second
+                   : static_cast<int>(items.size() + static_cast<std::size_t>(model_id));
+      };
+      for (const auto& r : db.fit_priors())
+        stored_priors[static_cast<std::size_t>(r.omega)].AddSums(
+            id_of(r.scan_model_id),
+            id_of(r.model_id),
+            {.sum = r.score_sum, .sum2 = r.score_sum2, .count = r.scans});
+    }
     for (SolidAngle omega : omegas) {
       std::atomic<int> mismatches{0};
       std::vector<std::optional<capgrasp::align::VerifySource>> sources;
@@ -1243,9 +1280,19 @@ int RunRetrieval(const std::vector<std::string>& argv) {
             ++same_as_stored;
         });
         std::vector<double> verify_ms;
+        std::vector<SolidAngle> query_omegas;
+        for (const auto& cap : caps) query_omegas.push_back(cap.omega);
         if (v.verify_on)
-          verify_ms = VerifyRankings(
-              align_models, sources, v.verify, v.hub_weight, v.hub_form, !keep, jobs, &rankings);
+          verify_ms = VerifyRankings(align_models,
+                                     sources,
+                                     v.verify,
+                                     v.hub_weight,
+                                     v.hub_form,
+                                     hub_priors_from_release ? &stored_priors : nullptr,
+                                     query_omegas,
+                                     !keep,
+                                     jobs,
+                                     &rankings);
         double mean_own = 0;
         for (double d : own_distance) mean_own += d / static_cast<double>(own_distance.size());
         std::string rec_note =
@@ -1264,7 +1311,9 @@ int RunRetrieval(const std::vector<std::string>& argv) {
             (v.hub_weight > 0
                  ? "; hub correction " +
                        std::string(v.hub_form == capgrasp::align::HubForm::kZScore ? "z " : "") +
-                       Fixed(v.hub_weight, 2)
+                       Fixed(v.hub_weight, 2) +
+                       (hub_priors_from_release ? " (the release's priors)"
+                                                : " (priors from this run's scans)")
                  : "");
         records.push_back({"capset",
                            "scan",

@@ -47,7 +47,7 @@ const char* const kGraspingUsage = R"(
                          [--view-sets N] [--scale S] [--candidates N] [--ablations LIST]
                          [--ablation-view-sets N] [--dynamic main|all|none]
                          [--dynamic-time-step S] [--keep-own-model] [--retest-dynamic RUN.json]
-                         [--verify K] [--memory-mib M] [--jobs N] [--quiet]
+                         [--verify K] [--hub-weight W] [--memory-mib M] [--jobs N] [--quiet]
 
 The seed paper's grasp experiment (section IV, Figure 3). Every model of the release (the first
 N with --models; only the named ones with --names, comma-separated), at its instance of scale S (default 1.0) as the true object, in a seeded
@@ -87,7 +87,8 @@ ablations (k5, live, exact, omega0, omega-pi3: pipeline runs of their own) run o
 --ablation-view-sets view sets (default 2). --keep-own-model (a diagnostic): the model stays
 searchable. --verify K: every query's neighbours from the bag search's top K re-ranked by
 geometric verification (align/verify.h; default 20, as the server; 0: off, the paper's bag
-order). --retest-dynamic
+order). --hub-weight W: the hub correction of the verified ranking by the release's fit
+priors (its priors stage; default 0.1, as the server; 0: off). --retest-dynamic
 RUN.json: no queries; the dynamic tests of RUN's candidates run
 again from the same approach poses, everything else kept (give RUN's --models).
 
@@ -737,6 +738,7 @@ int RunGrasping(const std::vector<std::string>& argv) {
                                      "--retest-dynamic",
                                      "--dynamic-time-step",
                                      "--verify",
+                                     "--hub-weight",
                                      "--jobs"},
                                     {"--quiet", "--keep-own-model"});
   const fs::path db_path = args.Required("--db");
@@ -761,6 +763,14 @@ int RunGrasping(const std::vector<std::string>& argv) {
   // Geometric verification of the bag search's top K in every query (align/verify.h); 0: off.
   const int verify_k =
       args.Has("--verify") ? IntArg(*args.Get("--verify"), "--verify", 0, 200) : 20;
+  // The hub correction by the release's fit priors (plan/pipeline.h hub_weight); 0: off.
+  double hub_weight = plan::PlanOptions{}.hub_weight;
+  if (auto h = args.Get("--hub-weight")) {
+    char* end = nullptr;
+    hub_weight = std::strtod(h->c_str(), &end);
+    if (h->empty() || *end != '\0' || !(hub_weight >= 0 && hub_weight <= 10))
+      throw UsageError{"--hub-weight: expected a number in [0, 10], got '" + *h + "'"};
+  }
   double scale = 1.0;
   if (auto s = args.Get("--scale")) {
     char* end = nullptr;
@@ -889,6 +899,7 @@ int RunGrasping(const std::vector<std::string>& argv) {
         base.verify->top_k = verify_k;
       else
         base.verify.reset();
+      base.hub_weight = verify_k > 0 ? hub_weight : 0;
       for (int r = 0; r < kNumRuns; ++r) {
         if (!run_wanted[r] || (r != kMain && q.view_set >= ablation_sets)) continue;
         plan::PlanOptions o = base;
@@ -960,6 +971,8 @@ int RunGrasping(const std::vector<std::string>& argv) {
   out["candidates"] = count;
   out["own_model"] = keep_own ? "kept" : "left out";
   out["verify_top_k"] = verify_k;
+  out["hub_weight"] = verify_k > 0 ? hub_weight : 0;
+  out["release_fit_priors"] = release.Priors(SolidAngle::kPi) != nullptr;
   out["sensor_model"] = std::string(SensorModelName(kScanSensorModel));
   out["main_variant"] = Variants()[0].name;
   out["dynamic"] = dynamic_mode;

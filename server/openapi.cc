@@ -124,6 +124,15 @@ Json Schemas() {
            "alignment (geometric verification, the default); false: the bag distance's order "
            "(the paper's)"}}},
         {"verify_top_k", {{"type", "integer"}, {"default", 20}, {"minimum", 1}, {"maximum", 200}}},
+        {"hub_weight",
+         {{"type", "number"},
+          {"default", 0.1},
+          {"minimum", 0},
+          {"maximum", 10},
+          {"description",
+           "hub correction of the verified ranking by the release's fit priors (its priors "
+           "stage), z-scored: 0 turns it off; the answer's hub_corrected says whether it "
+           "applied"}}},
         {"crosstest",
          {{"type", "string"}, {"enum", Json::array({"stored", "live"})}, {"default", "stored"}}},
         {"ranking",

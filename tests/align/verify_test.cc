@@ -344,5 +344,31 @@ TEST(FitPriors, AHubLosesItsFirstPlaceAndOwnScansAreLeftOut) {
   EXPECT_THROW(HubCorrect(one, priors, -1, std::nan("")), Error);
 }
 
+TEST(FitPriors, StoredSumsAnswerAsTheScoresTheySum) {
+  // A release stores per (scan model, model) the sums of the scores; added back they answer as
+  // the scores themselves, the leave-out included.
+  FitPriors scores, sums;
+  const std::vector<std::pair<int, std::vector<double>>> scans = {
+      {0, {0.3, 0.5}}, {1, {0.4}}, {2, {0.9, 0.2, 0.6}}};
+  for (const auto& [scan, values] : scans) {
+    FitPriors::Sums s;
+    for (double v : values) {
+      scores.Add(scan, std::vector<VerifiedMatch>{Entry(4, v)});
+      s.sum += v, s.sum2 += v * v, ++s.count;
+    }
+    sums.AddSums(scan, 4, s);
+  }
+  EXPECT_FALSE(sums.empty());
+  EXPECT_TRUE(FitPriors().empty());
+  for (int leave_out : {-1, 0, 1, 2}) {
+    EXPECT_NEAR(sums.Mean(4, leave_out), scores.Mean(4, leave_out), 1e-12) << leave_out;
+    EXPECT_NEAR(sums.StdDev(4, leave_out), scores.StdDev(4, leave_out), 1e-12) << leave_out;
+  }
+  EXPECT_NEAR(sums.Mean(4, 2), (0.3 + 0.5 + 0.4) / 3, 1e-12);
+  EXPECT_EQ(sums.Own().at({2, 4}).count, 3);
+  EXPECT_THROW(sums.AddSums(0, 4, {.sum = 1, .sum2 = 1, .count = 0}), Error);
+  EXPECT_THROW(sums.AddSums(0, 4, {.sum = std::nan(""), .sum2 = 1, .count = 1}), Error);
+}
+
 }  // namespace
 }  // namespace capgrasp::align

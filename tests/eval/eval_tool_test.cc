@@ -16,6 +16,7 @@
 #include "capgrasp/geometry/mesh.h"
 #include "capgrasp/geometry/stats.h"
 #include "capgrasp/store/features_store.h"
+#include "capgrasp/store/fit_priors_store.h"
 #include "capgrasp/store/release_parameters.h"
 #include "capgrasp/store/release_store.h"
 #include "capgrasp/views/viewpoints.h"
@@ -306,7 +307,7 @@ TEST_F(EvalTool, VerificationRanksByTheScansFitAndMatricesAreWritten) {
                           (dir / "c.cla").string() +
                           " --mode scan --omega pi --scan-centres 1 --scan-pose random"
                           " --baselines none --quiet --variants verify8+vbag0,verify8+vbag0+vhub1"
-                          " --jobs 2"
+                          " --hub-priors scans --jobs 2"
                           " --distances " +
                           (dir / "d").string() + " --json " + (dir / "o.json").string() +
                           " --plot " + (dir / "o.png").string();
@@ -318,7 +319,8 @@ TEST_F(EvalTool, VerificationRanksByTheScansFitAndMatricesAreWritten) {
   const auto& verified = j["records"][1];
   // The hub correction runs and says so (its effect on known scores: FitPriors.* tests).
   EXPECT_EQ(j["records"][2]["variant"], "verify8+vbag0+vhub1");
-  EXPECT_NE(j["records"][2]["note"].get<std::string>().find("hub correction 1.00"),
+  EXPECT_NE(j["records"][2]["note"].get<std::string>().find(
+                "hub correction 1.00 (priors from this run's scans)"),
             std::string::npos)
       << j["records"][2]["note"];
   EXPECT_EQ(verified["variant"], "verify8+vbag0");
@@ -346,6 +348,50 @@ TEST_F(EvalTool, VerificationRanksByTheScansFitAndMatricesAreWritten) {
     EXPECT_NEAR(scored.micro.first_tier, r["first_tier"].get<double>(), 1e-9);
     EXPECT_NEAR(scored.micro.second_tier, r["second_tier"].get<double>(), 1e-9);
   }
+}
+
+TEST_F(EvalTool, TheHubCorrectionReadsTheReleasesFitPriorsByDefault) {
+  // Stored priors make m1 (a box) a model every scan fits badly on average (mean score 5, from
+  // m9's scans): corrected, it comes first for every query but its own and m9's, whose own
+  // scans are left out. A release without priors is refused, saying what to run.
+  const auto dir = testing::ScratchDir("eval_priors");
+  MakeRelease(dir, true);
+  std::string err, out;
+  const std::string cmd = "retrieval --db " + (dir / "r.db").string() + " --classes " +
+                          (dir / "c.cla").string() +
+                          " --mode scan --omega pi --scan-centres 1 --scan-pose random"
+                          " --baselines none --quiet --variants verify8+vbag0+vhub1 --jobs 2"
+                          " --distances " +
+                          (dir / "d").string() + " --json " + (dir / "o.json").string() +
+                          " --plot " + (dir / "o.png").string();
+  EXPECT_NE(RunTool(cmd, dir, &err, &out), 0);
+  EXPECT_NE(err.find("stores no fit priors"), std::string::npos) << err;
+  EXPECT_NE(err.find("--stages priors"), std::string::npos) << err;
+  {
+    auto release = store::ReleaseStore::OpenForWriting(dir / "r.db");
+    std::vector<store::FitPriorRecord> rows;
+    for (SolidAngle omega : kStandardSolidAngles) rows.push_back({9, omega, 1, 10, 50.0, 260.0});
+    store::InsertFitPriors(release.db(), 9, rows, 0.0);
+  }
+  ASSERT_EQ(RunTool(cmd, dir, &err, &out), 0) << err;
+  std::ifstream f(dir / "o.json");
+  const nlohmann::json j = nlohmann::json::parse(f);
+  ASSERT_EQ(j["records"].size(), 2u);
+  const auto& hub = j["records"][1];
+  EXPECT_NE(hub["note"].get<std::string>().find("hub correction 1.00 (the release's priors)"),
+            std::string::npos)
+      << hub["note"];
+  std::size_t n = 0;
+  const std::vector<double> m = eval::ReadPsbMatrix(hub["distances"][0].get<std::string>(), &n);
+  ASSERT_EQ(n, 9u);
+  auto nearest = [&](std::size_t row) {
+    std::size_t best = row == 0 ? 1 : 0;
+    for (std::size_t c = 0; c < n; ++c)
+      if (c != row && m[row * n + c] < m[row * n + best]) best = c;
+    return best;
+  };
+  for (std::size_t row = 1; row < 8; ++row) EXPECT_EQ(nearest(row), 0u) << "query m" << row + 1;
+  EXPECT_NE(nearest(8), 0u) << "m9's own scans gave m1's prior: left out for m9's query";
 }
 
 TEST_F(EvalTool, ScanLadderDiagnosticsAreRecordedAsSuch) {

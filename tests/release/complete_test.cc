@@ -1,9 +1,10 @@
 // The complete release end to end on six small primitives of four classes: every stage from
-// ingest to crosstests; --jobs 1 and --jobs 2 give identical rows; status says complete and
-// counts per stage; verify passes, then names each fault of a damaged copy (rows deleted, a mesh
-// blob and a PNG truncated, a stage mark without its rows); the release row holds the release id,
-// inputs by content hash, per-stage timings and cores; a rerun naming the inputs by other
-// spellings resumes, a changed input is refused; every example of schema/README.md runs.
+// ingest to crosstests (the fit priors among them); --jobs 1 and --jobs 2 give identical rows;
+// status says complete and counts per stage; verify passes, then names each fault of a damaged copy
+// (rows deleted, a mesh blob and a PNG truncated, a stage mark without its rows); the release row
+// holds the release id, inputs by content hash, per-stage timings and cores; a rerun naming the
+// inputs by other spellings resumes, a changed input is refused; every example of schema/README.md
+// runs.
 #include <gtest/gtest.h>
 
 #include <fstream>
@@ -12,6 +13,7 @@
 #include <sstream>
 
 #include "builder_process.h"
+#include "capgrasp/release/builder.h"
 #include "capgrasp/store/release_store.h"
 #include "release_content.h"
 #include "test_support.h"
@@ -102,6 +104,21 @@ TEST(CompleteRelease, EveryStageStatusVerifyMetadataResumeAndTheSqlExamples) {
                   "AND y.rank = x.rank + 1 WHERE y.distance < x.distance OR (y.distance = "
                   "x.distance AND y.neighbour_id < x.neighbour_id)"),
             0);
+  // Fit priors: every model's simulated scans (2 solid angles x 6 face directions) verified
+  // against the other five, never against itself; each score in [0, 2] (fit + bag distance),
+  // at most one per scan; a box's or can's classmate fits its scans best.
+  EXPECT_EQ(Query(a, "SELECT COUNT(*) FROM model_stages WHERE stage = 'priors'"), 6);
+  EXPECT_EQ(Query(a, "SELECT COUNT(DISTINCT scan_model_id) FROM fit_priors"), 6);
+  EXPECT_EQ(
+      Query(a, "SELECT COUNT(*) FROM fit_priors WHERE score_sum < 0 OR score_sum > 2 * scans"), 0);
+  EXPECT_LE(Query(a, "SELECT MAX(scans) FROM fit_priors"), 12);
+  EXPECT_GE(Query(a, "SELECT SUM(scans) FROM fit_priors"), 6 * 10 * 4);
+  EXPECT_EQ(Query(a,
+                  "SELECT COUNT(*) FROM models s WHERE s.class IN ('box', 'can') AND (SELECT "
+                  "m.class FROM fit_priors p JOIN models m ON m.model_id = p.model_id WHERE "
+                  "p.scan_model_id = s.model_id AND p.omega = 'pi' ORDER BY p.score_sum / p.scans "
+                  "LIMIT 1) = s.class"),
+            4);
   // Most grasps close on something after approach-to-contact (premise of the release).
   EXPECT_GT(Query(a, "SELECT SUM(state = 3) FROM crosstests"), grasps / 2);
   EXPECT_TRUE(testing::ReleaseContent(a) == testing::ReleaseContent(b))
@@ -111,6 +128,7 @@ TEST(CompleteRelease, EveryStageStatusVerifyMetadataResumeAndTheSqlExamples) {
   ASSERT_EQ(testing::RunCommand(BuildBinary() + " status " + a.string(), &out), 0) << out;
   EXPECT_NE(out.find("release complete"), std::string::npos) << out;
   EXPECT_TRUE(std::regex_search(out, std::regex("crosstests +6 +0 +0"))) << out;
+  EXPECT_TRUE(std::regex_search(out, std::regex("priors +6 +0 +0"))) << out;
   ASSERT_EQ(testing::RunCommand(BuildBinary() + " verify " + a.string(), &out), 0) << out;
   EXPECT_NE(out.find("no problems"), std::string::npos) << out;
   struct Damage {
@@ -128,6 +146,8 @@ TEST(CompleteRelease, EveryStageStatusVerifyMetadataResumeAndTheSqlExamples) {
        "stage crosstests marked done with"},
       {"DELETE FROM view_bags WHERE model_id = 4 AND view_index = 0",
        "model 4: stage bags marked done with 59 view_bags rows, expected 60"},
+      {"DELETE FROM model_stages WHERE model_id = 5 AND stage = 'priors'",
+       "fit_priors rows without its priors stage mark"},
   };
   for (const auto& d : damages) {
     const auto copy = dir / "damaged.db";
@@ -158,8 +178,7 @@ TEST(CompleteRelease, EveryStageStatusVerifyMetadataResumeAndTheSqlExamples) {
     EXPECT_EQ(inputs[0]["files"], 6);
     EXPECT_EQ(inputs[0]["sha256"].get<std::string>().size(), 64u);
     const auto timings = nlohmann::json::parse(st.Text(2));
-    for (const char* stage :
-         {"ingest", "render", "features", "codebook", "bags", "grasps", "neighbours", "crosstests"})
+    for (const std::string& stage : release::AllStages())  // every stage of the registry
       EXPECT_TRUE(timings.contains(stage)) << stage << " in " << st.Text(2);
     EXPECT_GE(st.Int(3), 1);
   }

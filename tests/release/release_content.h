@@ -47,6 +47,7 @@ inline std::string ReleaseContent(const std::filesystem::path& path) {
     dump("SELECT * FROM view_bags ORDER BY 1, 2");
   }
   if (has("grasps")) dump("SELECT * FROM grasps ORDER BY 1, 2");
+  if (has("fit_priors")) dump("SELECT * FROM fit_priors ORDER BY 1, 2, 3");
   if (has("neighbours")) {
     dump("SELECT * FROM neighbours ORDER BY 1, 2");
     dump("SELECT * FROM crosstests ORDER BY 1, 2, 3");

@@ -15,6 +15,7 @@ TEST(Stages, RegistryHoldsTheStoredNamesInPipelineOrder) {
                                       "features",
                                       "codebook",
                                       "bags",
+                                      "priors",
                                       "grasps",
                                       "neighbours",
                                       "crosstests"}));

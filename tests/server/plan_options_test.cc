@@ -9,6 +9,7 @@
 
 #include "capgrasp/plan/pipeline.h"
 #include "capgrasp/plan/release_reader.h"
+#include "capgrasp/store/sqlite.h"
 #include "server_harness.h"
 
 namespace capgrasp::testing {
@@ -206,6 +207,55 @@ TEST_F(PlanOptionsTest, AnExcludedModelIsNeverANeighbourAndAnUnknownOneIsRefused
   } catch (const Error& e) {
     EXPECT_NE(std::string(e.what()).find("exclude_model_id"), std::string::npos) << e.what();
   }
+}
+
+TEST_F(PlanOptionsTest, TheReleasesFitPriorsCorrectTheVerifiedRanking) {
+  // The shared release ran its priors stage: the served release holds its priors by model
+  // index, answering the stored rows' means, the left-out model's scans taken away.
+  const align::FitPriors* priors = release_->Priors(SolidAngle::kPi);
+  ASSERT_NE(priors, nullptr);
+  store::Database db(SharedRelease(), store::Database::Mode::kReadOnly);
+  auto st = db.Prepare(
+      "SELECT model_id, SUM(score_sum) / SUM(scans), SUM(scans) FROM fit_priors WHERE omega = "
+      "'pi' GROUP BY 1");
+  int checked = 0;
+  while (st.Step()) {
+    const plan::ModelInfo* info = release_->FindModel(st.Int(0));
+    ASSERT_NE(info, nullptr);
+    const int index = static_cast<int>(info - release_->models().data());
+    if (st.Int(2) >= 3) {
+      EXPECT_NEAR(priors->Mean(index), st.Double(1), 1e-12) << st.Int(0);
+    }
+    ++checked;
+  }
+  EXPECT_EQ(checked, static_cast<int>(release_->models().size()));
+  auto own = db.Prepare(
+      "SELECT p.model_id, SUM(p.score_sum) / SUM(p.scans), SUM(p.scans) FROM fit_priors p WHERE "
+      "p.omega = 'pi' AND p.scan_model_id <> 1 GROUP BY 1 HAVING SUM(p.scans) >= 3");
+  const int first = static_cast<int>(release_->FindModel(1) - release_->models().data());
+  while (own.Step()) {
+    const int index = static_cast<int>(release_->FindModel(own.Int(0)) - release_->models().data());
+    EXPECT_NEAR(priors->Mean(index, first), own.Double(1), 1e-12) << own.Int(0);
+  }
+  // A query is corrected by default, not with weight 0 or without verification; the models
+  // (all 8 kept) are the same, only their order may change.
+  plan::PlanOptions o;
+  o.scan_grasps = 0;
+  o.k = 8;
+  const plan::PlanResult corrected = Query(o);
+  EXPECT_TRUE(corrected.hub_corrected);
+  o.hub_weight = 0;
+  const plan::PlanResult plain = Query(o);
+  EXPECT_FALSE(plain.hub_corrected);
+  std::vector<std::int64_t> a = Models(corrected), b = Models(plain);
+  std::sort(a.begin(), a.end());
+  std::sort(b.begin(), b.end());
+  EXPECT_EQ(a, b);
+  o.hub_weight = 0.1;
+  o.verify.reset();
+  EXPECT_FALSE(Query(o).hub_corrected);
+  o.hub_weight = -1;
+  EXPECT_THROW(o.Validate(), Error);
 }
 
 TEST(PlanOptionsValidate, RejectsBadScanGrasps) {

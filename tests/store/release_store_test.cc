@@ -2,7 +2,10 @@
 
 #include <gtest/gtest.h>
 
+#include <cmath>
+
 #include "capgrasp/geometry/stats.h"
+#include "capgrasp/store/fit_priors_store.h"
 #include "capgrasp/util/error.h"
 #include "test_support.h"
 
@@ -140,6 +143,52 @@ TEST(ReleaseStore, ModelMeshInstancesAndViewsRoundTrip) {
   EXPECT_THROW(release.InsertViews(id, views, 0.1), Error);
   EXPECT_EQ(release.Count("views"), 2);
   EXPECT_EQ(release.Count("model_stages"), 2);
+}
+
+TEST(ReleaseStore, FitPriorsRoundTripReplaceAndRefuseBadRows) {
+  const auto dir = testing::ScratchDir("db");
+  auto release = ReleaseStore::OpenForWriting(dir / "r.db");
+  EXPECT_TRUE(LoadFitPriors(release.db()).empty());
+  std::vector<std::int64_t> ids;
+  for (const char* name : {"a", "b", "c"}) {
+    const Mesh mesh = MakeBox({0.1, 0.2, 0.3});
+    ids.push_back(release.InsertModel(BoxModel(name, mesh), mesh, {1.0}, 0.01));
+  }
+  const std::vector<FitPriorRecord> rows = {{ids[0], SolidAngle::k0, ids[1], 3, 1.5, 0.9},
+                                            {ids[0], SolidAngle::kPi, ids[2], 2, 0.8, 0.34}};
+  InsertFitPriors(release.db(), ids[0], rows, 0.5);
+  EXPECT_EQ(LoadFitPriors(release.db()), rows);
+  EXPECT_TRUE(release.ModelsMissingStage(kPriorsStage) ==
+              (std::vector<std::int64_t>{ids[1], ids[2]}));
+  // A rerun for the same model replaces its rows.
+  InsertFitPriors(release.db(), ids[0], {rows[1]}, 0.5);
+  EXPECT_EQ(LoadFitPriors(release.db()), std::vector<FitPriorRecord>{rows[1]});
+  // The view answers the mean per model and solid angle.
+  InsertFitPriors(release.db(), ids[1], {{ids[1], SolidAngle::kPi, ids[2], 2, 1.2, 0.74}}, 0.5);
+  auto st = release.db().Prepare(
+      "SELECT scans, mean_score, stddev_score FROM model_fit_priors WHERE model_id = ?1 AND "
+      "omega = 'pi'");
+  st.Bind(1, ids[2]);
+  ASSERT_TRUE(st.Step());
+  EXPECT_EQ(st.Int(0), 4);
+  EXPECT_NEAR(st.Double(1), 0.5, 1e-12);
+  EXPECT_NEAR(st.Double(2), std::sqrt(1.08 / 4 - 0.25), 1e-12);
+  // Bad rows are refused naming them, and leave the stored rows as they were.
+  auto refused = [&](FitPriorRecord r, const std::string& named) {
+    try {
+      InsertFitPriors(release.db(), ids[0], {r}, 0.5);
+      ADD_FAILURE() << "accepted: " << named;
+    } catch (const Error& e) {
+      EXPECT_NE(std::string(e.what()).find(named), std::string::npos) << e.what();
+    }
+  };
+  refused({ids[0], SolidAngle::kPi, ids[0], 1, 0.5, 0.25}, "own scans");
+  refused({ids[1], SolidAngle::kPi, ids[2], 1, 0.5, 0.25}, "a row of scan model");
+  refused({ids[0], SolidAngle::kPi, ids[2], 0, 0.5, 0.25}, "scans = 0");
+  refused({ids[0], SolidAngle::kPi, ids[2], 1, std::nan(""), 0.25}, "not finite");
+  EXPECT_EQ(LoadFitPriors(release.db()).size(), 2u);
+  release.db().Exec("UPDATE fit_priors SET omega = 'pi' WHERE 0");  // the CHECK holds the names
+  EXPECT_THROW(release.db().Exec("UPDATE fit_priors SET omega = 'pi/2'"), Error);
 }
 
 TEST(ReleaseStore, DuplicateSourceIsRefusedAndRejectsAreKnownSources) {

@@ -20,6 +20,18 @@ void FitPriors::Add(int scan_model, std::span<const VerifiedMatch> ranking) {
   }
 }
 
+void FitPriors::AddSums(int scan_model, int model, const Sums& sums) {
+  if (sums.count < 1 || !std::isfinite(sums.sum) || !std::isfinite(sums.sum2))
+    ThrowInvalid("fit priors: model " + std::to_string(model) + " from scan model " +
+                 std::to_string(scan_model) + ": " + std::to_string(sums.count) +
+                 " scores, sums not finite or no score");
+  for (Sums* s : {&all_[model], &own_[{scan_model, model}]}) {
+    s->sum += sums.sum;
+    s->sum2 += sums.sum2;
+    s->count += sums.count;
+  }
+}
+
 FitPriors::Sums FitPriors::Remaining(int model, int leave_out) const {
   const auto it = all_.find(model);
   if (it == all_.end()) return {};

@@ -4,11 +4,11 @@
 // (Rerank's score: fit plus the weighted bag distance) over scans of other models; subtracting
 // a share of it from the model's score takes away the edge it has on every scan.
 //
-// FitPriors gathers the scores from verified rankings of scans of known models (the
-// benchmark's scans of a release's own models; a build stage would simulate them the same
-// way) and answers the mean with one scan model's contributions left out, so a query of an
-// object never sees statistics from its own scans. Add is not thread-safe; Mean and HubCorrect
-// only read.
+// FitPriors gathers the scores from verified rankings of scans of known models (the release's
+// "priors" stage simulates them, release/priors_stage.cc; the evaluation can also use its own
+// scans of the release's models) and answers the mean with one scan model's contributions left
+// out, so a query of an object never sees statistics from its own scans. Add and AddSums are not
+// thread-safe; Mean, StdDev, Own and HubCorrect only read.
 #pragma once
 
 #include <map>
@@ -21,9 +21,19 @@ namespace capgrasp::align {
 
 class FitPriors {
  public:
+  struct Sums {
+    double sum = 0, sum2 = 0;  // of the scores and of their squares
+    int count = 0;
+  };
   // The verified entries of one scan's ranking (those with a finite fit), the scan being of
   // model `scan_model` (any id; -1 when unknown).
   void Add(int scan_model, std::span<const VerifiedMatch> ranking);
+  // Sums gathered elsewhere (a release's stored rows): `model`'s scores from `scan_model`'s
+  // scans. Throws Error(kInvalidInput) for a count below 1 or non-finite sums.
+  void AddSums(int scan_model, int model, const Sums& sums);
+  // Every (scan model, model) pair's sums, as Add and AddSums gathered them.
+  const std::map<std::pair<int, int>, Sums>& Own() const { return own_; }
+  bool empty() const { return all_.empty(); }
 
   // The mean score of `model` over the scans added, those of `leave_out` left out (-1: none);
   // NaN when fewer than `min_count` scores remain.
@@ -32,10 +42,6 @@ class FitPriors {
   double StdDev(int model, int leave_out = -1, int min_count = 3) const;
 
  private:
-  struct Sums {
-    double sum = 0, sum2 = 0;
-    int count = 0;
-  };
   // The sums of `model` with leave_out's taken away; count 0 when it has none.
   Sums Remaining(int model, int leave_out) const;
   std::map<int, Sums> all_;                  // model -> its scores' sums

@@ -43,6 +43,18 @@ GraspRelease::GraspRelease(std::unique_ptr<ReleaseReader> reader) : reader_(std:
     for (const ModelInfo& m : models_) index.Add(MakeCapSet(m.view_bags, omega));
     indexes_.push_back(std::move(index));
   }
+  priors_.resize(kStandardSolidAngles.size());
+  for (const store::FitPriorRecord& r : reader_->LoadFitPriors()) {
+    const auto scan = by_id_.find(r.scan_model_id), model = by_id_.find(r.model_id);
+    if (scan == by_id_.end() || model == by_id_.end())
+      ThrowDatabase("fit_priors: a row names model " +
+                    std::to_string(scan == by_id_.end() ? r.scan_model_id : r.model_id) +
+                    ", which the release does not hold");
+    priors_[static_cast<std::size_t>(r.omega)].AddSums(
+        static_cast<int>(scan->second),
+        static_cast<int>(model->second),
+        {.sum = r.score_sum, .sum2 = r.score_sum2, .count = r.scans});
+  }
   hand_.emplace(LoadHand(summary_.hand));
   for (const store::GraspTransfer& t : reader_->LoadGraspTransfers())
     transfers_[{t.instance_id, t.rank}] = t;
@@ -51,6 +63,11 @@ GraspRelease::GraspRelease(std::unique_ptr<ReleaseReader> reader) : reader_(std:
 const store::GraspTransfer* GraspRelease::Transfer(std::int64_t instance_id, int rank) const {
   auto it = transfers_.find({instance_id, rank});
   return it == transfers_.end() ? nullptr : &it->second;
+}
+
+const align::FitPriors* GraspRelease::Priors(SolidAngle omega) const {
+  const align::FitPriors& p = priors_.at(static_cast<std::size_t>(omega));
+  return p.empty() ? nullptr : &p;
 }
 
 const ModelInfo* GraspRelease::FindModel(std::int64_t model_id) const {

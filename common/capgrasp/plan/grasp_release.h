@@ -1,6 +1,7 @@
 // What the online pipeline keeps of a release while it serves: GraspRelease, loaded once and
 // never changed (models without meshes, the codebook's quantiser, the query options that match
-// the release, one eq. 1 search index per standard solid angle, the hand), and ModelCache, the
+// the release, one eq. 1 search index per standard solid angle, the hub correction's fit priors
+// per solid angle when the release stores them, the hand), and ModelCache, the
 // models prepared for alignment and grasp tests (mesh, surface samples, k-d tree, Embree scene,
 // stored grasps), prepared on demand within a memory budget and evicted least recently used.
 // An aligner model is a few MB, so a release of 10,000 models does not fit in memory at once.
@@ -23,6 +24,7 @@
 #include <vector>
 
 #include "capgrasp/align/aligner.h"
+#include "capgrasp/align/fit_priors.h"
 #include "capgrasp/features/bag.h"
 #include "capgrasp/features/codebook.h"
 #include "capgrasp/grasp/autograsp.h"
@@ -46,6 +48,9 @@ class GraspRelease {
   // Index into models() of the i-th entry of every CapIndex.
   const CapIndex& Index(SolidAngle omega) const { return indexes_.at(static_cast<int>(omega)); }
   const Quantiser& quantiser() const { return *quantiser_; }
+  // The stored fit priors of scans at `omega`, over indices into models() (the scan model's too);
+  // nullptr when the release stores none there (align/fit_priors.h).
+  const align::FitPriors* Priors(SolidAngle omega) const;
   const QueryCapOptions& query_options() const { return query_options_; }
   const std::string& query_options_note() const { return query_options_note_; }
   const HandModel& hand() const { return *hand_; }
@@ -64,7 +69,8 @@ class GraspRelease {
   std::optional<Quantiser> quantiser_;
   QueryCapOptions query_options_;
   std::string query_options_note_;
-  std::vector<CapIndex> indexes_;  // by SolidAngle
+  std::vector<CapIndex> indexes_;         // by SolidAngle
+  std::vector<align::FitPriors> priors_;  // by SolidAngle (empty: none stored)
   std::optional<HandModel> hand_;
   std::map<std::pair<std::int64_t, int>, store::GraspTransfer> transfers_;
 };

@@ -153,6 +153,8 @@ void PlanOptions::Validate() const {
   transfer.Validate();
   seat.Validate();
   if (verify) verify->Validate();
+  if (!(hub_weight >= 0) || !std::isfinite(hub_weight))
+    bad("hub_weight", "= " + std::to_string(hub_weight) + ", expected finite and >= 0");
   if (crosstest_analysis == GraspAnalysis::kDynamic) {
     if (crosstest != CrossTestSource::kLive)
       bad("crosstest_analysis",
@@ -261,8 +263,8 @@ PlanResult QueryGrasps(const GraspRelease& release,
   // 3. Nearest models.
   t = Clock::now();
   std::vector<CapMatch> matches;
+  int exclude = -1;  // index into release.models()
   if (options.neighbour_ids.empty()) {
-    int exclude = -1;
     if (options.exclude_model_id) {
       const ModelInfo* info = release.FindModel(*options.exclude_model_id);
       if (!info)
@@ -300,8 +302,13 @@ PlanResult QueryGrasps(const GraspRelease& release,
     t = Clock::now();
     std::vector<const align::AlignModel*> aligners;
     for (const auto& m : models) aligners.push_back(&m->align);
-    const std::vector<align::VerifiedMatch> verified = align::Rerank(
+    std::vector<align::VerifiedMatch> verified = align::Rerank(
         align::MakeVerifySource(source, *options.verify), matches, aligners, *options.verify, pool);
+    if (const align::FitPriors* priors = release.Priors(q.omega);
+        priors && options.hub_weight > 0) {
+      align::HubCorrect(verified, *priors, exclude, options.hub_weight, options.hub_form);
+      result.hub_corrected = true;
+    }
     std::vector<std::shared_ptr<const PreparedModel>> reordered;
     for (std::size_t i = 0; i < verified.size(); ++i) {
       const auto at = std::find_if(matches.begin(), matches.end(), [&](const CapMatch& m) {

@@ -7,7 +7,8 @@
 //  2. Query cap (query/scan_cap.h) with the release's options; its Omega, centre direction.
 //  3. The k nearest models by eq. 1 on the CapIndex of the scan's standard Omega (or the
 //     caller's own neighbours); with `verify`, the top verify->top_k of the search re-ranked by
-//     the scan's fit to each (align/verify.h: geometric verification) and the first k kept
+//     the scan's fit to each (align/verify.h: geometric verification), hub-corrected by the
+//     release's fit priors (align/fit_priors.h) when it stores them, and the first k kept
 //     (with the next ones up to extend_k held back for step 5).
 //  4. The scan's size (align/measures.h) picks, per neighbour, the two instances whose
 //     bounding radii bracket it (the two smallest or largest when outside the range).
@@ -49,6 +50,7 @@
 #include <vector>
 
 #include "capgrasp/align/aligner.h"
+#include "capgrasp/align/fit_priors.h"
 #include "capgrasp/align/verify.h"
 #include "capgrasp/dynamics/grasp_analysis.h"
 #include "capgrasp/grasp/planner.h"
@@ -173,6 +175,13 @@ struct PlanOptions {
   // retrieval and the grasp experiment (docs/results.md); none: the bag's order (the paper's).
   // Not applied to the caller's neighbour_ids.
   std::optional<align::VerifyOptions> verify = align::VerifyOptions{};
+  // The hub correction of the verified ranking (align/fit_priors.h) by the release's stored
+  // priors at the scan's estimated solid angle (its "priors" stage), exclude_model_id's own
+  // scans left out: on by default in the measured best form (z-scored, weight 0.1;
+  // docs/results.md, "Hub correction"); 0: off. Without priors at that solid angle, or without
+  // verify, the ranking is uncorrected (PlanResult::hub_corrected).
+  double hub_weight = 0.1;
+  align::HubForm hub_form = align::HubForm::kZScore;
   // Throws Error(kInvalidInput) naming the bad field.
   void Validate() const;
 };
@@ -235,6 +244,7 @@ struct PlanResult {
   int candidates = 0;                // grasps carried into the scan's frame
   int dropped_by_scan_check = 0;     // passed over by the check (kDrop: lost; kDemote: moved back)
   bool neighbours_extended = false;  // extend_k applied: the k models fitted poorly
+  bool hub_corrected = false;        // the verified ranking was hub-corrected (hub_weight)
   int scan_grasps = 0;               // planned on the scan's hull (scan_grasps)
   std::string scan_grasps_note;      // why none were planned when they were wanted
   CrossTestSource crosstest = CrossTestSource::kLive;  // what was used

@@ -76,6 +76,7 @@ class ReleaseFile final : public ReleaseReader {
     return out;
   }
   std::vector<store::GraspTransfer> LoadGraspTransfers() override { return db_.transfers(); }
+  std::vector<store::FitPriorRecord> LoadFitPriors() override { return db_.fit_priors(); }
 
   std::vector<std::vector<std::uint8_t>> LoadViewImages(std::int64_t model_id) override {
     std::lock_guard lock(mutex_);

@@ -23,6 +23,7 @@
 #include "capgrasp/geometry/mesh.h"
 #include "capgrasp/geometry/stats.h"
 #include "capgrasp/query/scan_cap.h"
+#include "capgrasp/store/fit_priors_store.h"
 #include "capgrasp/store/grasps_store.h"
 #include "capgrasp/store/neighbours_store.h"
 #include "capgrasp/views/viewpoints.h"
@@ -71,6 +72,9 @@ class ReleaseReader {
   // Every stored grasp's cross-test summary by (instance, rank); empty when the release stores
   // none (the pipeline then cross-tests live).
   virtual std::vector<store::GraspTransfer> LoadGraspTransfers() { return {}; }
+  // The hub correction's fit priors (store/fit_priors_store.h); empty when the release stores
+  // none (its priors stage has not run: the pipeline then ranks without the correction).
+  virtual std::vector<store::FitPriorRecord> LoadFitPriors() { return {}; }
   // The viewer's cold reads, read from the file on each call (not kept in memory): a model's
   // 8-bit view PNGs by view index (empty when it has none), its stored neighbours (nearest
   // first; empty before the neighbours stage) and its grasps' cross-tests (empty before the

@@ -5,6 +5,7 @@
 #include <numbers>
 
 #include "capgrasp/util/error.h"
+#include "capgrasp/views/camera.h"
 
 namespace capgrasp {
 
@@ -55,6 +56,33 @@ double SensorDistanceM(std::uint64_t seed, double radius_m) {
 
 double SensorScanRadiusM(double radius_m) {
   return radius_m < 0.02 || radius_m > 0.45 ? 0.15 : radius_m;
+}
+
+Eigen::Vector3d BoxFaceDirection(const MeshStats& stats, int k) {
+  if (k < 0 || k >= 6) ThrowInvalid("scan centre " + std::to_string(k) + ": expected 0..5");
+  return (k % 2 == 0 ? 1.0 : -1.0) * stats.obb.axes.col(k / 2);
+}
+
+std::vector<DepthFrame> SimulateSensorScan(const EmbreeScene& scene,
+                                           const Eigen::Vector3d& target,
+                                           double radius_m,
+                                           std::span<const Eigen::Vector3d> directions,
+                                           std::uint64_t seed,
+                                           const SensorNoise& noise) {
+  const PinholeIntrinsics intrinsics;  // 640 x 480, fx = fy = 525
+  std::vector<DepthFrame> frames;
+  for (std::size_t f = 0; f < directions.size(); ++f) {
+    if (!(directions[f].norm() > 0) || !directions[f].allFinite())
+      ThrowInvalid("simulated scan: frame " + std::to_string(f) +
+                   "'s direction is zero or not finite");
+    const std::uint64_t h = MixSeed(seed ^ f);
+    SensorNoise frame_noise = noise;
+    frame_noise.seed = h;
+    const double distance = SensorDistanceM(h, radius_m);
+    const Eigen::Isometry3d pose = LookAt(target + distance * directions[f].normalized(), target);
+    frames.push_back({RenderSensorView(scene, intrinsics, pose, frame_noise, 1), intrinsics, pose});
+  }
+  return frames;
 }
 
 }  // namespace capgrasp

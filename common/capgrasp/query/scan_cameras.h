@@ -2,14 +2,21 @@
 // centre direction and a ring on the cap's boundary (3 cameras for pi/3, 4 for pi and 2pi; 4pi:
 // a ring of 4 at 90 degrees and the antipode), so the scan's estimated Omega is the nominal one
 // (the retrieval and alignment benchmarks' layout); or the database cap's own layout turned
-// onto the centre direction. Pure functions.
+// onto the centre direction. SimulateSensorScan renders such a layout with the simulated
+// sensor (the scan benchmark's scans and the release's "priors" stage). Pure functions;
+// SimulateSensorScan only reads the scene (thread-safe).
 #pragma once
 
 #include <Eigen/Core>
 #include <Eigen/Geometry>
 #include <cstdint>
+#include <span>
 #include <vector>
 
+#include "capgrasp/geometry/stats.h"
+#include "capgrasp/query/scan_cap.h"
+#include "capgrasp/views/embree_scene.h"
+#include "capgrasp/views/sensor.h"
 #include "capgrasp/views/viewpoints.h"
 
 namespace capgrasp {
@@ -32,5 +39,20 @@ double SensorDistanceM(std::uint64_t seed, double radius_m);
 // The bounding radius a simulated sensor sees an object at: its own within [0.02, 0.45] m, 0.15 m
 // otherwise (unitless collections brought to a graspable size before they are scanned).
 double SensorScanRadiusM(double radius_m);
+
+// A scan's centre direction k of a model: its oriented-bounding-box face directions in the
+// order +axis 0, -axis 0, +axis 1, -axis 1, +axis 2, -axis 2 (k in 0..5).
+Eigen::Vector3d BoxFaceDirection(const MeshStats& stats, int k);
+
+// One simulated depth frame per direction (object -> camera, non-zero): the sensor (640 x 480,
+// fx = fy = 525 px) at SensorDistanceM from `target` (the bounding sphere's centre, radius
+// `radius_m`), looking at it, rendered with `noise` (its seed replaced per frame: frame f's seed,
+// distance and noise come from MixSeed(seed ^ f)).
+std::vector<DepthFrame> SimulateSensorScan(const EmbreeScene& scene,
+                                           const Eigen::Vector3d& target,
+                                           double radius_m,
+                                           std::span<const Eigen::Vector3d> directions,
+                                           std::uint64_t seed,
+                                           const SensorNoise& noise);
 
 }  // namespace capgrasp

@@ -112,6 +112,10 @@ store::ReleaseParameters ReleaseParametersFor(const BuildOptions& options) {
   p.crosstests.max_travel_m = options.transfer.max_travel_m;
   p.crosstests.approach_gap_m = options.transfer.approach_gap_m;
   p.crosstests.analysis = std::string(GraspAnalysisName(options.crosstest_analysis));
+  p.priors.omegas.clear();
+  for (SolidAngle o : options.priors.omegas) p.priors.omegas.emplace_back(SolidAngleName(o));
+  p.priors.centres = options.priors.centres;
+  p.priors.top_k = options.priors.top_k;
   return p;
 }
 
@@ -183,6 +187,20 @@ void BuildOptions::Validate() const {
   codebook.Validate();
   neighbours.Validate();
   transfer.Validate();
+  priors.Validate();
+}
+
+void PriorOptions::Validate() const {
+  auto bad = [](const std::string& field, const std::string& value, const std::string& must) {
+    ThrowInvalid("PriorOptions." + field + " = " + value + ": must be " + must);
+  };
+  if (omegas.empty()) bad("omegas", "[]", "at least one solid angle");
+  for (std::size_t i = 0; i < omegas.size(); ++i)
+    for (std::size_t j = 0; j < i; ++j)
+      if (omegas[i] == omegas[j])
+        bad("omegas", std::string(SolidAngleName(omegas[i])), "each solid angle once");
+  if (centres < 1 || centres > 6) bad("centres", std::to_string(centres), "in [1, 6]");
+  if (top_k < 1 || top_k > 200) bad("top_k", std::to_string(top_k), "in [1, 200]");
 }
 
 BuildReport RunBuild(const BuildOptions& options) {

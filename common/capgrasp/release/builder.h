@@ -40,6 +40,19 @@ struct ShardSpec {
   bool operator==(const ShardSpec&) const = default;
 };
 
+// The "priors" stage (needs bags for every model): each model scanned by the simulated sensor
+// (the scan benchmark's ring of cameras) around each of its first `centres` bounding-box face
+// directions at each of `omegas`, the scans searched against the release without the model and
+// their top `top_k` verified (align/verify.h, its defaults); the scores are the hub
+// correction's priors (align/fit_priors.h).
+struct PriorOptions {
+  std::vector<SolidAngle> omegas = {SolidAngle::k0, SolidAngle::kPi};
+  int centres = 6;
+  int top_k = 20;
+  // Throws Error(kInvalidInput) "PriorOptions.<field> = <value>: must be ...".
+  void Validate() const;
+};
+
 struct BuildOptions {
   // Directories of meshes, manifest .csv files or .cla files (see sources.h).
   std::vector<std::filesystem::path> inputs;
@@ -91,6 +104,8 @@ struct BuildOptions {
   TransferOptions transfer;
   // The analysis there: the static test (the default) or the dynamic one (grasp_analysis.h).
   GraspAnalysis crosstest_analysis = GraspAnalysis::kStatic;
+  // The "priors" stage.
+  PriorOptions priors;
   // Where to write each model's view PNGs and contact sheet (none when empty).
   std::optional<std::filesystem::path> dump_views;
   // No progress output.

@@ -170,10 +170,15 @@ BuildReport PairsStep(const BuildOptions& options, const WorkPlan& plan, const W
   RequireFiles(bags, "pairs");
   const fs::path local = LocalFile(work, plan, "pairs." + ShardTag(work.shard));
   if (!fs::exists(local))
-    GatherForPairs(
-        bags, work.shard, options.neighbours, local, plan.parameters_json, plan.sources_json);
-  auto report =
-      RunBuild(StepOptions(options, plan, local, work.shard, {"neighbours", "crosstests"}));
+    GatherForPairs(bags,
+                   work.shard,
+                   options.neighbours,
+                   /*with_priors=*/true,
+                   local,
+                   plan.parameters_json,
+                   plan.sources_json);
+  auto report = RunBuild(
+      StepOptions(options, plan, local, work.shard, {"priors", "neighbours", "crosstests"}));
   report.complete = StepComplete(report);
   if (!report.complete) return report;
   const fs::path rows = LocalFile(work, plan, "pairs-rows." + ShardTag(work.shard));

@@ -213,6 +213,12 @@ std::vector<std::string> VerifyRelease(const std::filesystem::path& path) {
   const auto tests = PerModel(db,
                               "SELECT i.model_id, COUNT(*) FROM crosstests c JOIN "
                               "model_instances i ON i.instance_id = c.instance_id GROUP BY 1");
+  const bool has_priors_table =
+      Scalar(db,
+             "SELECT COUNT(*) FROM sqlite_master WHERE type = 'table' AND name = 'fit_priors'") > 0;
+  const auto priors =
+      has_priors_table ? PerModel(db, "SELECT scan_model_id, COUNT(*) FROM fit_priors GROUP BY 1")
+                       : std::map<std::int64_t, std::int64_t>{};
   const std::int64_t bagged = Scalar(db, "SELECT COUNT(*) FROM model_stages WHERE stage = 'bags'");
   const std::int64_t expected_neighbours =
       std::min<std::int64_t>(neighbour_count, std::max<std::int64_t>(bagged - 1, 0));
@@ -248,6 +254,9 @@ std::vector<std::string> VerifyRelease(const std::filesystem::path& path) {
     if (grasps_per_instance > 0 && Get(fullest, id) > grasps_per_instance)
       problem(model + ": an instance holds " + std::to_string(Get(fullest, id)) +
               " grasps, more than the release's " + std::to_string(grasps_per_instance));
+    if (!has("priors") && Get(priors, id) > 0)
+      problem(model + ": " + std::to_string(Get(priors, id)) +
+              " fit_priors rows without its priors stage mark");
     rows_match("neighbours", Get(neighbours, id), expected_neighbours, "neighbours");
     const std::int64_t tested = std::min<std::int64_t>(Get(neighbours, id), crosstest_neighbours);
     rows_match("crosstests", Get(tests, id), Get(grasps, id) * tested, "cross-tests");

@@ -16,25 +16,6 @@
 namespace capgrasp::release {
 namespace {
 
-// The model's 60 view directions as rendered (a rotated lattice differs per model).
-std::vector<Eigen::Vector3d> ViewDirectionsOf(store::ReleaseStore& release, std::int64_t id) {
-  std::vector<Eigen::Vector3d> dirs(kNumViews, Eigen::Vector3d::Zero());
-  auto st = release.db().Prepare(
-      "SELECT view_index, dir_x, dir_y, dir_z FROM views WHERE model_id = ?1 ORDER BY 1");
-  st.Bind(1, id);
-  int n = 0;
-  while (st.Step()) {
-    const auto v = st.Int(0);
-    if (v < 0 || v >= kNumViews)
-      ThrowDatabase("view index " + std::to_string(v) + " of model " + std::to_string(id));
-    dirs[v] = Eigen::Vector3d(st.Double(1), st.Double(2), st.Double(3));
-    ++n;
-  }
-  if (n != kNumViews)
-    ThrowDatabase("model " + std::to_string(id) + " has " + std::to_string(n) + " views, not 60");
-  return dirs;
-}
-
 struct Prepared {
   Mesh mesh;
   MeshStats stats;
@@ -51,12 +32,7 @@ class NeighboursStage final : public PerModelStage {
     const BuildOptions& options = context.options;
     auto& release = context.release;
     options.neighbours.Validate();
-    std::set<std::string> failed;
-    for (const auto& r : release.Rejects()) failed.insert(r.source_path);
-    for (auto id : release.ModelsMissingStage(store::kBagsStage))
-      if (!failed.count(release.Model(id).source_path))
-        ThrowInvalid("neighbours: model " + std::to_string(id) +
-                     " has no bags yet; run the bags stage first");
+    RequireEveryModelBagged(context, *this);
     // Every model with its 60 bags is a candidate.
     CandidateBags all = LoadCandidateBags(release.db());
     const std::vector<std::int64_t>& candidates = all.ids;
@@ -68,7 +44,8 @@ class NeighboursStage final : public PerModelStage {
     const double omega = options.neighbours.omega_sr;
     EmbreeDevice device("threads=1");
     auto load = [&](std::int64_t id) {
-      Prepared p{release.LoadMesh(id), release.Model(id).stats, ViewDirectionsOf(release, id), {}};
+      Prepared p{
+          release.LoadMesh(id), release.Model(id).stats, StoredViewDirections(release, id), {}};
       const auto k =
           std::lower_bound(candidates.begin(), candidates.end(), id) - candidates.begin();
       p.bags = candidate_bags[k];

@@ -4,10 +4,41 @@
 #include <map>
 #include <set>
 
+#include "capgrasp/store/features_store.h"
+#include "capgrasp/views/viewpoints.h"
+
 namespace capgrasp::release {
 
 double SecondsSince(std::chrono::steady_clock::time_point start) {
   return std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+}
+
+std::vector<Eigen::Vector3d> StoredViewDirections(store::ReleaseStore& release, std::int64_t id) {
+  std::vector<Eigen::Vector3d> dirs(kNumViews, Eigen::Vector3d::Zero());
+  auto st = release.db().Prepare(
+      "SELECT view_index, dir_x, dir_y, dir_z FROM views WHERE model_id = ?1 ORDER BY 1");
+  st.Bind(1, id);
+  int n = 0;
+  while (st.Step()) {
+    const auto v = st.Int(0);
+    if (v < 0 || v >= kNumViews)
+      ThrowDatabase("view index " + std::to_string(v) + " of model " + std::to_string(id));
+    dirs[v] = Eigen::Vector3d(st.Double(1), st.Double(2), st.Double(3));
+    ++n;
+  }
+  if (n != kNumViews)
+    ThrowDatabase("model " + std::to_string(id) + " has " + std::to_string(n) + " views, not 60");
+  return dirs;
+}
+
+void RequireEveryModelBagged(StageContext& context, const Stage& stage) {
+  auto& release = context.release;
+  std::set<std::string> failed;
+  for (const auto& r : release.Rejects()) failed.insert(r.source_path);
+  for (auto id : release.ModelsMissingStage(store::kBagsStage))
+    if (!failed.count(release.Model(id).source_path))
+      ThrowInvalid(std::string(stage.name()) + ": model " + std::to_string(id) +
+                   " has no bags yet; run the bags stage first");
 }
 
 std::vector<std::int64_t> ModelsToDo(StageContext& context, const Stage& stage) {

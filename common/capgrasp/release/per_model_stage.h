@@ -4,6 +4,7 @@
 // stage's Run and Verify; called on the writer thread only.
 #pragma once
 
+#include <Eigen/Core>
 #include <algorithm>
 #include <atomic>
 #include <chrono>
@@ -24,6 +25,14 @@
 namespace capgrasp::release {
 
 double SecondsSince(std::chrono::steady_clock::time_point start);
+
+// A model's 60 view directions as rendered (a rotated lattice differs per model), by view
+// index. Throws Error(kDatabase) naming the model when it has not exactly 60.
+std::vector<Eigen::Vector3d> StoredViewDirections(store::ReleaseStore& release, std::int64_t id);
+
+// For stages that read every model's bags (neighbours, priors): throws Error(kInvalidInput)
+// "STAGE: model N has no bags yet; ..." for a model neither bagged nor rejected.
+void RequireEveryModelBagged(StageContext& context, const Stage& stage);
 
 // Models (ids ascending) that still lack `stage`: not done, not rejected at this stage before
 // (a rerun does not retry a reject), done with each of its per-model dependencies, and of the

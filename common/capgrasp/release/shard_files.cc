@@ -9,6 +9,7 @@
 #include "capgrasp/release/inspect.h"
 #include "capgrasp/release/neighbours.h"
 #include "capgrasp/release/per_model_stage.h"
+#include "capgrasp/store/fit_priors_store.h"
 #include "capgrasp/store/neighbours_store.h"
 #include "capgrasp/store/release_meta.h"
 #include "capgrasp/store/release_store.h"
@@ -96,7 +97,7 @@ void CopyRows(store::Database& db, const std::string& from, const Copy& c) {
     std::string v = "s." + col;
     if (c.blank.count(col)) {
       v = "x''";
-    } else if (c.remap && (col == "model_id" || col == "neighbour_id")) {
+    } else if (c.remap && (col == "model_id" || col == "neighbour_id" || col == "scan_model_id")) {
       v = "(SELECT new_id FROM temp.model_map WHERE old_id = s." + col + ")";
     } else if (c.remap && (col == "instance_id" || col == "target_instance_id")) {
       v = "(SELECT new_id FROM temp.instance_map WHERE old_id = s." + col + ")";
@@ -208,6 +209,7 @@ void CopyWithCodebook(const fs::path& models_file,
 void GatherForPairs(const std::vector<fs::path>& bags_files,
                     const ShardSpec& shard,
                     const NeighbourOptions& neighbours,
+                    bool with_priors,
                     const fs::path& local,
                     const std::string& parameters_json,
                     const std::string& sources_json) {
@@ -228,13 +230,21 @@ void GatherForPairs(const std::vector<fs::path>& bags_files,
                {"views", "", false, false, {"image_png"}},
                {"view_bags"},
                {"grasps", own}});
+    // The codebook (the priors stage's scans take the release's words): every bags file holds
+    // the same one.
+    if (!bags_files.empty()) CopyAll(db, bags_files.front(), {{"codebook"}});
     // Meshes only of the shard's models and the models they name as neighbours (what the
     // alignments and cross-tests load): the same lists the neighbours stage will compute.
+    // The priors stage verifies its scans against every model: with it, every mesh.
     std::set<std::int64_t> needed;
     {
       const CandidateBags all = LoadCandidateBags(db);
       const NeighbourIndex index(all.ids, all.bags, neighbours);
       for (const auto id : all.ids) {
+        if (with_priors) {
+          needed.insert(id);
+          continue;
+        }
         if (!shard.Owns(id)) continue;
         needed.insert(id);
         for (const auto& m : index.Nearest(id)) needed.insert(m.model_id);
@@ -259,10 +269,12 @@ void ExtractPairRows(const fs::path& pairs_local, const fs::path& rows) {
   store::Database db(rows, store::Database::Mode::kCreate);
   Attached src(db, pairs_local, "src");
   const std::string stages = "('" + std::string(store::kNeighboursStage) + "', '" +
-                             std::string(store::kCrossTestsStage) + "')";
+                             std::string(store::kCrossTestsStage) + "', '" +
+                             std::string(store::kPriorsStage) + "')";
   store::Transaction tx(db);
   db.Exec("CREATE TABLE neighbours AS SELECT * FROM src.neighbours");
   db.Exec("CREATE TABLE crosstests AS SELECT * FROM src.crosstests");
+  db.Exec("CREATE TABLE fit_priors AS SELECT * FROM src.fit_priors");
   db.Exec("CREATE TABLE model_stages AS SELECT * FROM src.model_stages WHERE stage IN " + stages);
   db.Exec("CREATE TABLE rejects AS SELECT * FROM src.rejects WHERE stage IN " + stages);
   db.Exec("CREATE TABLE stage_timings AS SELECT stage_timings_json FROM src.release");
@@ -334,6 +346,7 @@ BuildReport MergeShardFiles(const std::vector<fs::path>& bags_files,
               f,
               {{"neighbours", "", true},
                {"crosstests", "", true},
+               {"fit_priors", "", true},
                {"model_stages", "", true},
                {"rejects", "", true, true}});
       Attached src(db, f, "src");

@@ -32,18 +32,20 @@ void GatherForCodebook(const std::vector<std::filesystem::path>& models_files,
 void CopyWithCodebook(const std::filesystem::path& models_file,
                       const std::filesystem::path& codebook_file,
                       const std::filesystem::path& local);
-// A fresh release file at `local` with what neighbours and cross-tests read: every shard's
-// models, instances, stage marks, rejects, view directions and bags; the grasps of `shard`'s
-// models; the meshes of `shard`'s models and of the models they name as neighbours (by
-// `neighbours`, the release's options).
+// A fresh release file at `local` with what neighbours, cross-tests and priors read: every
+// shard's models, instances, stage marks, rejects, view directions and bags, the codebook; the
+// grasps of `shard`'s models; the meshes of `shard`'s models and of the models they name as
+// neighbours (by `neighbours`, the release's options), or with_priors every model's mesh (the
+// priors stage verifies scans against every model).
 void GatherForPairs(const std::vector<std::filesystem::path>& bags_files,
                     const ShardSpec& shard,
                     const NeighbourOptions& neighbours,
+                    bool with_priors,
                     const std::filesystem::path& local,
                     const std::string& parameters_json,
                     const std::string& sources_json);
-// `rows` = the neighbours and cross-tests of `pairs_local` with their stage marks, rejects and
-// timings (a plain SQLite file of those tables).
+// `rows` = the neighbours, cross-tests and fit priors of `pairs_local` with their stage marks,
+// rejects and timings (a plain SQLite file of those tables).
 void ExtractPairRows(const std::filesystem::path& pairs_local, const std::filesystem::path& rows);
 
 // The release at `local` (any older file replaced): every bags file's rows, the codebook and its

@@ -11,6 +11,7 @@ namespace capgrasp::release {
   X(Features)                  \
   X(Codebook)                  \
   X(Bags)                      \
+  X(Priors)                    \
   X(Grasps)                    \
   X(Neighbours)                \
   X(CrossTests)

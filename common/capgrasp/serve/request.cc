@@ -438,6 +438,15 @@ PlanRequest ParseRequestObject(const Json& j, const Bytes& bytes, const Limits& 
     if (!r.options.verify) Unprocessable("verify_top_k", "given with verify false");
     r.options.verify->top_k = k;
   }
+  // The hub correction's weight (plan::PlanOptions::hub_weight): 0 turns it off.
+  if (const Json* v = Optional(j, "hub_weight")) {
+    if (!v->is_number())
+      Malformed("hub_weight", "expected a number, got " + std::string(v->type_name()));
+    const double w = v->get<double>();
+    if (!(w >= 0 && w <= 10)) Unprocessable("hub_weight", "must be in [0, 10]");
+    if (w > 0 && !r.options.verify) Unprocessable("hub_weight", "given with verify false");
+    r.options.hub_weight = w;
+  }
   if (const Json* v = Optional(j, "crosstest")) {
     const std::string s = String(*v, "crosstest");
     if (s == "stored")

@@ -21,6 +21,7 @@ GraspDatabase GraspDatabase::Load(const std::filesystem::path& path, const Parts
   db.query_options_ = db.parameters_.QueryOptions();
   db.meta_ = LoadReleaseMeta(release.db());
   db.transfers_ = LoadGraspTransfers(release.db());
+  db.fit_priors_ = LoadFitPriors(release.db());
   // Every cross-test row belongs to one grasp's summary.
   for (const GraspTransfer& t : db.transfers_) db.crosstest_count_ += t.tested;
   db.models_ = release.Models();

@@ -24,6 +24,7 @@
 #include "capgrasp/features/bag.h"
 #include "capgrasp/features/codebook.h"
 #include "capgrasp/geometry/mesh.h"
+#include "capgrasp/store/fit_priors_store.h"
 #include "capgrasp/store/grasps_store.h"
 #include "capgrasp/store/neighbours_store.h"
 #include "capgrasp/store/release_meta.h"
@@ -62,6 +63,9 @@ class GraspDatabase {
   // stage. Transfer: one grasp's, nullptr when it has none.
   const std::vector<GraspTransfer>& transfers() const { return transfers_; }
   const GraspTransfer* transfer(std::int64_t instance_id, int rank) const;
+  // The hub correction's fit priors (fit_priors_store.h), by (scan model, omega, model); empty
+  // before the priors stage.
+  const std::vector<FitPriorRecord>& fit_priors() const { return fit_priors_; }
   // The options a scan's query cap needs to match this release (parameters().QueryOptions()).
   const QueryCapOptions& query_options() const { return query_options_; }
 
@@ -106,6 +110,7 @@ class GraspDatabase {
   ReleaseMeta meta_;
   std::int64_t crosstest_count_ = 0;
   std::vector<GraspTransfer> transfers_;  // by (instance, rank)
+  std::vector<FitPriorRecord> fit_priors_;
   QueryCapOptions query_options_;
   std::vector<ModelRecord> models_;
   std::vector<RejectRecord> rejects_;

@@ -42,6 +42,8 @@ std::string ReleaseParameters::ToJson() const {
                      {"max_travel_m", crosstests.max_travel_m},
                      {"approach_gap_m", crosstests.approach_gap_m}};
   if (crosstests.analysis != "static") j["crosstests"]["analysis"] = crosstests.analysis;
+  if (priors != PriorParameters{})
+    j["priors"] = {{"omegas", priors.omegas}, {"centres", priors.centres}, {"top_k", priors.top_k}};
   return j.dump();
 }
 
@@ -111,6 +113,21 @@ ReleaseParameters ReleaseParameters::FromJson(const std::string& text) {
                    "' is not static or dynamic");
   }
   c.Done();
+  if (f.Has("priors")) {
+    JsonFields r(f.Raw("priors"), f.Path("priors"));
+    const nlohmann::json& omegas = r.Raw("omegas");
+    if (!omegas.is_array() || omegas.empty())
+      ThrowInvalid(r.Path("omegas") + ": expected a list of solid angle names");
+    p.priors.omegas.clear();
+    for (const auto& o : omegas) {
+      if (!o.is_string()) ThrowInvalid(r.Path("omegas") + ": " + o.dump() + " is not a name");
+      ParseSolidAngle(o.get<std::string>());  // throws naming the text
+      p.priors.omegas.push_back(o.get<std::string>());
+    }
+    p.priors.centres = r.Get<int>("centres");
+    p.priors.top_k = r.Get<int>("top_k");
+    r.Done();
+  }
   f.Done();
   return p;
 }

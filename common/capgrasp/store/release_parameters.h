@@ -70,6 +70,18 @@ struct CrossTestParameters {
   bool operator==(const CrossTestParameters&) const = default;
 };
 
+// The "priors" stage's parameters (the hub correction's fit priors, release/priors_stage.cc):
+// the nominal solid angles of the simulated scans, the bounding-box face directions scanned per
+// model, and the candidates verified per scan. Written to the JSON only when not the defaults,
+// so releases built before the stage keep their text and release id (and can gain the stage).
+struct PriorParameters {
+  std::vector<std::string> omegas = {"0", "pi"};
+  int centres = 6;
+  int top_k = 20;
+
+  bool operator==(const PriorParameters&) const = default;
+};
+
 struct ReleaseParameters {
   // Planning scales (multiples of the reference size), one model instance each.
   std::vector<double> scales = {0.75, 1.0, 1.25, 1.5};
@@ -100,6 +112,7 @@ struct ReleaseParameters {
   GraspParameters grasps;
   NeighbourParameters neighbours;
   CrossTestParameters crosstests;
+  PriorParameters priors;
 
   // Canonical JSON (the builder's, compared byte for byte on a resumed build).
   std::string ToJson() const;
