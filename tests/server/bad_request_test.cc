@@ -113,6 +113,16 @@ TEST_F(BadRequests, EachKindGetsItsStatusAndField) {
   j["images"][0]["box"] = {{"x", 0}, {"y", 0}, {"width", 3}, {"height", 3}};
   ExpectProblem(Post(With(j, pngs)), 422, "images", "empty segmentation (box)");
   j = valid;
+  j["hub_weight"] = -1;
+  ExpectProblem(Post(With(j, pngs)), 422, "hub_weight", "a negative hub weight");
+  j = valid;
+  j["hub_weight"] = "strong";
+  ExpectProblem(Post(With(j, pngs)), 400, "hub_weight", "a hub weight that is no number");
+  j = valid;
+  j["verify"] = false;
+  j["hub_weight"] = 0.5;
+  ExpectProblem(Post(With(j, pngs)), 422, "hub_weight", "a hub weight without verification");
+  j = valid;
   j["exclude_model_id"] = 1 << 30;
   ExpectProblem(Post(With(j, pngs)), 422, "exclude_model_id", "a model the release lacks");
   j = valid;
