@@ -5,7 +5,8 @@
 // sensor frames of a box (the ring at pi), sphere framing, 64 random words.
 //
 // BM_SearchAndVerify: the search (eq. 1, own model left out) plus the geometric verification of
-// its top K (align/verify.h) against a real release, as the server runs them (GraspRelease,
+// its top K (align/verify.h) and the hub correction by the release's fit priors when it stores
+// them (align/fit_priors.h) against a real release, as the server runs them (GraspRelease,
 // ModelCache prewarmed), on one core: scans of 20 of its models (the ring of 5 at pi, noise on,
 // the eval's sensor), CPU time per query, median and 90th percentile as counters. The release
 // is $CAPGRASP_BENCH_RELEASE (e.g. a psb-subset release); without it the benchmark says so and
@@ -20,11 +21,13 @@
 #include <vector>
 
 #include "capgrasp/align/aligner.h"
+#include "capgrasp/align/fit_priors.h"
 #include "capgrasp/align/verify.h"
 #include "capgrasp/features/codebook.h"
 #include "capgrasp/geometry/mesh.h"
 #include "capgrasp/geometry/stats.h"
 #include "capgrasp/plan/grasp_release.h"
+#include "capgrasp/plan/pipeline.h"
 #include "capgrasp/query/scan_cameras.h"
 #include "capgrasp/query/scan_cap.h"
 #include "capgrasp/util/error.h"
@@ -168,8 +171,12 @@ void BM_SearchAndVerify(benchmark::State& state) {
           held.push_back(r->cache->Get(r->release->models()[m.model].model_id));
           aligners.push_back(&held.back()->align);
         }
-        const auto verified = capgrasp::align::Rerank(
+        auto verified = capgrasp::align::Rerank(
             capgrasp::align::MakeVerifySource(q.source, options), matches, aligners, options);
+        // The hub correction by the release's fit priors, as the server applies it by default.
+        const capgrasp::plan::PlanOptions plan;
+        if (const auto* priors = r->release->Priors(q.cap.omega))
+          capgrasp::align::HubCorrect(verified, *priors, q.own, plan.hub_weight, plan.hub_form);
         benchmark::DoNotOptimize(verified.data());
       }
       benchmark::DoNotOptimize(matches.data());
