@@ -73,9 +73,10 @@ class PriorsStage final : public PerModelStage {
       indexes.push_back(std::move(index));
     }
     // Every candidate prepared for verification once. One that cannot be prepared is left out
-    // of every ranking (said in the report).
+    // of every ranking (named on stderr); its own scans are still verified.
     EmbreeDevice device("threads=1");
     std::vector<std::optional<align::AlignModel>> models(all.ids.size());
+    std::vector<std::string> errors(all.ids.size());
     std::size_t unprepared = 0;
     {
       Progress progress("priors: prepare models", all.ids.size(), options.quiet);
@@ -96,8 +97,9 @@ class PriorsStage final : public PerModelStage {
           try {
             models[begin + k] = align::PrepareModel(
                 device, loaded[k].mesh, loaded[k].stats, loaded[k].directions, all.bags[begin + k]);
-          } catch (const Error&) {
+          } catch (const Error& e) {
             models[begin + k].reset();
+            errors[begin + k] = e.what();
           }
         });
         for (std::size_t i = begin; i < end; ++i) {
@@ -107,10 +109,13 @@ class PriorsStage final : public PerModelStage {
       }
       progress.Finish();
     }
-    if (unprepared > 0)
-      context.report.incomplete_reasons.push_back(
-          "stage priors: " + std::to_string(unprepared) +
-          " models could not be prepared for alignment and are no candidate");
+    for (std::size_t i = 0; i < all.ids.size(); ++i)
+      if (!models[i])
+        std::fprintf(stderr,
+                     "priors: model %lld is no candidate (it cannot be prepared for alignment: "
+                     "%s)\n",
+                     static_cast<long long>(all.ids[i]),
+                     errors[i].c_str());
 
     // The top K among the prepared candidates.
     const int search_k = verify.top_k + static_cast<int>(unprepared);
