@@ -5,12 +5,12 @@
 // sensor frames of a box (the ring at pi), sphere framing, 64 random words.
 //
 // BM_SearchAndVerify: the search (eq. 1, own model left out) plus the geometric verification of
-// its top K (align/verify.h) and the hub correction by the release's fit priors when it stores
-// them (align/fit_priors.h) against a real release, as the server runs them (GraspRelease,
-// ModelCache prewarmed), on one core: scans of 20 of its models (the ring of 5 at pi, noise on,
-// the eval's sensor), CPU time per query, median and 90th percentile as counters. The release
-// is $CAPGRASP_BENCH_RELEASE (e.g. a psb-subset release); without it the benchmark says so and
-// skips.
+// its top K (align/verify.h) and the hub correction (weight 0.1) by the release's fit priors when
+// it stores them (align/fit_priors.h) against a real release, as the server runs them
+// (GraspRelease, ModelCache prewarmed), on one core: scans of 20 of its models (the ring of 5 at
+// pi, noise on, the eval's sensor), CPU time per query, median and 90th percentile as counters. The
+// release is $CAPGRASP_BENCH_RELEASE (e.g. a psb-subset release); without it the benchmark says so
+// and skips.
 #include <benchmark/benchmark.h>
 
 #include <algorithm>
@@ -27,7 +27,6 @@
 #include "capgrasp/geometry/mesh.h"
 #include "capgrasp/geometry/stats.h"
 #include "capgrasp/plan/grasp_release.h"
-#include "capgrasp/plan/pipeline.h"
 #include "capgrasp/query/scan_cameras.h"
 #include "capgrasp/query/scan_cap.h"
 #include "capgrasp/util/error.h"
@@ -173,10 +172,11 @@ void BM_SearchAndVerify(benchmark::State& state) {
         }
         auto verified = capgrasp::align::Rerank(
             capgrasp::align::MakeVerifySource(q.source, options), matches, aligners, options);
-        // The hub correction by the release's fit priors, as the server applies it by default.
-        const capgrasp::plan::PlanOptions plan;
+        // The hub correction by the release's fit priors, as the server applies it when asked
+        // (hub_weight 0.1).
         if (const auto* priors = r->release->Priors(q.cap.omega))
-          capgrasp::align::HubCorrect(verified, *priors, q.own, plan.hub_weight, plan.hub_form);
+          capgrasp::align::HubCorrect(
+              verified, *priors, q.own, 0.1, capgrasp::align::HubForm::kZScore);
         benchmark::DoNotOptimize(verified.data());
       }
       benchmark::DoNotOptimize(matches.data());

@@ -88,7 +88,7 @@ ablations (k5, live, exact, omega0, omega-pi3: pipeline runs of their own) run o
 searchable. --verify K: every query's neighbours from the bag search's top K re-ranked by
 geometric verification (align/verify.h; default 20, as the server; 0: off, the paper's bag
 order). --hub-weight W: the hub correction of the verified ranking by the release's fit
-priors (its priors stage; default 0.1, as the server; 0: off). --retest-dynamic
+priors (its priors stage) at weight W (default 0, off, as the server). --retest-dynamic
 RUN.json: no queries; the dynamic tests of RUN's candidates run
 again from the same approach poses, everything else kept (give RUN's --models).
 

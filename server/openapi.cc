@@ -126,13 +126,13 @@ Json Schemas() {
         {"verify_top_k", {{"type", "integer"}, {"default", 20}, {"minimum", 1}, {"maximum", 200}}},
         {"hub_weight",
          {{"type", "number"},
-          {"default", 0.1},
+          {"default", 0},
           {"minimum", 0},
           {"maximum", 10},
           {"description",
            "hub correction of the verified ranking by the release's fit priors (its priors "
-           "stage), z-scored: 0 turns it off; the answer's hub_corrected says whether it "
-           "applied"}}},
+           "stage), z-scored, at this weight (0.1: the best measured for retrieval); 0, the "
+           "default, turns it off; the answer's hub_corrected says whether it applied"}}},
         {"crosstest",
          {{"type", "string"}, {"enum", Json::array({"stored", "live"})}, {"default", "stored"}}},
         {"ranking",

@@ -113,6 +113,13 @@ TEST_F(BadRequests, EachKindGetsItsStatusAndField) {
   j["images"][0]["box"] = {{"x", 0}, {"y", 0}, {"width", 3}, {"height", 3}};
   ExpectProblem(Post(With(j, pngs)), 422, "images", "empty segmentation (box)");
   j = valid;
+  j["hub_weight"] = 0.1;  // the shared release ran its priors stage
+  {
+    const auto answer = Post(With(j, pngs));
+    EXPECT_EQ(answer.first, 200) << answer.second.dump();
+    EXPECT_TRUE(answer.second["hub_corrected"].get<bool>()) << answer.second.dump();
+  }
+  j = valid;
   j["hub_weight"] = -1;
   ExpectProblem(Post(With(j, pngs)), 422, "hub_weight", "a negative hub weight");
   j = valid;

@@ -41,8 +41,8 @@ TEST_F(EndToEnd, LeftOutCanGetsCanNeighboursAndGraspsThatCloseOnIt) {
   EXPECT_EQ(a["outcome"], "ok");
   EXPECT_EQ(a["frame_id"], "world");
   EXPECT_EQ(a["scan"]["images_used"], 5);
-  // The shared release ran its priors stage: the verified ranking is hub-corrected by default.
-  EXPECT_TRUE(a["hub_corrected"].get<bool>()) << res->body.substr(0, 400);
+  // The hub correction is off by default (a request's hub_weight turns it on).
+  EXPECT_FALSE(a["hub_corrected"].get<bool>()) << res->body.substr(0, 400);
   // Neighbours: the three nearest models, each at the two scales bracketing the scan's size.
   std::map<std::string, int> classes;
   std::set<std::int64_t> models;

@@ -237,16 +237,16 @@ TEST_F(PlanOptionsTest, TheReleasesFitPriorsCorrectTheVerifiedRanking) {
     const int index = static_cast<int>(release_->FindModel(own.Int(0)) - release_->models().data());
     EXPECT_NEAR(priors->Mean(index, first), own.Double(1), 1e-12) << own.Int(0);
   }
-  // A query is corrected by default, not with weight 0 or without verification; the models
+  // A query is corrected with a weight, not by default or without verification; the models
   // (all 8 kept) are the same, only their order may change.
   plan::PlanOptions o;
   o.scan_grasps = 0;
   o.k = 8;
-  const plan::PlanResult corrected = Query(o);
-  EXPECT_TRUE(corrected.hub_corrected);
-  o.hub_weight = 0;
   const plan::PlanResult plain = Query(o);
   EXPECT_FALSE(plain.hub_corrected);
+  o.hub_weight = 0.1;
+  const plan::PlanResult corrected = Query(o);
+  EXPECT_TRUE(corrected.hub_corrected);
   std::vector<std::int64_t> a = Models(corrected), b = Models(plain);
   std::sort(a.begin(), a.end());
   std::sort(b.begin(), b.end());

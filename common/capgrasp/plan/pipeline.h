@@ -7,8 +7,8 @@
 //  2. Query cap (query/scan_cap.h) with the release's options; its Omega, centre direction.
 //  3. The k nearest models by eq. 1 on the CapIndex of the scan's standard Omega (or the
 //     caller's own neighbours); with `verify`, the top verify->top_k of the search re-ranked by
-//     the scan's fit to each (align/verify.h: geometric verification), hub-corrected by the
-//     release's fit priors (align/fit_priors.h) when it stores them, and the first k kept
+//     the scan's fit to each (align/verify.h: geometric verification), with hub_weight
+//     hub-corrected by the release's fit priors (align/fit_priors.h), and the first k kept
 //     (with the next ones up to extend_k held back for step 5).
 //  4. The scan's size (align/measures.h) picks, per neighbour, the two instances whose
 //     bounding radii bracket it (the two smallest or largest when outside the range).
@@ -177,10 +177,12 @@ struct PlanOptions {
   std::optional<align::VerifyOptions> verify = align::VerifyOptions{};
   // The hub correction of the verified ranking (align/fit_priors.h) by the release's stored
   // priors at the scan's estimated solid angle (its "priors" stage), exclude_model_id's own
-  // scans left out: on by default in the measured best form (z-scored, weight 0.1;
-  // docs/results.md, "Hub correction"); 0: off. Without priors at that solid angle, or without
-  // verify, the ranking is uncorrected (PlanResult::hub_corrected).
-  double hub_weight = 0.1;
+  // scans left out, z-scored; > 0: on at that weight (0.1: the best measured for retrieval,
+  // NN 0.762 -> 0.795 on psb-subset). Off by default: on YCB's grasp experiment it lowered the
+  // share grasped within 4 candidates (0.981 -> 0.970; docs/results.md, "Hub correction").
+  // Without priors at that solid angle, or without verify, the ranking is uncorrected
+  // (PlanResult::hub_corrected).
+  double hub_weight = 0;
   align::HubForm hub_form = align::HubForm::kZScore;
   // Throws Error(kInvalidInput) naming the bad field.
   void Validate() const;
