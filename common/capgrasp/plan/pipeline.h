@@ -178,8 +178,9 @@ struct PlanOptions {
   // The hub correction of the verified ranking (align/fit_priors.h) by the release's stored
   // priors at the scan's estimated solid angle (its "priors" stage), exclude_model_id's own
   // scans left out, z-scored; > 0: on at that weight (0.1: the best measured for retrieval,
-  // NN 0.762 -> 0.795 on psb-subset). Off by default: on YCB's grasp experiment it lowered the
-  // share grasped within 4 candidates (0.981 -> 0.970; docs/results.md, "Hub correction").
+  // NN 0.762 -> 0.795 on psb-subset). Off by default: in the grasp experiment it lowered YCB's
+  // share grasped within 4 candidates (0.981 -> 0.970) and raised psb-subset's (0.968 -> 0.980;
+  // docs/results.md, "Hub correction").
   // Without priors at that solid angle, or without verify, the ranking is uncorrected
   // (PlanResult::hub_corrected).
   double hub_weight = 0;
