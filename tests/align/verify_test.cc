@@ -365,7 +365,6 @@ TEST(FitPriors, StoredSumsAnswerAsTheScoresTheySum) {
     EXPECT_NEAR(sums.StdDev(4, leave_out), scores.StdDev(4, leave_out), 1e-12) << leave_out;
   }
   EXPECT_NEAR(sums.Mean(4, 2), (0.3 + 0.5 + 0.4) / 3, 1e-12);
-  EXPECT_EQ(sums.Own().at({2, 4}).count, 3);
   EXPECT_THROW(sums.AddSums(0, 4, {.sum = 1, .sum2 = 1, .count = 0}), Error);
   EXPECT_THROW(sums.AddSums(0, 4, {.sum = std::nan(""), .sum2 = 1, .count = 1}), Error);
 }

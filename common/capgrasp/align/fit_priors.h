@@ -8,7 +8,7 @@
 // "priors" stage simulates them, release/priors_stage.cc; the evaluation can also use its own
 // scans of the release's models) and answers the mean with one scan model's contributions left
 // out, so a query of an object never sees statistics from its own scans. Add and AddSums are not
-// thread-safe; Mean, StdDev, Own and HubCorrect only read.
+// thread-safe; Mean, StdDev and HubCorrect only read.
 #pragma once
 
 #include <map>
@@ -31,8 +31,6 @@ class FitPriors {
   // Sums gathered elsewhere (a release's stored rows): `model`'s scores from `scan_model`'s
   // scans. Throws Error(kInvalidInput) for a count below 1 or non-finite sums.
   void AddSums(int scan_model, int model, const Sums& sums);
-  // Every (scan model, model) pair's sums, as Add and AddSums gathered them.
-  const std::map<std::pair<int, int>, Sums>& Own() const { return own_; }
   bool empty() const { return all_.empty(); }
 
   // The mean score of `model` over the scans added, those of `leave_out` left out (-1: none);
